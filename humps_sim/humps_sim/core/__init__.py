@@ -1,0 +1,13 @@
+"""ROS-free physics core: hump -> half-car -> seated driver -> comfort.
+
+Pure functions and frozen dataclasses, SI units throughout; numpy, scipy and
+numba only.  Nothing here imports rclpy or humps_msgs.
+"""
+
+from .params import (DriverParams, HumpDesign, ParameterError, RunOptions, SHAPES,
+                     VehicleParams, PAPER_SPEEDS_KMH, kmh_to_mps)
+from .chain import RunResult, SimulationResult, run, simulate
+
+__all__ = ["DriverParams", "HumpDesign", "ParameterError", "RunOptions", "SHAPES",
+           "VehicleParams", "PAPER_SPEEDS_KMH", "kmh_to_mps", "RunResult",
+           "SimulationResult", "run", "simulate"]

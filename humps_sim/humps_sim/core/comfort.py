@@ -1,0 +1,54 @@
+"""Comfort metrics of the paper: RMS (Eq. 44), objective (Eq. 45), peaks, PSD.
+
+All functions take accelerations in m/s^2 and return m/s^2 (PSD in
+(m/s^2)^2/Hz).  These are the paper's unweighted figures; the ISO 2631-1
+frequency-weighted ones live in ``iso2631``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.signal
+
+
+def window_mask(time_s: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
+    """Samples with start <= t <= end (a small tolerance keeps the last one)."""
+    tol = 1e-9 * max(1.0, abs(end_s))
+    return (time_s >= start_s - tol) & (time_s <= end_s + tol)
+
+
+def rms(acceleration) -> float:
+    """Root mean square over the given samples (Eq. 44)."""
+    a = np.asarray(acceleration, dtype=float)
+    if a.size == 0:
+        raise ValueError("rms of an empty window")
+    return float(np.sqrt(np.mean(a * a)))
+
+
+def peak(acceleration) -> float:
+    """Largest magnitude."""
+    a = np.asarray(acceleration, dtype=float)
+    if a.size == 0:
+        raise ValueError("peak of an empty window")
+    return float(np.max(np.abs(a)))
+
+
+def objective(rms_az_head, rms_ax_head) -> float:
+    """y = 0.5 mean_v RMS(a_z,head) + 0.5 mean_v RMS(a_x,head) (Eq. 45)."""
+    az = np.asarray(rms_az_head, dtype=float)
+    ax = np.asarray(rms_ax_head, dtype=float)
+    if az.size == 0 or az.shape != ax.shape:
+        raise ValueError("objective needs one RMS a_z and one RMS a_x per speed")
+    return float(0.5 * np.mean(az) + 0.5 * np.mean(ax))
+
+
+def power_spectral_density(acceleration, sample_rate_hz: float, segment_s: float = 2.0):
+    """Welch PSD, Hann window, 50 % overlap (Fig. 14).
+
+    Returns ``(frequency_hz, psd)``.  ``segment_s`` sets the resolution
+    (0.5 Hz for the default 2 s); it is shortened to the record if needed.
+    """
+    a = np.asarray(acceleration, dtype=float)
+    nperseg = int(min(a.size, max(8, round(segment_s * sample_rate_hz))))
+    return scipy.signal.welch(a, fs=sample_rate_hz, window="hann", nperseg=nperseg,
+                              noverlap=nperseg // 2, detrend=False, scaling="density")

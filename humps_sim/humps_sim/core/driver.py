@@ -1,0 +1,283 @@
+"""Linear 10-DOF seated driver (Eqs. 32-43, Table 2), optional seat DOF.
+
+DOF order ``q = [z1, x1, z2, x2, z3, x3, z4, x4, z5, phi]`` (MATLAB
+``N = [m1, m1, m2, m2, m3, m3, m4, m4, m5, m5]``), then ``z_s`` when the
+seat DOF is on.  The model is ``M q'' + C q' + K q = K_in u + C_in u'`` where
+``u = [Z_th, Z_ch, Z_bc, Q_th, Q_ch, Q_bc]`` are the vertical and horizontal
+displacements of the thigh, pelvis and back contact points on the car body.
+
+K and C are assembled element by element: each spring/damper has an
+elongation ``e = a . q - b . u``, and contributes ``k a a^T`` to K and
+``k a b^T`` to K_in.  A rigid translation of the driver together with its
+contact points then stretches nothing, by construction (the MATLAB listing's
+``-k5h lh`` coupling breaks that; see model.md).
+
+The driver is linear and time-invariant and the car does not feel it, so it
+is integrated after the car by an exact discretisation for inputs that are
+linear between samples (first-order hold, via one matrix exponential), and
+the input terms of the whole run are one matrix product; only the state
+recursion runs step by step, compiled with numba.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.linalg
+from numba import njit
+
+from .params import DriverParams, VehicleParams
+
+DOF_NAMES = ("z1", "x1", "z2", "x2", "z3", "x3", "z4", "x4", "z5", "phi")
+SEAT_DOF_NAME = "zs"
+INPUT_NAMES = ("Z_th", "Z_ch", "Z_bc", "Q_th", "Q_ch", "Q_bc")
+
+_Z1, _X1, _Z2, _X2, _Z3, _X3, _Z4, _X4, _Z5, _PHI, _ZS = range(11)
+_ZTH, _ZCH, _ZBC, _QTH, _QCH, _QBC = range(6)
+
+
+@dataclass(frozen=True)
+class DriverMatrices:
+    """M, C, K (n x n) and the input matrices K_in, C_in (n x 6)."""
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    input_stiffness: np.ndarray
+    input_damping: np.ndarray
+    dof_names: tuple
+
+    @property
+    def n_dof(self) -> int:
+        return self.mass.shape[0]
+
+
+def assemble(driver: DriverParams, seat_dof: bool = False, head_gravity: bool = False,
+             gravity_mps2: float = 9.81) -> DriverMatrices:
+    """Assemble M, C, K, K_in, C_in from Table 2.
+
+    With ``seat_dof`` the seat is a mass on (k_s, c_s) above the pelvis
+    point, and the driver's vertical contacts ride on it (shifted by the
+    body's pitch, Eq. 43).  ``head_gravity`` adds the pendulum term of Eq. 41
+    with the sign of a head balanced above its neck joint (-m5 g lh).
+    """
+    d = driver
+    n = 11 if seat_dof else 10
+    lh = d.head_lever_m
+    mass = np.diag([d.m1, d.m1, d.m2, d.m2, d.m3, d.m3, d.m4, d.m4 + d.m5, d.m5,
+                    d.head_inertia_kgm2 + d.m5 * lh * lh] + ([d.seat_mass_kg] if seat_dof else []))
+    mass[_X4, _PHI] = mass[_PHI, _X4] = d.m5 * lh
+
+    stiffness = np.zeros((n, n))
+    damping = np.zeros((n, n))
+    input_stiffness = np.zeros((n, 6))
+    input_damping = np.zeros((n, 6))
+
+    def element(k, c, dofs, inputs=()):
+        a = np.zeros(n)
+        b = np.zeros(6)
+        for index, weight in dofs:
+            a[index] += weight
+        for index, weight in inputs:
+            b[index] += weight
+        stiffness[:] += k * np.outer(a, a)
+        damping[:] += c * np.outer(a, a)
+        input_stiffness[:] += k * np.outer(a, b)
+        input_damping[:] += c * np.outer(a, b)
+
+    def contact(dof, point):
+        """Elongation terms of a vertical contact spring at a body point."""
+        if seat_dof:
+            # The contact rides on the seat, offset by the pitch between this
+            # point and the seat mount (the pelvis point).
+            return [(dof, 1.0), (_ZS, -1.0)], [(point, 1.0), (_ZCH, -1.0)]
+        return [(dof, 1.0)], [(point, 1.0)]
+
+    for k, c, dof, point in ((d.k1v, d.c1v, _Z1, _ZTH), (d.k2v, d.c2v, _Z2, _ZCH),
+                             (d.k4v, d.c4v, _Z4, _ZBC), (d.k5v, d.c5v, _Z5, _ZBC)):
+        dofs, inputs = contact(dof, point)
+        element(k, c, dofs, inputs)
+    element(d.k32, d.c32, [(_Z3, 1.0), (_Z2, -1.0)])
+    element(d.k42, d.c42, [(_Z4, 1.0), (_Z2, -1.0)])
+    element(d.k43, d.c43, [(_Z4, 1.0), (_Z3, -1.0)])
+    element(d.k54, d.c54, [(_Z5, 1.0), (_Z4, -1.0)])
+    if seat_dof:
+        element(d.seat_stiffness_npm, d.seat_damping_nspm, [(_ZS, 1.0)], [(_ZCH, 1.0)])
+    element(d.k1h, d.c1h, [(_X1, 1.0)], [(_QTH, 1.0)])
+    element(d.k21, d.c21, [(_X2, 1.0), (_X1, -1.0)])
+    element(d.k2h, d.c2h, [(_X2, 1.0)], [(_QCH, 1.0)])
+    element(d.k34, d.c34, [(_X3, 1.0), (_X4, -1.0)])
+    element(d.k4h, d.c4h, [(_X4, 1.0)], [(_QBC, 1.0)])
+    # The head's horizontal spring acts at the head, x4 + lh phi.
+    element(d.k5h, d.c5h, [(_X4, 1.0), (_PHI, lh)], [(_QBC, 1.0)])
+    element(d.kr, d.cr, [(_PHI, 1.0)])
+    if head_gravity:
+        stiffness[_PHI, _PHI] -= d.m5 * gravity_mps2 * lh
+    names = DOF_NAMES + ((SEAT_DOF_NAME,) if seat_dof else ())
+    return DriverMatrices(mass, damping, stiffness, input_stiffness, input_damping, names)
+
+
+def state_space(matrices: DriverMatrices):
+    """First-order form s' = A s + B w with s = [q, q'] and w = [u, u']."""
+    n = matrices.n_dof
+    mass_inv = np.linalg.inv(matrices.mass)
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -mass_inv @ matrices.stiffness
+    a[n:, n:] = -mass_inv @ matrices.damping
+    b = np.zeros((2 * n, 12))
+    b[n:, :6] = mass_inv @ matrices.input_stiffness
+    b[n:, 6:] = mass_inv @ matrices.input_damping
+    return a, b
+
+
+@dataclass(frozen=True)
+class _Discretisation:
+    matrices: DriverMatrices
+    mass_inv: np.ndarray
+    phi: np.ndarray            # state transition over one step
+    gamma_now: np.ndarray      # weight of w_k
+    gamma_next: np.ndarray     # weight of w_{k+1}
+    state_to_acceleration: np.ndarray   # -M^-1 [K, C]
+    input_to_acceleration: np.ndarray   # M^-1 [K_in, C_in]
+
+
+@lru_cache(maxsize=32)
+def discretise(driver: DriverParams, sample_period_s: float, seat_dof: bool = False,
+               head_gravity: bool = False, gravity_mps2: float = 9.81) -> _Discretisation:
+    """Exact first-order-hold discretisation of the driver at step h."""
+    matrices = assemble(driver, seat_dof, head_gravity, gravity_mps2)
+    a, b = state_space(matrices)
+    ns, nw = a.shape[0], b.shape[1]
+    h = float(sample_period_s)
+    # expm of [[A, B, 0], [0, 0, I/h], [0, 0, 0]] h maps [s, w_k, dw] over
+    # one step for w linear in between: s_{k+1} = Phi s_k + G1 w_k + G2 dw.
+    big = np.zeros((ns + 2 * nw, ns + 2 * nw))
+    big[:ns, :ns] = a * h
+    big[:ns, ns:ns + nw] = b * h
+    big[ns:ns + nw, ns + nw:] = np.eye(nw)
+    e = scipy.linalg.expm(big)
+    phi = np.ascontiguousarray(e[:ns, :ns])
+    gamma1 = e[:ns, ns:ns + nw]
+    gamma2 = e[:ns, ns + nw:]
+    n = matrices.n_dof
+    return _Discretisation(matrices, np.linalg.inv(matrices.mass), phi,
+                           np.ascontiguousarray(gamma1 - gamma2), np.ascontiguousarray(gamma2),
+                           a[n:, :].copy(), b[n:, :].copy())
+
+
+@njit(cache=True, nogil=True)
+def _recursion_kernel(phi, forcing, states):
+    """states[k + 1] = phi states[k] + forcing[k], from states[0] = 0."""
+    ns = phi.shape[0]
+    s = np.zeros(ns)
+    nxt = np.zeros(ns)
+    for k in range(forcing.shape[0]):
+        for i in range(ns):
+            acc = forcing[k, i]
+            for j in range(ns):
+                acc += phi[i, j] * s[j]
+            nxt[i] = acc
+        for i in range(ns):
+            s[i] = nxt[i]
+            states[k + 1, i] = nxt[i]
+
+
+def _propagate(disc: _Discretisation, inputs: np.ndarray) -> np.ndarray:
+    """States s_k (n_samples, 2n) from rest for inputs w_k (n_samples, 12)."""
+    n_samples = inputs.shape[0]
+    states = np.zeros((n_samples, disc.phi.shape[0]))
+    if n_samples < 2:
+        return states
+    # The input part is one matrix product for the whole run (BLAS); only
+    # the state recursion is sequential.
+    forcing = inputs[:-1] @ disc.gamma_now.T + inputs[1:] @ disc.gamma_next.T
+    _recursion_kernel(disc.phi, np.ascontiguousarray(forcing), states)
+    return states
+
+
+@dataclass(frozen=True)
+class DriverResponse:
+    """Driver time series at the output samples (SI units)."""
+
+    q: np.ndarray              # (n, n_dof) displacements
+    qdot: np.ndarray           # (n, n_dof) velocities
+    qddot: np.ndarray          # (n, n_dof) accelerations
+    dof_names: tuple
+    head_lever_m: float
+
+    @property
+    def head_vertical_acceleration(self) -> np.ndarray:
+        """a_z,head = z5'' (m/s^2)."""
+        return self.qddot[:, _Z5]
+
+    @property
+    def head_horizontal_acceleration(self) -> np.ndarray:
+        """a_x,head = lh phi'' (m/s^2), as MATLAB ``axh`` and the paper's objective."""
+        return self.head_lever_m * self.qddot[:, _PHI]
+
+    @property
+    def head_absolute_horizontal_acceleration(self) -> np.ndarray:
+        """x4'' + lh phi'' (m/s^2): the head's horizontal acceleration in the car."""
+        return self.qddot[:, _X4] + self.head_lever_m * self.qddot[:, _PHI]
+
+    @property
+    def seat_vertical_acceleration(self):
+        """z_s'' with the seat DOF, else None."""
+        if SEAT_DOF_NAME in self.dof_names:
+            return self.qddot[:, _ZS]
+        return None
+
+
+@dataclass(frozen=True)
+class SeatPointMotion:
+    """Motion of the three contact points on the car body.
+
+    ``u`` and ``udot``: (n, 6) in ``INPUT_NAMES`` order (m, m/s).
+    """
+
+    u: np.ndarray
+    udot: np.ndarray
+
+
+def seat_point_motion(vehicle: VehicleParams, body_heave, body_heave_rate, body_pitch,
+                      body_pitch_rate) -> SeatPointMotion:
+    """Contact-point motion from the body's heave and pitch.
+
+    Points lie l behind the CG: Z = z_b + l sin(theta), Q = l (1 - cos(theta)),
+    Z' = z_b' + l theta' cos(theta), Q' = l theta' sin(theta) (the MATLAB line
+    has a sign slip in Q').
+    """
+    zb = np.asarray(body_heave, dtype=float)
+    vb = np.asarray(body_heave_rate, dtype=float)
+    th = np.asarray(body_pitch, dtype=float)
+    om = np.asarray(body_pitch_rate, dtype=float)
+    s, c = np.sin(th), np.cos(th)
+    n = zb.shape[0]
+    u = np.empty((n, 6))
+    udot = np.empty((n, 6))
+    points = (vehicle.thigh_point_behind_cg_m, vehicle.pelvis_point_behind_cg_m,
+              vehicle.back_point_behind_cg_m)
+    for i, lever in enumerate(points):
+        u[:, i] = zb + lever * s
+        udot[:, i] = vb + lever * om * c
+        u[:, 3 + i] = lever * (1.0 - c)
+        udot[:, 3 + i] = lever * om * s
+    return SeatPointMotion(u, udot)
+
+
+def respond(driver: DriverParams, motion: SeatPointMotion, sample_period_s: float,
+            seat_dof: bool = False, head_gravity: bool = False,
+            gravity_mps2: float = 9.81) -> DriverResponse:
+    """Driver response, from rest, to the contact-point motion."""
+    disc = discretise(driver, float(sample_period_s), bool(seat_dof), bool(head_gravity),
+                      float(gravity_mps2))
+    inputs = np.hstack([motion.u, motion.udot])
+    states = _propagate(disc, inputs)
+    n = disc.matrices.n_dof
+    # q'' = M^-1 (K_in u + C_in u' - K q - C q'), as two products for the run.
+    qddot = states @ disc.state_to_acceleration.T + inputs @ disc.input_to_acceleration.T
+    return DriverResponse(states[:, :n], states[:, n:], qddot, disc.matrices.dof_names,
+                          driver.head_lever_m)

@@ -1,0 +1,370 @@
+"""Model parameters as frozen, validated dataclasses (SI units throughout).
+
+The vehicle is the paper's Table 1, the driver its Table 2 (with the two
+MATLAB typos corrected, see ``humps_sim/doc/model.md``), and a hump design is
+shape + length + height (+ ramp ratio for the trapezoid).  Every constructor
+validates its values and raises :class:`ParameterError` naming the field, the
+value and the allowed range, so that a bad YAML file or a bad message is
+rejected before any integration starts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+SHAPES = ("circular", "sinusoidal", "half_sine", "trapezoidal")
+"""Hump shapes, in the order of the ``HumpDesign`` message constants."""
+
+
+class ParameterError(ValueError):
+    """A parameter is outside its allowed range; the message names it."""
+
+    def __init__(self, field_name: str, value: Any, allowed: str):
+        self.field = field_name
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{field_name} = {value!r} is invalid: allowed {allowed}")
+
+
+def _check_number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, value, "a finite real number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(name, value, "a finite real number")
+    return value
+
+
+def check_positive(name: str, value: Any) -> float:
+    value = _check_number(name, value)
+    if value <= 0.0:
+        raise ParameterError(name, value, "> 0")
+    return value
+
+
+def check_non_negative(name: str, value: Any) -> float:
+    value = _check_number(name, value)
+    if value < 0.0:
+        raise ParameterError(name, value, ">= 0")
+    return value
+
+
+def check_range(name: str, value: Any, low: float, high: float,
+                low_open: bool = True, high_open: bool = True) -> float:
+    value = _check_number(name, value)
+    too_low = value <= low if low_open else value < low
+    too_high = value >= high if high_open else value > high
+    if too_low or too_high:
+        left = "(" if low_open else "["
+        right = ")" if high_open else "]"
+        raise ParameterError(name, value, f"in {left}{low:g}, {high:g}{right}")
+    return value
+
+
+def _validate_all(obj, rules: Mapping[str, str]) -> None:
+    """Apply 'positive' / 'non_negative' / 'exponent' rules to every field."""
+    for f in fields(obj):
+        rule = rules.get(f.name, "positive")
+        value = getattr(obj, f.name)
+        if rule == "positive":
+            checked = check_positive(f.name, value)
+        elif rule == "non_negative":
+            checked = check_non_negative(f.name, value)
+        elif rule == "exponent":
+            # Power-law springs: below 1 the stiffness is infinite at zero
+            # deflection, which no integrator handles; above 3 is not a spring.
+            checked = check_range(f.name, value, 1.0, 3.0, low_open=False, high_open=False)
+        elif rule == "bool":
+            if not isinstance(value, bool):
+                raise ParameterError(f.name, value, "true or false")
+            continue
+        else:  # pragma: no cover - programming error
+            raise AssertionError(rule)
+        object.__setattr__(obj, f.name, checked)
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Non-linear half-car of Table 1 (paper symbol in brackets)."""
+
+    body_mass_kg: float = 1180.0                    # [m_b]
+    front_unsprung_mass_kg: float = 50.0            # [m_f]
+    rear_unsprung_mass_kg: float = 45.0             # [m_r]
+    body_pitch_inertia_kgm2: float = 633.615        # [I_b]
+    cg_to_front_axle_m: float = 1.123               # [l_f]
+    cg_to_rear_axle_m: float = 1.377                # [l_r]
+    front_tyre_stiffness_npm: float = 140000.0      # [k_f1]
+    rear_tyre_stiffness_npm: float = 140000.0       # [k_r1]
+    front_spring_stiffness_npm: float = 36952.0     # [k_f2]
+    rear_spring_stiffness_npm: float = 30130.0      # [k_r2]
+    front_tyre_damping_nspm: float = 10.0           # [c_f1]
+    rear_tyre_damping_nspm: float = 10.0            # [c_r1]
+    front_damper_extension_nspm: float = 500.0      # [c_f2u], extension rate >= 0
+    front_damper_compression_nspm: float = 359.7    # [c_f2d], extension rate < 0
+    rear_damper_extension_nspm: float = 500.0       # [c_r2u]
+    rear_damper_compression_nspm: float = 359.7     # [c_r2d]
+    front_tyre_exponent: float = 1.25               # [n_f1]
+    rear_tyre_exponent: float = 1.25                # [n_r1]
+    front_spring_exponent: float = 1.5              # [n_f2]
+    rear_spring_exponent: float = 1.5               # [n_r2]
+    gravity_mps2: float = 9.81                      # [g]
+    # Seat contact points behind the body's centre of gravity (MATLAB final
+    # script: lth = 0, lch = 0.3, lbc = 0.4; Table 1's l1, l2).
+    thigh_point_behind_cg_m: float = 0.0            # [lth]
+    pelvis_point_behind_cg_m: float = 0.3           # [lch, l_1]
+    back_point_behind_cg_m: float = 0.4             # [lbc, l_2]
+
+    def __post_init__(self):
+        _validate_all(self, {
+            "front_tyre_damping_nspm": "non_negative",
+            "rear_tyre_damping_nspm": "non_negative",
+            "front_damper_extension_nspm": "non_negative",
+            "front_damper_compression_nspm": "non_negative",
+            "rear_damper_extension_nspm": "non_negative",
+            "rear_damper_compression_nspm": "non_negative",
+            "front_tyre_exponent": "exponent",
+            "rear_tyre_exponent": "exponent",
+            "front_spring_exponent": "exponent",
+            "rear_spring_exponent": "exponent",
+            "thigh_point_behind_cg_m": "non_negative",
+            "pelvis_point_behind_cg_m": "non_negative",
+            "back_point_behind_cg_m": "non_negative",
+        })
+        for name in ("thigh_point_behind_cg_m", "pelvis_point_behind_cg_m",
+                     "back_point_behind_cg_m"):
+            check_range(name, getattr(self, name), 0.0, self.cg_to_rear_axle_m,
+                        low_open=False, high_open=False)
+
+    @property
+    def wheelbase_m(self) -> float:
+        return self.cg_to_front_axle_m + self.cg_to_rear_axle_m
+
+
+@dataclass(frozen=True)
+class DriverParams:
+    """Linear 10-DOF seated driver of Table 2 (Harsha model with head pitch).
+
+    Masses: 1 thigh (upper legs), 2 pelvis, 3 viscera, 4 upper torso, 5 head
+    and neck.  ``k1v`` etc. are the paper's symbols: ``v`` vertical, ``h``
+    horizontal, ``ij`` the element between segments i and j, ``r`` the neck's
+    rotational spring and damper.  Stiffness in N/m (``kr`` in N m/rad),
+    damping in N s/m (``cr`` in N m s/rad).
+    """
+
+    m1: float = 15.13
+    m2: float = 8.95
+    m3: float = 12.92
+    m4: float = 20.0
+    m5: float = 6.04
+    head_inertia_kgm2: float = 0.02497       # [I_h]
+    head_lever_m: float = 0.1727             # [l_h] neck joint to head centre
+    k1v: float = 1600.0
+    k1h: float = 15.0
+    k2v: float = 151625.0
+    k2h: float = 905.0
+    k4v: float = 17200.0
+    k4h: float = 2300.0
+    k5v: float = 17200.0
+    k5h: float = 2300.0
+    k21: float = 2300.0
+    k32: float = 177934.0
+    k42: float = 7628.02
+    k43: float = 748859.0                     # MATLAB listing: 748895 (typo)
+    k54: float = 5123.28
+    k34: float = 25000.0
+    kr: float = 772.4
+    c1v: float = 104.35
+    c1h: float = 14.0
+    c2v: float = 47.0
+    c2h: float = 15.0
+    c4v: float = 324.5                         # MATLAB listing: 334.5 (typo)
+    c4h: float = 154.0
+    c5v: float = 324.5
+    c5h: float = 154.0
+    c21: float = 61.0
+    c32: float = 4464.47
+    c42: float = 832.77
+    c43: float = 14440.20
+    c54: float = 137.6
+    c34: float = 266.0
+    cr: float = 18.9
+    # Seat (Eq. 42).  Table 2 gives only its mass; stiffness and damping are
+    # assumptions (a typical cushion-and-frame mount) stated in model.md.
+    seat_mass_kg: float = 20.0
+    seat_stiffness_npm: float = 80000.0
+    seat_damping_nspm: float = 1500.0
+
+    def __post_init__(self):
+        _validate_all(self, {name: "non_negative" for name in (
+            "c1v", "c1h", "c2v", "c2h", "c4v", "c4h", "c5v", "c5h", "c21",
+            "c32", "c42", "c43", "c54", "c34", "cr", "seat_damping_nspm")})
+
+
+@dataclass(frozen=True)
+class HumpDesign:
+    """A hump: shape, length along the road, height and trapezoid ramp ratio."""
+
+    shape: str
+    length_m: float
+    height_m: float = 0.1
+    ramp_ratio: float = 0.2
+
+    def __post_init__(self):
+        if self.shape not in SHAPES:
+            raise ParameterError("shape", self.shape, "one of " + ", ".join(SHAPES))
+        length = check_range("length_m", self.length_m, 0.0, 100.0, high_open=False)
+        height = check_range("height_m", self.height_m, 0.0, 1.0, high_open=False)
+        ramp = check_range("ramp_ratio", self.ramp_ratio, 0.0, 0.5)
+        if self.shape == "circular" and height > length / 2.0:
+            # Beyond a semicircle the arc overhangs: not a road profile.
+            raise ParameterError("height_m", height,
+                                 f"<= length_m / 2 = {length / 2.0:g} for a circular hump")
+        object.__setattr__(self, "length_m", length)
+        object.__setattr__(self, "height_m", height)
+        object.__setattr__(self, "ramp_ratio", ramp)
+
+    @property
+    def shape_index(self) -> int:
+        return SHAPES.index(self.shape)
+
+    def describe(self) -> str:
+        text = f"{self.shape} L={self.length_m:g} m H={self.height_m:g} m"
+        if self.shape == "trapezoidal":
+            text += f" a={self.ramp_ratio:g}"
+        return text
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a run is integrated and which window the metrics cover."""
+
+    duration_s: float = 8.0
+    sample_rate_hz: float = 2000.0
+    unilateral_tyre: bool = False
+    seat_dof: bool = False
+    head_gravity: bool = False
+    window_start_s: float = 0.0
+    window_end_s: float = 0.0   # <= 0: the end of the run
+
+    def __post_init__(self):
+        duration = check_range("duration_s", self.duration_s, 0.0, 600.0, high_open=False)
+        # The driver's fastest mode (about -2100 1/s) and the half-car's RK4
+        # need steps of a few ms at most; 200 Hz is the floor, 100 kHz a
+        # memory guard.
+        rate = check_range("sample_rate_hz", self.sample_rate_hz, 200.0, 100000.0,
+                           low_open=False, high_open=False)
+        start = check_range("window_start_s", self.window_start_s, 0.0, duration,
+                            low_open=False, high_open=True)
+        end = _check_number("window_end_s", self.window_end_s)
+        if end > 0.0:
+            check_range("window_end_s", end, start, duration, low_open=True, high_open=False)
+        for name in ("unilateral_tyre", "seat_dof", "head_gravity"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(name, getattr(self, name), "true or false")
+        object.__setattr__(self, "duration_s", duration)
+        object.__setattr__(self, "sample_rate_hz", rate)
+        object.__setattr__(self, "window_start_s", start)
+        object.__setattr__(self, "window_end_s", end)
+
+    @property
+    def sample_period_s(self) -> float:
+        return 1.0 / self.sample_rate_hz
+
+    @property
+    def samples(self) -> int:
+        return int(round(self.duration_s * self.sample_rate_hz)) + 1
+
+    def window(self) -> tuple[float, float]:
+        end = self.window_end_s if self.window_end_s > 0.0 else self.duration_s
+        return self.window_start_s, end
+
+
+def check_speed(name: str, speed_mps: Any) -> float:
+    """Validate a vehicle speed (m/s): > 0 and below 100 m/s (360 km/h)."""
+    return check_range(name, speed_mps, 0.0, 100.0, high_open=False)
+
+
+def kmh_to_mps(speed_kmh: float) -> float:
+    return float(speed_kmh) / 3.6
+
+
+PAPER_SPEEDS_KMH = tuple(range(10, 61, 5))
+"""The paper's speeds for the objective (Eq. 45): 10, 15, ..., 60 km/h."""
+
+
+def replace(obj, **changes):
+    """dataclasses.replace that keeps validation (frozen dataclasses re-run it)."""
+    return dataclasses.replace(obj, **changes)
+
+
+def _from_mapping(cls, values: Mapping[str, Any], section: str):
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ParameterError(f"{section}.{unknown[0]}", values[unknown[0]],
+                             "a known parameter: " + ", ".join(sorted(known)))
+    return cls(**dict(values))
+
+
+def load_yaml_section(path: str | Path, section: str) -> dict:
+    """Read ``section`` from a ROS 2 parameter file (``/**: ros__parameters:``).
+
+    A plain mapping ``{section: {...}}`` is accepted as well, so the same
+    loader reads hand-written files.
+    """
+    import yaml  # local: the core's import stays light for the nodes
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ParameterError("config", str(path), "an existing YAML file") from None
+    except yaml.YAMLError as exc:
+        raise ParameterError("config", str(path), f"valid YAML ({exc})") from None
+    candidates = [data]
+    for node_section in data.values() if isinstance(data, dict) else []:
+        if isinstance(node_section, dict) and "ros__parameters" in node_section:
+            candidates.append(node_section["ros__parameters"])
+    for candidate in candidates:
+        if isinstance(candidate, dict) and isinstance(candidate.get(section), dict):
+            return dict(candidate[section])
+    return {}
+
+
+def load_vehicle(path: str | Path) -> VehicleParams:
+    return _from_mapping(VehicleParams, load_yaml_section(path, "vehicle"), "vehicle")
+
+
+def load_driver(path: str | Path) -> DriverParams:
+    return _from_mapping(DriverParams, load_yaml_section(path, "driver"), "driver")
+
+
+def load_run_options(path: str | Path) -> RunOptions:
+    return _from_mapping(RunOptions, load_yaml_section(path, "run"), "run")
+
+
+def load_config_dir(config_dir: str | Path) -> tuple[VehicleParams, DriverParams, RunOptions]:
+    """Load ``vehicle.yaml``, ``driver.yaml`` and ``run.yaml`` from a directory."""
+    config_dir = Path(config_dir)
+    if not config_dir.is_dir():
+        raise ParameterError("config_dir", str(config_dir), "an existing directory")
+    return (load_vehicle(config_dir / "vehicle.yaml"),
+            load_driver(config_dir / "driver.yaml"),
+            load_run_options(config_dir / "run.yaml"))
+
+
+def as_dict(obj) -> dict:
+    return dataclasses.asdict(obj)
+
+
+__all__ = [
+    "SHAPES", "ParameterError", "VehicleParams", "DriverParams", "HumpDesign",
+    "RunOptions", "check_speed", "kmh_to_mps", "PAPER_SPEEDS_KMH", "replace",
+    "load_yaml_section", "load_vehicle", "load_driver", "load_run_options",
+    "load_config_dir", "as_dict", "check_positive", "check_range",
+    "check_non_negative",
+]
