@@ -1,0 +1,174 @@
+"""Shared fixtures of the humps test suite.
+
+Run the suite with ``ros_ws/test.sh``: it builds the workspace, sources
+``ros_ws/env.sh`` and picks a ROS_DOMAIN_ID for the session. Fixtures here:
+
+``repo_root``
+    the repository's top directory (a ``pathlib.Path``).
+``ros_domain_id``
+    the session's ROS_DOMAIN_ID (from the environment, else a random one).
+``ros_env``
+    an environment dict for ROS subprocesses: the sourced workspace, the
+    session's domain, discovery on localhost, unbuffered Python output.
+``ros_process``
+    a factory that starts a Python script (or any command) as a separate
+    process with ``ros_env`` and reads its output line by line; every process
+    it started is stopped at teardown. Wait on output with ``expect``.
+
+No fixture imports rclpy: tests of the ROS-free core must stay ROS-free.
+"""
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope='session')
+def repo_root():
+    """The repository's top directory."""
+    return REPO_ROOT
+
+
+@pytest.fixture(scope='session')
+def ros_domain_id():
+    """The session's ROS_DOMAIN_ID: the exported one, else a random 1..100."""
+    value = os.environ.get('ROS_DOMAIN_ID', '')
+    return int(value) if value.strip() else random.SystemRandom().randint(1, 100)
+
+
+@pytest.fixture(scope='session')
+def ros_env(ros_domain_id):
+    """Environment for ROS subprocesses (copy it before changing it)."""
+    if not os.environ.get('AMENT_PREFIX_PATH'):
+        pytest.fail('the ROS environment is not set: run the tests with ros_ws/test.sh '
+                    '(or source ros_ws/env.sh first)', pytrace=False)
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(ros_domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+class RosProcess:
+    """A child process whose stdout and stderr are collected by threads.
+
+    ``expect(pattern, timeout, count)`` waits until ``count`` stdout lines
+    have matched the regex and returns the last match; it fails the test with
+    the process's output when they do not come in time or the process ends
+    first. ``lines`` holds stdout so far, ``stderr`` the stderr text.
+    """
+
+    def __init__(self, args, env, name, cwd=None):
+        self.name = name
+        self.args = [str(a) for a in args]
+        self.proc = subprocess.Popen(
+            self.args, env=env, cwd=cwd, stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1)
+        self.lines = []
+        self._stderr = []
+        self._cond = threading.Condition(threading.RLock())
+        self._readers = [
+            threading.Thread(target=self._read, args=(self.proc.stdout, self.lines), daemon=True),
+            threading.Thread(target=self._read, args=(self.proc.stderr, self._stderr), daemon=True),
+        ]
+        for t in self._readers:
+            t.start()
+
+    def _read(self, stream, sink):
+        for line in stream:
+            with self._cond:
+                sink.append(line.rstrip('\n'))
+                self._cond.notify_all()
+        with self._cond:
+            self._cond.notify_all()
+
+    @property
+    def stderr(self):
+        """The stderr text so far."""
+        with self._cond:
+            return '\n'.join(self._stderr)
+
+    def output(self):
+        """Both streams so far, for failure messages."""
+        with self._cond:
+            return (f'--- {self.name} stdout ---\n' + '\n'.join(self.lines)
+                    + f'\n--- {self.name} stderr ---\n' + '\n'.join(self._stderr))
+
+    def expect(self, pattern, timeout=20.0, count=1):
+        """Wait until ``count`` stdout lines have matched ``pattern``; return the last match."""
+        regex = re.compile(pattern)
+        deadline = time.monotonic() + timeout
+        seen = matched = 0
+        with self._cond:
+            while True:
+                while seen < len(self.lines):
+                    m = regex.search(self.lines[seen])
+                    seen += 1
+                    if m:
+                        matched += 1
+                        if matched >= count:
+                            return m
+                if self.proc.poll() is not None and not self._readers[0].is_alive():
+                    pytest.fail(f'{self.name} exited with {self.proc.returncode} before printing '
+                                f'/{pattern}/ ({matched} of {count} seen)\n{self.output()}', pytrace=False)
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    pytest.fail(f'{self.name}: {matched} of {count} lines /{pattern}/ within {timeout} s\n'
+                                f'{self.output()}', pytrace=False)
+                self._cond.wait(min(left, 0.5))
+
+    def wait(self, timeout=20.0):
+        """Wait for the process to end and its output to be read; return its exit code."""
+        try:
+            rc = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f'{self.name} still running after {timeout} s\n{self.output()}', pytrace=False)
+        for t in self._readers:
+            t.join(5)
+        return rc
+
+    def stop(self, timeout=5.0):
+        """Ask the process to stop (SIGINT, then SIGTERM, then SIGKILL); return its exit code."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if self.proc.poll() is not None:
+                break
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                continue
+        for t in self._readers:
+            t.join(5)
+        return self.proc.returncode
+
+
+@pytest.fixture
+def ros_process(ros_env):
+    """Factory: ``ros_process(script, *args, env=None, name=None)`` -> RosProcess.
+
+    A ``.py`` script runs with this interpreter (the venv's); anything else
+    runs as given. Processes still running at teardown are stopped.
+    """
+    started = []
+
+    def start(script, *args, env=None, name=None, cwd=None):
+        script = str(script)
+        argv = [sys.executable, script, *args] if script.endswith('.py') else [script, *args]
+        p = RosProcess(argv, env if env is not None else ros_env,
+                       name or Path(script).stem, cwd=cwd)
+        started.append(p)
+        return p
+
+    yield start
+    for p in reversed(started):
+        p.stop()
