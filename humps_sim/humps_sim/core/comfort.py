@@ -8,7 +8,6 @@ frequency-weighted ones live in ``iso2631``.
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 
 
 def window_mask(time_s: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
@@ -48,6 +47,8 @@ def power_spectral_density(acceleration, sample_rate_hz: float, segment_s: float
     Returns ``(frequency_hz, psd)``.  ``segment_s`` sets the resolution
     (0.5 Hz for the default 2 s); it is shortened to the record if needed.
     """
+    import scipy.signal  # imported here: it costs 0.7 s, and only the PSD needs it
+
     a = np.asarray(acceleration, dtype=float)
     nperseg = int(min(a.size, max(8, round(segment_s * sample_rate_hz))))
     return scipy.signal.welch(a, fs=sample_rate_hz, window="hann", nperseg=nperseg,

@@ -1,0 +1,1 @@
+"""The pipeline's rclpy nodes: thin wrappers around humps_sim.core."""

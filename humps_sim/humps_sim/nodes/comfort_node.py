@@ -1,0 +1,39 @@
+"""Comfort node: driver response in, comfort metrics out (paper's head RMS)."""
+
+from humps_msgs.msg import ComfortMetrics, DriverResponse
+
+from humps_sim import conversions, qos
+from humps_sim.core import chain
+from humps_sim.nodes.common import main_for
+from humps_sim.nodes.stage import PipelineStage
+
+
+class ComfortNode(PipelineStage):
+    input_type = DriverResponse
+    output_type = ComfortMetrics
+    input_topic = qos.DRIVER_RESPONSE
+    output_topic = qos.COMFORT_METRICS
+    wait_for_output = False
+
+    def __init__(self):
+        super().__init__("comfort")
+        self.get_logger().info(
+            f"comfort node: {self.resolve_topic_name(qos.DRIVER_RESPONSE)} -> "
+            f"{self.resolve_topic_name(qos.COMFORT_METRICS)}")
+
+    def process(self, msg: DriverResponse) -> ComfortMetrics:
+        if not msg.success:
+            return self.failure(msg, msg.error_msg)
+        series = conversions.series_from_msg(msg)
+        window = conversions.run_options_of(msg.request).window()
+        metrics = chain.comfort_metrics(series, window)
+        return conversions.metrics_to_msg(metrics, msg.request)
+
+    def failure(self, msg: DriverResponse, reason: str) -> ComfortMetrics:
+        out = conversions.failure_metrics(msg.request, reason)
+        out.min_tyre_force_n = msg.min_tyre_force_n
+        out.lift_off = msg.lift_off
+        return out
+
+
+main = main_for(ComfortNode)

@@ -1,0 +1,153 @@
+"""What every pipeline node shares: parameters from the core's dataclasses,
+readiness reporting for the launcher, and the process's main()."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+import threading
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from humps_sim.core.params import ParameterError
+
+_UNITS = (("_kgm2", "kg m^2"), ("_kg", "kg"), ("_npm", "N/m"), ("_nspm", "N s/m"),
+          ("_mps2", "m/s^2"), ("_mps", "m/s"), ("_hz", "Hz"), ("_m", "m"), ("_s", "s"))
+# Paper-symbol fields of the driver: k.. stiffness, c.. damping, m1..m5 masses.
+_SYMBOL_UNITS = {"kr": "N m/rad", "cr": "N m s/rad"}
+
+
+def unit_of(name: str) -> str:
+    for suffix, unit in _UNITS:
+        if name.endswith(suffix):
+            return unit
+    if name in _SYMBOL_UNITS:
+        return _SYMBOL_UNITS[name]
+    if name.startswith("k") and name[1:2].isdigit():
+        return "N/m"
+    if name.startswith("c") and name[1:2].isdigit():
+        return "N s/m"
+    if name.startswith("m") and name[1:].isdigit():
+        return "kg"
+    return "-"
+
+
+class DataclassParameters:
+    """Declare one ROS parameter per field of a frozen core dataclass.
+
+    Parameters are named ``<section>.<field>`` (the layout of the YAML files
+    in ros_ws/config), declared with a descriptor giving the unit and the
+    range, and validated on set by building the dataclass: a value the core
+    would reject is refused with the core's message.  ``snapshot()`` returns
+    the current, validated dataclass; a node takes one snapshot per run, so
+    a change applies to the next run, never to one it is computing.
+    """
+
+    def __init__(self, node: Node, section: str, cls, descriptions: dict | None = None):
+        self._node = node
+        self._section = section
+        self._cls = cls
+        self._lock = threading.Lock()
+        defaults = cls()
+        descriptions = descriptions or {}
+        for f in dataclasses.fields(cls):
+            value = getattr(defaults, f.name)
+            unit = unit_of(f.name)
+            text = descriptions.get(f.name, f.name.replace("_", " "))
+            descriptor = ParameterDescriptor(description=f"{text} [{unit}]")
+            if isinstance(value, bool):
+                descriptor.type = ParameterType.PARAMETER_BOOL
+            else:
+                descriptor.type = ParameterType.PARAMETER_DOUBLE
+                # The core checks strict bounds (> 0 etc.); the descriptor
+                # shows tools the broad range.
+                descriptor.floating_point_range = [FloatingPointRange(
+                    from_value=-1e12 if f.name.endswith("_s") and "window" in f.name else 0.0,
+                    to_value=1e12, step=0.0)]
+            node.declare_parameter(f"{section}.{f.name}", value, descriptor)
+        self._current = self._build({})
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _build(self, overrides: dict):
+        values = {}
+        for f in dataclasses.fields(self._cls):
+            name = f"{self._section}.{f.name}"
+            values[f.name] = overrides.get(name, self._node.get_parameter(name).value)
+        return self._cls(**values)
+
+    def _on_set(self, parameters) -> SetParametersResult:
+        mine = {p.name: p.value for p in parameters if p.name.startswith(self._section + ".")}
+        if not mine:
+            return SetParametersResult(successful=True)
+        try:
+            candidate = self._build(mine)
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        except TypeError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        with self._lock:
+            self._current = candidate
+        self._node.get_logger().info(
+            f"{self._section} parameters changed ({', '.join(sorted(mine))}); "
+            "they apply from the next run")
+        return SetParametersResult(successful=True)
+
+    def snapshot(self):
+        with self._lock:
+            return self._current
+
+
+class ReadyReporter:
+    """Tell the launcher when this node's pipeline links have matched.
+
+    The launcher sets HUMPS_READY_DIR; the node writes ``<dir>/<name>`` once
+    every listed publisher has a subscriber and every listed subscription a
+    publisher, so the launcher's "ready" means no first message is lost.
+    """
+
+    def __init__(self, node: Node, publishers=(), subscriptions=(), period_s: float = 0.05):
+        self._node = node
+        self._publishers = list(publishers)
+        self._subscriptions = list(subscriptions)
+        directory = os.environ.get("HUMPS_READY_DIR")
+        self._path = Path(directory) / node.get_name() if directory else None
+        self.ready = False
+        self._timer = node.create_timer(period_s, self._check)
+
+    def _check(self):
+        if all(p.get_subscription_count() > 0 for p in self._publishers) and all(
+                s.get_publisher_count() > 0 for s in self._subscriptions):
+            self.ready = True
+            self._timer.cancel()
+            self._node.destroy_timer(self._timer)
+            if self._path is not None:
+                self._path.write_text(f"{os.getpid()}\n")
+            self._node.get_logger().info("ready: pipeline links matched")
+
+
+def run_node(node_class, args=None) -> int:
+    """Own the process with Jazzy's idiom; exit 0 on Ctrl-C or SIGTERM."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def main_for(node_class):
+    def main(args=None):
+        sys.exit(run_node(node_class, args))
+    return main

@@ -1,0 +1,43 @@
+"""Driver node: vehicle response in, seat and driver (head) response out."""
+
+from humps_msgs.msg import DriverResponse, VehicleResponse
+
+from humps_sim import conversions, qos
+from humps_sim.core import chain
+from humps_sim.core.params import DriverParams, RunOptions, VehicleParams
+from humps_sim.nodes.common import DataclassParameters, main_for
+from humps_sim.nodes.stage import PipelineStage
+
+
+class DriverNode(PipelineStage):
+    input_type = VehicleResponse
+    output_type = DriverResponse
+    input_topic = qos.VEHICLE_RESPONSE
+    output_topic = qos.DRIVER_RESPONSE
+
+    def __init__(self):
+        super().__init__("driver")
+        # The seat points' position in the car and g come from the vehicle.
+        self.vehicle = DataclassParameters(self, "vehicle", VehicleParams)
+        self.driver = DataclassParameters(self, "driver", DriverParams)
+        self.run_defaults = DataclassParameters(self, "run", RunOptions)
+        self.get_logger().info(
+            f"driver node: {self.resolve_topic_name(qos.VEHICLE_RESPONSE)} -> "
+            f"{self.resolve_topic_name(qos.DRIVER_RESPONSE)}")
+
+    def process(self, msg: VehicleResponse) -> DriverResponse:
+        if not msg.success:
+            return self.failure(msg, msg.error_msg)
+        motion = conversions.motion_from_msg(msg)
+        series = chain.driver_response(self.vehicle.snapshot(), self.driver.snapshot(), motion,
+                                       msg.request.seat_dof,
+                                       self.run_defaults.snapshot().head_gravity)
+        return conversions.series_to_msg(series, msg.request)
+
+    def failure(self, msg: VehicleResponse, reason: str) -> DriverResponse:
+        return DriverResponse(run_id=msg.run_id, request=msg.request, success=False,
+                              error_msg=reason, min_tyre_force_n=msg.min_tyre_force_n,
+                              lift_off=msg.lift_off)
+
+
+main = main_for(DriverNode)

@@ -1,0 +1,70 @@
+"""A pipeline stage: subscribe to one topic, compute with the core, publish.
+
+Every input message produces exactly one output message with the same
+run id: the result, or a failure carrying the reason.  An exception in the
+computation is logged with the run id and turned into such a failure, so a
+bad message never kills the node and never vanishes silently.
+"""
+
+from __future__ import annotations
+
+import time
+
+from rclpy.node import Node
+
+from humps_sim import qos
+from humps_sim.core.params import ParameterError
+from humps_sim.nodes.common import ReadyReporter
+
+
+class PipelineStage(Node):
+    """Base of the road, half-car, driver and comfort nodes."""
+
+    input_type = None
+    output_type = None
+    input_topic = ""
+    output_topic = ""
+    # Whether the input link is internal to the pipeline (and must match
+    # before the node reports ready): the road node's input comes from
+    # clients that may start later.
+    wait_for_input = True
+    wait_for_output = True
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.publisher = self.create_publisher(self.output_type, self.output_topic, qos.PIPELINE)
+        self.subscription = self.create_subscription(self.input_type, self.input_topic,
+                                                     self._on_message, qos.PIPELINE)
+        self.ready = ReadyReporter(
+            self, publishers=[self.publisher] if self.wait_for_output else [],
+            subscriptions=[self.subscription] if self.wait_for_input else [])
+        self.runs_done = 0
+        self.runs_failed = 0
+
+    def _on_message(self, msg) -> None:
+        start = time.perf_counter()
+        run_id = getattr(msg, "run_id", 0)
+        try:
+            out = self.process(msg)
+        except ParameterError as exc:
+            out = self.failure(msg, str(exc))
+            self.get_logger().warning(f"run {run_id}: rejected: {exc}")
+        except Exception as exc:  # noqa: BLE001 - the node must keep serving
+            out = self.failure(msg, f"{type(exc).__name__}: {exc}")
+            self.get_logger().error(f"run {run_id}: failed in {self.get_name()}: "
+                                    f"{type(exc).__name__}: {exc}")
+        out.header.stamp = self.get_clock().now().to_msg()
+        self.publisher.publish(out)
+        if getattr(out, "success", True):
+            self.runs_done += 1
+        else:
+            self.runs_failed += 1
+        self.get_logger().debug(f"run {run_id}: {time.perf_counter() - start:.3f} s")
+
+    def process(self, msg):
+        """Compute the output message of one input message (core calls only)."""
+        raise NotImplementedError
+
+    def failure(self, msg, reason: str):
+        """The output message saying that this run failed, and why."""
+        raise NotImplementedError

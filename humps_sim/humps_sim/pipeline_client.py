@@ -1,0 +1,103 @@
+"""Client side of the pipeline: send run requests, match metrics by run id.
+
+Used by ``humps request`` and by the optimiser node.  Thread-safe: the
+metrics callback may run on another executor thread than the caller.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from dataclasses import dataclass, field
+
+from humps_msgs.msg import ComfortMetrics, RunRequest
+
+from humps_sim import qos
+
+
+def new_run_id_source():
+    """Run ids: a random 31-bit prefix per client and a counter.
+
+    Unique across clients (two optimisers on one pipeline do not collide)
+    and readable in logs (consecutive ids within one client).
+    """
+    prefix = int.from_bytes(os.urandom(4), "big") >> 1
+    counter = [0]
+    lock = threading.Lock()
+
+    def next_id() -> int:
+        with lock:
+            counter[0] += 1
+            return (prefix << 32) | counter[0]
+
+    return next_id
+
+
+@dataclass
+class PendingRun:
+    request: RunRequest
+    sent_at: float
+    attempts: int = 1
+    done: threading.Event = field(default_factory=threading.Event)
+    result: ComfortMetrics | None = None
+
+
+class PipelineClient:
+    """Publish RunRequests, collect ComfortMetrics for them."""
+
+    def __init__(self, node, callback_group=None):
+        self.node = node
+        self.publisher = node.create_publisher(RunRequest, qos.RUN_REQUESTS, qos.PIPELINE)
+        self.subscription = node.create_subscription(
+            ComfortMetrics, qos.COMFORT_METRICS, self._on_metrics, qos.PIPELINE,
+            callback_group=callback_group)
+        self._next_id = new_run_id_source()
+        self._pending: dict[int, PendingRun] = {}
+        self._lock = threading.Lock()
+        self.duplicates = 0
+        self.unknown = 0
+
+    def connected(self) -> bool:
+        """Both ends matched: the road node hears us, the comfort node talks to us."""
+        return (self.publisher.get_subscription_count() > 0
+                and self.subscription.get_publisher_count() > 0)
+
+    def submit(self, request: RunRequest) -> PendingRun:
+        """Send a request (a fresh run id is assigned) and return its handle."""
+        request.run_id = self._next_id()
+        request.header.stamp = self.node.get_clock().now().to_msg()
+        pending = PendingRun(request, time.monotonic())
+        with self._lock:
+            self._pending[request.run_id] = pending
+        self.publisher.publish(request)
+        return pending
+
+    def resend(self, pending: PendingRun) -> PendingRun:
+        """Send a late run again under a new run id (the old answer is ignored)."""
+        with self._lock:
+            self._pending.pop(pending.request.run_id, None)
+        again = self.submit(pending.request)
+        again.attempts = pending.attempts + 1
+        return again
+
+    def forget(self, pending: PendingRun) -> None:
+        with self._lock:
+            self._pending.pop(pending.request.run_id, None)
+
+    def in_flight(self) -> int:
+        with self._lock:
+            return sum(1 for p in self._pending.values() if not p.done.is_set())
+
+    def _on_metrics(self, msg: ComfortMetrics) -> None:
+        with self._lock:
+            pending = self._pending.pop(msg.run_id, None)
+        if pending is None:
+            # Another client's run, or an answer to a run we already resent.
+            self.unknown += 1
+            return
+        if pending.done.is_set():
+            self.duplicates += 1
+            return
+        pending.result = msg
+        pending.done.set()

@@ -1,0 +1,31 @@
+"""Named QoS profiles of the system, in one place.
+
+Everything that feeds the metrics is reliable and deep enough to hold a
+whole optimiser population in flight (a burst of a few hundred runs), so a
+slow stage makes the others wait instead of dropping runs.  The IMU input
+is best effort, to match the sensor-data QoS that IMU drivers publish with
+(a reliable subscription would not match a best-effort publisher).
+"""
+
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
+
+PIPELINE_DEPTH = 500
+
+PIPELINE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=PIPELINE_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""Run requests, excitations, responses and metrics."""
+
+IMU_INPUT = qos_profile_sensor_data
+"""sensor_msgs/Imu from a driver or a replay (best effort, depth 5)."""
+
+# Topic names, relative to the pipeline's namespace (default /humps).
+RUN_REQUESTS = "run_requests"
+ROAD_EXCITATION = "road_excitation"
+VEHICLE_RESPONSE = "vehicle_response"
+DRIVER_RESPONSE = "driver_response"
+COMFORT_METRICS = "comfort_metrics"
