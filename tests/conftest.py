@@ -172,3 +172,71 @@ def ros_process(ros_env):
     yield start
     for p in reversed(started):
         p.stop()
+
+
+# --- the running pipeline ----------------------------------------------------
+
+def _launch(ros_env, namespace, *extra, log_dir=None, timeout=90.0):
+    """Start ros_ws/launch.sh under ``namespace`` and wait for its ready line."""
+    args = [str(REPO_ROOT / 'ros_ws' / 'launch.sh'), '--namespace', namespace, *extra]
+    if log_dir is not None:
+        args += ['--log-dir', str(log_dir)]
+    process = RosProcess(args, ros_env, f'launch.sh {namespace}')
+    process.expect(r'humps pipeline ready', timeout=timeout)
+    return process
+
+
+@pytest.fixture(scope='session')
+def launch_pipeline(ros_env, tmp_path_factory):
+    """Factory: ``launch_pipeline(*extra_args) -> (RosProcess, namespace)``.
+
+    Each call starts a fresh pipeline in its own namespace, so tests that
+    kill nodes do not disturb the others; all are stopped at session end.
+    """
+    started = []
+
+    def start(*extra):
+        namespace = f'/humps_test_{os.getpid()}_{len(started)}'
+        log_dir = tmp_path_factory.mktemp('launch')
+        process = _launch(ros_env, namespace, *extra, log_dir=log_dir)
+        process.log_dir = log_dir
+        started.append(process)
+        return process, namespace
+
+    yield start
+    for p in reversed(started):
+        p.stop(timeout=15)
+
+
+@pytest.fixture(scope='session')
+def ros_client(ros_env):
+    """An rclpy node in the test process, spun by a background executor.
+
+    ``ros_client.node`` creates entities; ``ros_client.executor`` spins
+    them.  Use it for clients of the pipeline only (the core's tests stay
+    ROS-free).
+    """
+    os.environ['ROS_DOMAIN_ID'] = ros_env['ROS_DOMAIN_ID']
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.node import Node
+
+    rclpy.init()
+    node = Node(f'test_client_{os.getpid()}')
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+
+    class Client:
+        pass
+
+    client = Client()
+    client.node = node
+    client.executor = executor
+    yield client
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+

@@ -1,0 +1,208 @@
+"""The node pipeline started by launch.sh: real processes over DDS."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from humps_msgs.msg import RunRequest
+from humps_sim import conversions
+from humps_sim.core import chain
+from humps_sim.core.params import HumpDesign, VehicleParams
+from humps_sim.pipeline_client import PipelineClient
+
+
+
+def wait_until(predicate, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}", pytrace=False)
+        time.sleep(0.02)
+
+
+@pytest.fixture(scope="module")
+def pipeline(launch_pipeline):
+    return launch_pipeline()
+
+
+@pytest.fixture(scope="module")
+def client(pipeline, ros_client):
+    _, namespace = pipeline
+    from rclpy.node import Node
+
+    own = Node(f"pipeline_client_{os.getpid()}", namespace=namespace)
+    ros_client.executor.add_node(own)
+    pipeline_client = PipelineClient(own)
+    wait_until(pipeline_client.connected, 30, "the pipeline to match the client")
+    yield pipeline_client
+    ros_client.executor.remove_node(own)
+    own.destroy_node()
+
+
+def request(design: HumpDesign, speed_mps: float, **fields) -> RunRequest:
+    return RunRequest(design=conversions.design_to_msg(design), speed_mps=speed_mps, **fields)
+
+
+def run_all(client, requests, timeout=120):
+    pending = [client.submit(r) for r in requests]
+    wait_until(lambda: all(p.done.is_set() for p in pending), timeout, "all metrics")
+    return pending
+
+
+def test_metrics_equal_the_core_exactly(client):
+    cases = [(HumpDesign("circular", 3.5), 10 / 3.6), (HumpDesign("half_sine", 4.5), 22 / 3.6),
+             (HumpDesign("trapezoidal", 3.0, ramp_ratio=0.3), 60 / 3.6),
+             (HumpDesign("sinusoidal", 4.0, height_m=0.075), 35 / 3.6)]
+    pending = run_all(client, [request(d, v) for d, v in cases])
+    for (design, speed), p in zip(cases, pending):
+        got = p.result
+        assert got.success, got.error_msg
+        expected = chain.run(design, speed).metrics
+        assert got.rms_az_head_mps2 == expected["rms_az_head"]
+        assert got.rms_ax_head_mps2 == expected["rms_ax_head"]
+        assert got.peak_az_head_mps2 == expected["peak_az_head"]
+        assert got.rms_az_body_mps2 == expected["rms_az_body"]
+        assert got.min_tyre_force_n == expected["min_tyre_force_n"]
+        assert got.lift_off == expected["lift_off"]
+        assert (got.window_start_s, got.window_end_s, got.samples) == (0.0, 8.0, 16001)
+        assert conversions.design_from_msg(got.design) == design
+        assert got.speed_mps == speed
+
+
+def test_request_options_travel_end_to_end(client):
+    design = HumpDesign("half_sine", 3.5)
+    got = run_all(client, [request(design, 50 / 3.6, duration_s=4.0, sample_rate_hz=1000.0,
+                                   unilateral_tyre=True, seat_dof=True, window_end_s=3.0)])[0]
+    from humps_sim.core.params import RunOptions
+
+    options = RunOptions(duration_s=4.0, sample_rate_hz=1000.0, unilateral_tyre=True,
+                         seat_dof=True, window_end_s=3.0)
+    expected = chain.run(design, 50 / 3.6, options=options).metrics
+    assert got.result.success, got.result.error_msg
+    assert got.result.rms_az_head_mps2 == expected["rms_az_head"]
+    assert got.result.rms_az_seat_mps2 == expected["rms_az_seat"]
+    assert got.result.window_end_s == 3.0 and got.result.samples == 3001
+    assert got.result.min_tyre_force_n >= 0.0
+
+
+def test_burst_of_50_all_answered_once_and_matched(client):
+    designs = [HumpDesign(("circular", "sinusoidal", "half_sine", "trapezoidal")[i % 4],
+                          3.0 + 0.03 * i) for i in range(50)]
+    speeds = [(10 + i) / 3.6 for i in range(50)]
+    unknown_before = client.unknown
+    pending = run_all(client, [request(d, v) for d, v in zip(designs, speeds)])
+    ids = [p.request.run_id for p in pending]
+    assert len(set(ids)) == 50
+    for design, speed, p in zip(designs, speeds, pending):
+        assert p.result.run_id == p.request.run_id
+        assert p.result.success, p.result.error_msg
+        assert conversions.design_from_msg(p.result.design) == design
+        assert p.result.speed_mps == speed
+    # Nothing extra arrived: no duplicate and no stray answer.
+    time.sleep(0.5)
+    assert client.duplicates == 0
+    assert client.unknown == unknown_before
+
+
+@pytest.mark.parametrize("fields,needle", [
+    ({"design": conversions.HumpDesignMsg(shape=0, length_m=-1.0, height_m=0.1)},
+     "design.length_m = -1.0"),
+    ({"design": conversions.HumpDesignMsg(shape=9, length_m=3.5, height_m=0.1)}, "design.shape"),
+    ({"speed_mps": 0.0}, "request.speed_mps"),
+    ({"speed_mps": float("nan")}, "request.speed_mps"),
+    ({"sample_rate_hz": 10.0}, "request.sample_rate_hz"),
+    ({"window_start_s": 5.0, "window_end_s": 2.0}, "request.window_end_s"),
+])
+def test_invalid_request_answered_with_reason_then_valid_works(client, fields, needle):
+    base = {"design": conversions.design_to_msg(HumpDesign("circular", 3.5)), "speed_mps": 5.0}
+    base.update(fields)
+    bad = run_all(client, [RunRequest(**base)], timeout=30)[0]
+    assert not bad.result.success
+    assert bad.result.run_id == bad.request.run_id
+    assert needle in bad.result.error_msg
+    good = run_all(client, [request(HumpDesign("circular", 3.5), 5.0)], timeout=30)[0]
+    assert good.result.success
+
+
+def test_parameter_change_applies_to_next_run_and_bad_value_refused(pipeline, ros_client, client):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    _, namespace = pipeline
+    service = ros_client.node.create_client(SetParameters, f"{namespace}/halfcar/set_parameters")
+    assert service.wait_for_service(timeout_sec=10)
+
+    def set_mass(value):
+        req = SetParameters.Request(parameters=[Parameter(
+            name="vehicle.body_mass_kg",
+            value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))])
+        future = service.call_async(req)
+        wait_until(future.done, 10, "set_parameters")
+        return future.result().results[0]
+
+    refused = set_mass(-5.0)
+    assert not refused.successful and "body_mass_kg" in refused.reason
+    assert set_mass(1400.0).successful
+    try:
+        design = HumpDesign("half_sine", 3.5)
+        got = run_all(client, [request(design, 20 / 3.6)])[0].result
+        heavier = chain.run(design, 20 / 3.6, vehicle=VehicleParams(body_mass_kg=1400.0)).metrics
+        assert got.rms_az_head_mps2 == heavier["rms_az_head"]
+    finally:
+        assert set_mass(1180.0).successful
+    ros_client.node.destroy_client(service)
+
+
+def test_humps_request_cli(pipeline, ros_env):
+    _, namespace = pipeline
+    proc = subprocess.run(["humps", "request", "--shape", "trapezoidal", "--length", "4",
+                           "--speed-kmh", "30", "--namespace", namespace, "--json"],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    expected = chain.run(HumpDesign("trapezoidal", 4.0), 30 / 3.6).metrics
+    for key in ("rms_az_head", "rms_ax_head", "peak_az_head", "rms_az_body",
+                "min_tyre_force_n", "lift_off"):
+        assert data[key] == expected[key]
+    assert data["speed_kmh"] == pytest.approx(30.0)
+
+
+def test_humps_request_without_pipeline_fails_clearly(ros_env):
+    started = time.monotonic()
+    proc = subprocess.run(["humps", "request", "--shape", "circular", "--length", "3.5",
+                           "--speed-kmh", "20", "--namespace", "/nobody_here", "--timeout", "2"],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 3
+    assert "no pipeline answered" in proc.stderr and "Traceback" not in proc.stderr
+    assert time.monotonic() - started < 20
+
+
+def _processes_of(namespace):
+    out = subprocess.run(["pgrep", "-f", f"__ns:={namespace}( |$)"], capture_output=True,
+                         text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+def test_killed_node_stops_the_pipeline(launch_pipeline):
+    process, namespace = launch_pipeline()
+    pids = _processes_of(namespace)
+    assert len(pids) == 4
+    victim = [p for p in pids if "halfcar_node" in open(f"/proc/{p}/cmdline").read()][0]
+    os.kill(victim, signal.SIGKILL)
+    rc = process.wait(timeout=30)
+    assert rc == 1
+    assert "node 'halfcar' exited" in process.stderr
+    wait_until(lambda: not _processes_of(namespace), 5, "every node to be gone")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_everything(launch_pipeline, sig):
+    process, namespace = launch_pipeline()
+    assert len(_processes_of(namespace)) == 4
+    process.proc.send_signal(sig)
+    assert process.wait(timeout=30) == 0
+    assert not _processes_of(namespace)
