@@ -21,7 +21,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            # Node executables: 'name = humps_optimiser.module:main'.
+            'optimiser_node = humps_optimiser.node:main',
         ],
     },
 )

@@ -21,6 +21,7 @@ NODES=(
   "halfcar:halfcar_node"
   "driver:driver_node"
   "comfort:comfort_node"
+  "optimiser:optimiser_node"
 )
 OPTIONAL_NODES=()   # started only with --with NAME (name:executable)
 

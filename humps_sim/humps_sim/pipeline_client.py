@@ -55,6 +55,8 @@ class PipelineClient:
         self._next_id = new_run_id_source()
         self._pending: dict[int, PendingRun] = {}
         self._lock = threading.Lock()
+        # Notified on every answer, so waiters sleep instead of polling.
+        self.answered = threading.Condition(self._lock)
         self.duplicates = 0
         self.unknown = 0
 
@@ -101,3 +103,16 @@ class PipelineClient:
             return
         pending.result = msg
         pending.done.set()
+        with self._lock:
+            self.answered.notify_all()
+
+    def wait(self, runs, timeout_s: float) -> bool:
+        """Wait until every run in ``runs`` is answered or ``timeout_s`` passes."""
+        deadline = time.monotonic() + timeout_s
+        with self._lock:
+            while not all(p.done.is_set() for p in runs):
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self.answered.wait(min(left, 0.5))
+        return True

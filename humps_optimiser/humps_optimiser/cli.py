@@ -1,0 +1,301 @@
+"""``humps optimise`` and ``humps evaluate-remote``: clients of the optimiser node."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from humps_sim.cli import (EXIT_FAILED, EXIT_OK, CommandError, add_design_arguments,
+                           design_from_args, parse_speed_list)
+from humps_sim.core.params import SHAPES
+
+EXIT_NO_SERVER = 3
+
+
+class RosSession:
+    """rclpy context + node + executor for a command-line client."""
+
+    def __init__(self, name: str, namespace: str):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self.rclpy = rclpy
+        rclpy.init(args=["--ros-args", "-r", f"__ns:={namespace}"])
+        self.node = Node(name)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.05)
+        return True
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def result_to_json(result, shape: str) -> dict:
+    from humps_sim import conversions
+
+    def per_speed(rows):
+        return [{"speed_kmh": r.speed_mps * 3.6, "speed_mps": r.speed_mps,
+                 "rms_az_head": r.rms_az_head_mps2, "rms_ax_head": r.rms_ax_head_mps2,
+                 "peak_az_head": r.peak_az_head_mps2, "rms_az_body": r.rms_az_body_mps2,
+                 "min_tyre_force_n": r.min_tyre_force_n, "lift_off": r.lift_off,
+                 "run_id": r.run_id} for r in rows]
+
+    def mean(rows, key):
+        values = [row[key] for row in rows]
+        return sum(values) / len(values) if values else None
+
+    best_rows = per_speed(result.best_per_speed)
+    base_rows = per_speed(result.baseline_per_speed)
+    design = conversions.design_from_msg(result.best_design) if result.best_per_speed else None
+    return {
+        "shape": shape,
+        "success": result.success,
+        "error_code": result.error_code,
+        "error_msg": result.error_msg,
+        "best_length_m": result.best_design.length_m if design else None,
+        "best_height_m": result.best_design.height_m if design else None,
+        "best_ramp_ratio": result.best_design.ramp_ratio if design else None,
+        "best_objective": result.best_objective_mps2 if design else None,
+        "baseline_length_m": result.baseline_design.length_m if base_rows else None,
+        "baseline_objective": result.baseline_objective_mps2 if base_rows else None,
+        "best_mean_rms_az": mean(best_rows, "rms_az_head"),
+        "best_mean_rms_ax": mean(best_rows, "rms_ax_head"),
+        "baseline_mean_rms_az": mean(base_rows, "rms_az_head"),
+        "baseline_mean_rms_ax": mean(base_rows, "rms_ax_head"),
+        "on_bound": result.on_bound,
+        "bound_note": result.bound_note,
+        "evaluations": result.evaluations,
+        "runs": result.runs,
+        "retries": result.retries,
+        "best_per_speed": best_rows,
+        "baseline_per_speed": base_rows,
+        "evaluated": [{"length_m": a, "height_m": b, "ramp_ratio": c, "objective": d,
+                       "mean_rms_az": e, "mean_rms_ax": f}
+                      for a, b, c, d, e, f in zip(
+                          result.evaluated_lengths_m, result.evaluated_heights_m,
+                          result.evaluated_ramp_ratios, result.evaluated_objectives_mps2,
+                          result.evaluated_mean_az_mps2, result.evaluated_mean_ax_mps2)],
+        "pareto": [{"length_m": a, "height_m": b, "mean_rms_az": c, "mean_rms_ax": d}
+                   for a, b, c, d in zip(result.pareto_lengths_m, result.pareto_heights_m,
+                                         result.pareto_az_mps2, result.pareto_ax_mps2)],
+        "units": {"length": "m", "acceleration": "m/s^2", "objective": "m/s^2"},
+    }
+
+
+def goal_from_args(args):
+    from humps_msgs.action import OptimiseHump
+
+    from humps_sim import conversions
+
+    goal = OptimiseHump.Goal()
+    goal.shape = conversions.SHAPE_CONSTANTS[args.shape]
+    goal.length_min_m, goal.length_max_m = args.length_min, args.length_max
+    goal.height_m = args.height
+    goal.ramp_ratio = args.ramp_ratio
+    if args.height_range:
+        goal.optimise_height = True
+        goal.height_min_m, goal.height_max_m = args.height_range
+    if args.ramp_ratio_range:
+        goal.optimise_ramp_ratio = True
+        goal.ramp_ratio_min, goal.ramp_ratio_max = args.ramp_ratio_range
+    goal.speeds_mps = [v / 3.6 for v in (args.speeds_kmh or [])]
+    goal.algorithm = args.algorithm
+    goal.population = args.population
+    goal.generations = args.generations
+    goal.sweep_points = args.sweep_points
+    goal.seed = args.seed
+    goal.objective = "paper"
+    goal.baseline_length_m = args.baseline_length
+    return goal
+
+
+def run_optimise(session: RosSession, goal, wait_s: float, progress=None, timeout_s=None):
+    """Send a goal and wait for its result; Ctrl-C cancels the goal."""
+    from rclpy.action import ActionClient
+
+    from humps_msgs.action import OptimiseHump
+
+    client = ActionClient(session.node, OptimiseHump, "optimise_hump")
+    if not session.spin_until(client.server_is_ready, wait_s):
+        raise CommandError(f"no optimiser answered on "
+                           f"{session.node.resolve_topic_name('optimise_hump')} within {wait_s:g} s "
+                           "(is ros_ws/launch.sh running with the same ROS_DOMAIN_ID and "
+                           "namespace?)", EXIT_NO_SERVER)
+    sent = client.send_goal_async(
+        goal, feedback_callback=(lambda m: progress(m.feedback)) if progress else None)
+    session.spin_until(sent.done, wait_s)
+    handle = sent.result()
+    if handle is None or not handle.accepted:
+        raise CommandError("the optimiser rejected the goal")
+    result_future = handle.get_result_async()
+    try:
+        if not session.spin_until(result_future.done, timeout_s or 1e9):
+            handle.cancel_goal_async()
+            raise CommandError(f"no result within {timeout_s:g} s; cancelled the goal")
+    except KeyboardInterrupt:
+        print("cancelling the optimisation...", file=sys.stderr)
+        cancel = handle.cancel_goal_async()
+        session.spin_until(cancel.done, 10)
+        session.spin_until(result_future.done, 120)
+        if not result_future.done():
+            raise
+    client.destroy()
+    return result_future.result().result
+
+
+def print_progress(feedback, stream=sys.stderr):
+    print(f"  generation {feedback.generation}/{feedback.generations_total}: "
+          f"{feedback.evaluations} designs, best length {feedback.best_length_m:.4f} m, "
+          f"objective {feedback.best_objective_mps2:.5f} m/s^2"
+          + (f", {feedback.retries} retries" if feedback.retries else ""),
+          file=stream, flush=True)
+
+
+def cmd_optimise(args) -> int:
+    session = RosSession("humps_optimise", args.namespace)
+    try:
+        goal = goal_from_args(args)
+        print(f"optimising {args.shape} ({args.algorithm}) through {args.namespace} ...",
+              file=sys.stderr, flush=True)
+        result = run_optimise(session, goal, args.wait, print_progress, args.timeout)
+    finally:
+        session.close()
+    data = result_to_json(result, args.shape)
+    if args.json:
+        print(json.dumps(data, indent=2))
+    elif data["best_objective"] is not None:
+        print(f"{args.shape}: best length {data['best_length_m']:.4f} m "
+              f"(height {data['best_height_m']:g} m), objective {data['best_objective']:.5f} "
+              f"m/s^2; baseline {data['baseline_length_m']:g} m: "
+              f"{data['baseline_objective']:.5f} m/s^2; {data['evaluations']} designs, "
+              f"{data['runs']} runs, {data['retries']} retries")
+        print("optimum on a bound: " + data["bound_note"] if data["on_bound"]
+              else "optimum inside the search range")
+    if not result.success:
+        print(f"humps optimise: {result.error_msg}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def cmd_evaluate_remote(args) -> int:
+    from humps_msgs.srv import EvaluateDesign
+
+    from humps_sim import conversions
+
+    design = design_from_args(args)
+    session = RosSession("humps_evaluate_remote", args.namespace)
+    try:
+        client = session.node.create_client(EvaluateDesign, "evaluate_design")
+        if not session.spin_until(client.service_is_ready, args.wait):
+            raise CommandError("no optimiser answered on "
+                               f"{session.node.resolve_service_name('evaluate_design')} within "
+                               f"{args.wait:g} s", EXIT_NO_SERVER)
+        request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
+                                         speeds_mps=[v / 3.6 for v in (args.speeds_kmh or [])],
+                                         timeout_s=args.timeout)
+        future = client.call_async(request)
+        if not session.spin_until(future.done, args.timeout + 60):
+            raise CommandError("the optimiser did not answer in time")
+        response = future.result()
+    finally:
+        session.close()
+    rows = [{"speed_kmh": r.speed_mps * 3.6, "rms_az_head": r.rms_az_head_mps2,
+             "rms_ax_head": r.rms_ax_head_mps2, "peak_az_head": r.peak_az_head_mps2,
+             "rms_az_body": r.rms_az_body_mps2, "min_tyre_force_n": r.min_tyre_force_n,
+             "lift_off": r.lift_off, "run_id": r.run_id} for r in response.per_speed]
+    data = {"design": {"shape": design.shape, "length_m": design.length_m,
+                       "height_m": design.height_m, "ramp_ratio": design.ramp_ratio},
+            "success": response.success, "error_code": response.error_code,
+            "error_msg": response.error_msg, "per_speed": rows,
+            "objective": response.objective_mps2 if response.success else None,
+            "mean_rms_az_head": response.mean_rms_az_mps2 if response.success else None,
+            "mean_rms_ax_head": response.mean_rms_ax_mps2 if response.success else None}
+    if args.json:
+        print(json.dumps(data, indent=2))
+    elif response.success:
+        print(f"{design.describe()} via the pipeline:")
+        for r in rows:
+            print(f"  {r['speed_kmh']:5.1f} km/h  RMS az {r['rms_az_head']:.4f}  RMS ax "
+                  f"{r['rms_ax_head']:.5f} m/s^2  lift-off {'yes' if r['lift_off'] else 'no'}")
+        print(f"objective (Eq. 45): {response.objective_mps2:.5f} m/s^2")
+    if not response.success:
+        print(f"humps evaluate-remote: {response.error_msg}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _pair(text):
+    try:
+        low, high = (float(x) for x in text.split(","))
+    except ValueError:
+        import argparse
+        raise argparse.ArgumentTypeError(f"expected MIN,MAX, got {text!r}") from None
+    return low, high
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("optimise", help="optimise a hump's geometry through the pipeline",
+                       description="Ask the optimiser node (started by ros_ws/launch.sh) to "
+                                   "search the hump geometry; progress per generation on "
+                                   "stderr, the result on stdout. Ctrl-C cancels the goal.")
+    p.add_argument("--shape", required=True, choices=SHAPES, help="hump profile")
+    p.add_argument("--algorithm", choices=("ga", "de", "sweep", "nsga2"), default="ga",
+                   help="ga: pymoo genetic algorithm (default); de: scipy differential "
+                        "evolution; sweep: grid; nsga2: two objectives (mean RMS az, ax)")
+    p.add_argument("--population", type=int, default=20, metavar="N",
+                   help="population size (default 20)")
+    p.add_argument("--generations", type=int, default=10, metavar="N",
+                   help="generations (default 10)")
+    p.add_argument("--sweep-points", type=int, default=31, metavar="N",
+                   help="grid points per variable for --algorithm sweep (default 31)")
+    p.add_argument("--seed", type=int, default=1, metavar="N", help="random seed (default 1)")
+    p.add_argument("--length-min", type=float, default=3.0, metavar="M",
+                   help="lower bound of the length [m] (default 3)")
+    p.add_argument("--length-max", type=float, default=4.5, metavar="M",
+                   help="upper bound of the length [m] (default 4.5)")
+    p.add_argument("--height", type=float, default=0.1, metavar="M",
+                   help="hump height [m], fixed unless --height-range (default 0.1)")
+    p.add_argument("--height-range", type=_pair, default=None, metavar="MIN,MAX",
+                   help="also search the height within MIN,MAX [m]")
+    p.add_argument("--ramp-ratio", type=float, default=0.2, metavar="A",
+                   help="trapezoid ramp ratio, fixed unless --ramp-ratio-range (default 0.2)")
+    p.add_argument("--ramp-ratio-range", type=_pair, default=None, metavar="MIN,MAX",
+                   help="trapezoid only: also search the ramp ratio within MIN,MAX")
+    p.add_argument("--baseline-length", type=float, default=3.5, metavar="M",
+                   help="length of the baseline design compared against [m] (default 3.5)")
+    p.add_argument("--speeds-kmh", type=parse_speed_list, default=None, metavar="LIST",
+                   help="speeds [km/h], '10,20' or '10:60:5' (default 10:60:5)")
+    p.add_argument("--namespace", default="/humps", help="pipeline namespace (default /humps)")
+    p.add_argument("--wait", type=float, default=30.0, metavar="S",
+                   help="wait this long for the optimiser to appear [s] (default 30)")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="cancel if no result within this time [s] (default: none)")
+    p.add_argument("--json", action="store_true",
+                   help="print the result as JSON (best_length_m, best_objective, "
+                        "baseline_objective, on_bound, evaluations, ...)")
+    p.set_defaults(func=cmd_optimise)
+
+    p = sub.add_parser("evaluate-remote", help="evaluate one design through the pipeline",
+                       description="Call the optimiser node's EvaluateDesign service: one "
+                                   "design over many speeds, run by the pipeline.")
+    add_design_arguments(p)
+    p.add_argument("--speeds-kmh", type=parse_speed_list, default=None, metavar="LIST",
+                   help="speeds [km/h], '10,20' or '10:60:5' (default 10:60:5)")
+    p.add_argument("--namespace", default="/humps", help="pipeline namespace (default /humps)")
+    p.add_argument("--wait", type=float, default=30.0, metavar="S",
+                   help="wait this long for the optimiser to appear [s] (default 30)")
+    p.add_argument("--timeout", type=float, default=60.0, metavar="S",
+                   help="time the pipeline has for the runs [s] (default 60)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_evaluate_remote)

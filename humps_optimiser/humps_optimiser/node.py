@@ -1,0 +1,280 @@
+"""Optimiser node: EvaluateDesign service and OptimiseHump action.
+
+It requests runs from the pipeline (whole populations in flight at once)
+and never simulates itself.  Long work is the action: feedback after every
+generation, cancel honoured between generations.  Callbacks run on a
+multi-threaded executor in a reentrant group, so the metrics subscription
+keeps being served while a goal or a service call waits for its runs.
+"""
+
+from __future__ import annotations
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+
+from humps_msgs.action import OptimiseHump
+from humps_msgs.msg import PerSpeedMetrics
+from humps_msgs.srv import EvaluateDesign
+from humps_optimiser.pipeline_evaluator import PipelineEvaluator
+from humps_optimiser.search import (BASELINE_LENGTH_M, DEFAULT_GENERATIONS, DEFAULT_POPULATION,
+                                    DEFAULT_SWEEP_POINTS, CachingEvaluator, EvaluationError,
+                                    SearchSettings, SearchSpace, run_search)
+from humps_sim import conversions
+from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign, ParameterError, check_speed
+from humps_sim.nodes.common import ReadyReporter
+from humps_sim.pipeline_client import PipelineClient
+
+OBJECTIVES = ("paper",)
+
+
+class GoalError(Exception):
+    def __init__(self, code: int, message: str):
+        super().__init__(message)
+        self.code = code
+
+
+def validate_speeds(speeds_mps) -> list[float]:
+    speeds = list(speeds_mps) or [v / 3.6 for v in PAPER_SPEEDS_KMH]
+    try:
+        return [check_speed(f"speeds_mps[{i}]", v) for i, v in enumerate(speeds)]
+    except ParameterError as exc:
+        raise GoalError(OptimiseHump.Result.INVALID_SPEEDS, str(exc)) from None
+
+
+def per_speed_msgs(evaluation) -> list[PerSpeedMetrics]:
+    return [PerSpeedMetrics(speed_mps=m.speed_mps, rms_az_head_mps2=m.rms_az_head_mps2,
+                            rms_ax_head_mps2=m.rms_ax_head_mps2,
+                            peak_az_head_mps2=m.peak_az_head_mps2,
+                            rms_az_body_mps2=m.rms_az_body_mps2,
+                            min_tyre_force_n=m.min_tyre_force_n, lift_off=m.lift_off,
+                            run_id=m.run_id)
+            for m in evaluation.per_speed]
+
+
+def space_from_goal(goal) -> SearchSpace:
+    """The search space of a goal; bad bounds raise GoalError naming the field."""
+    if goal.shape not in conversions.SHAPE_NAMES:
+        raise GoalError(OptimiseHump.Result.INVALID_DESIGN,
+                        f"shape = {goal.shape} is invalid: allowed 0..3 (CIRCULAR, SINUSOIDAL, "
+                        "HALF_SINE, TRAPEZOIDAL)")
+    shape = conversions.SHAPE_NAMES[goal.shape]
+    if goal.length_min_m == 0.0 and goal.length_max_m == 0.0:
+        length = (3.0, 4.5)
+    else:
+        length = (goal.length_min_m, goal.length_max_m)
+    height = goal.height_m if goal.height_m != 0.0 else 0.1
+    ramp = goal.ramp_ratio if goal.ramp_ratio != 0.0 else 0.2
+    try:
+        if not length[0] < length[1]:
+            raise ParameterError("length_min_m/length_max_m", length,
+                                 "length_min_m < length_max_m")
+        height_bounds = None
+        if goal.optimise_height:
+            height_bounds = (goal.height_min_m, goal.height_max_m)
+            if not height_bounds[0] < height_bounds[1]:
+                raise ParameterError("height_min_m/height_max_m", height_bounds,
+                                     "height_min_m < height_max_m")
+        ramp_bounds = None
+        if goal.optimise_ramp_ratio:
+            ramp_bounds = (goal.ramp_ratio_min, goal.ramp_ratio_max)
+            if not ramp_bounds[0] < ramp_bounds[1]:
+                raise ParameterError("ramp_ratio_min/ramp_ratio_max", ramp_bounds,
+                                     "ramp_ratio_min < ramp_ratio_max")
+        return SearchSpace(shape, length, height, height_bounds, ramp, ramp_bounds)
+    except ParameterError as exc:
+        raise GoalError(OptimiseHump.Result.INVALID_DESIGN, str(exc)) from None
+
+
+class OptimiserNode(Node):
+    def __init__(self):
+        super().__init__("optimiser")
+        self.group = ReentrantCallbackGroup()
+        self.declare_parameter("run_timeout_s", 20.0, ParameterDescriptor(
+            description="time allowed for a batch of runs, plus per_run_timeout_s per run [s]"))
+        self.declare_parameter("per_run_timeout_s", 0.2, ParameterDescriptor(
+            description="extra time allowed per run of a batch [s]"))
+        self.declare_parameter("max_attempts", 2, ParameterDescriptor(
+            description="times a late run is sent before the batch fails [1]"))
+        self.client = PipelineClient(self, callback_group=self.group)
+        self.ready = ReadyReporter(self, publishers=[self.client.publisher],
+                                   subscriptions=[self.client.subscription])
+        self.service = self.create_service(EvaluateDesign, "evaluate_design", self._on_evaluate,
+                                           callback_group=self.group)
+        self.action = ActionServer(self, OptimiseHump, "optimise_hump", self._execute,
+                                   goal_callback=lambda goal: GoalResponse.ACCEPT,
+                                   cancel_callback=lambda handle: CancelResponse.ACCEPT,
+                                   callback_group=self.group)
+        self.get_logger().info(
+            f"optimiser: service {self.resolve_service_name('evaluate_design')}, action "
+            f"{self.resolve_topic_name('optimise_hump')}, runs via "
+            f"{self.resolve_topic_name('run_requests')}")
+
+    def _evaluator(self, speeds, on_wait=None) -> PipelineEvaluator:
+        return PipelineEvaluator(
+            self.client, speeds,
+            run_timeout_s=self.get_parameter("run_timeout_s").value,
+            per_run_s=self.get_parameter("per_run_timeout_s").value,
+            max_attempts=int(self.get_parameter("max_attempts").value), on_wait=on_wait)
+
+    # -- EvaluateDesign ------------------------------------------------------------
+    def _on_evaluate(self, request, response):
+        codes = EvaluateDesign.Response
+        try:
+            design = conversions.design_from_msg(request.design)
+        except ParameterError as exc:
+            response.success, response.error_code, response.error_msg = (
+                False, codes.INVALID_DESIGN, str(exc))
+            return response
+        try:
+            speeds = validate_speeds(request.speeds_mps)
+        except GoalError as exc:
+            response.success, response.error_code, response.error_msg = (
+                False, codes.INVALID_SPEEDS, str(exc))
+            return response
+        evaluator = self._evaluator(speeds)
+        if request.timeout_s > 0:
+            evaluator.run_timeout_s, evaluator.per_run_s = request.timeout_s, 0.0
+        try:
+            evaluation = evaluator.evaluate([design])[0]
+        except EvaluationError as exc:
+            response.success = False
+            response.error_code = getattr(codes, exc.code, codes.RUN_FAILED)
+            response.error_msg = str(exc)
+            self.get_logger().warning(f"evaluate_design failed: {exc}")
+            return response
+        response.success = True
+        response.per_speed = per_speed_msgs(evaluation)
+        response.objective_mps2 = evaluation.objective
+        response.mean_rms_az_mps2 = evaluation.mean_rms_az
+        response.mean_rms_ax_mps2 = evaluation.mean_rms_ax
+        return response
+
+    # -- OptimiseHump --------------------------------------------------------------
+    def _execute(self, goal_handle):
+        goal = goal_handle.request
+        result = OptimiseHump.Result()
+        codes = OptimiseHump.Result
+        try:
+            space = space_from_goal(goal)
+            speeds = validate_speeds(goal.speeds_mps)
+            algorithm = goal.algorithm or "ga"
+            objective = goal.objective or "paper"
+            if objective not in OBJECTIVES:
+                raise GoalError(codes.INVALID_SETTINGS,
+                                f"objective = {objective!r} is invalid: allowed "
+                                + ", ".join(OBJECTIVES))
+            try:
+                settings = SearchSettings(algorithm, int(goal.population or DEFAULT_POPULATION),
+                                          int(goal.generations or DEFAULT_GENERATIONS),
+                                          int(goal.sweep_points or DEFAULT_SWEEP_POINTS),
+                                          int(goal.seed))
+            except ParameterError as exc:
+                raise GoalError(codes.INVALID_SETTINGS, str(exc)) from None
+            baseline_length = goal.baseline_length_m or BASELINE_LENGTH_M
+            try:
+                baseline = HumpDesign(space.shape, baseline_length, space.height_m,
+                                      space.ramp_ratio)
+            except ParameterError as exc:
+                raise GoalError(codes.INVALID_DESIGN, f"baseline: {exc}") from None
+        except GoalError as exc:
+            self.get_logger().warning(f"goal rejected: {exc}")
+            result.success, result.error_code, result.error_msg = False, exc.code, str(exc)
+            goal_handle.abort()
+            return result
+
+        self.get_logger().info(
+            f"optimising {space.shape}: {settings.algorithm}, population {settings.population}, "
+            f"generations {settings.generations}, {len(speeds)} speeds, variables "
+            + ", ".join(f"{v.name} in [{v.low:g}, {v.high:g}]" for v in space.variables()))
+        pipeline = self._evaluator(speeds)
+        evaluator = CachingEvaluator(pipeline)
+
+        def on_progress(progress):
+            feedback = OptimiseHump.Feedback(
+                generation=progress.generation, generations_total=progress.generations_total,
+                evaluations=progress.evaluations, runs_in_flight=self.client.in_flight(),
+                retries=pipeline.stats.retries)
+            if progress.best is not None:
+                feedback.best_length_m = progress.best.design.length_m
+                feedback.best_objective_mps2 = progress.best.objective
+            goal_handle.publish_feedback(feedback)
+
+        try:
+            baseline_eval = evaluator.evaluate([baseline])[0]
+            outcome = run_search(space, evaluator, settings, on_progress,
+                                 lambda: goal_handle.is_cancel_requested)
+        except EvaluationError as exc:
+            self.get_logger().error(f"optimisation failed: {exc}")
+            result.success = False
+            result.error_code = getattr(codes, exc.code, codes.RUN_FAILED)
+            result.error_msg = str(exc)
+            result.runs, result.retries = pipeline.stats.runs, pipeline.stats.retries
+            result.evaluations = evaluator.evaluations
+            if goal_handle.is_cancel_requested:
+                goal_handle.canceled()
+            else:
+                goal_handle.abort()
+            return result
+
+        best = outcome.best
+        result.best_design = conversions.design_to_msg(best.design)
+        result.best_objective_mps2 = best.objective
+        result.baseline_design = conversions.design_to_msg(baseline)
+        result.baseline_objective_mps2 = baseline_eval.objective
+        result.best_per_speed = per_speed_msgs(best)
+        result.baseline_per_speed = per_speed_msgs(baseline_eval)
+        result.evaluations = evaluator.evaluations
+        result.runs = pipeline.stats.runs
+        result.retries = pipeline.stats.retries
+        result.on_bound = bool(outcome.bound_notes)
+        result.bound_note = "; ".join(outcome.bound_notes)
+        history = outcome.history
+        result.evaluated_lengths_m = [e.design.length_m for e in history]
+        result.evaluated_heights_m = [e.design.height_m for e in history]
+        result.evaluated_ramp_ratios = [e.design.ramp_ratio for e in history]
+        result.evaluated_objectives_mps2 = [e.objective for e in history]
+        result.evaluated_mean_az_mps2 = [e.mean_rms_az for e in history]
+        result.evaluated_mean_ax_mps2 = [e.mean_rms_ax for e in history]
+        result.pareto_az_mps2 = [e.mean_rms_az for e in outcome.pareto]
+        result.pareto_ax_mps2 = [e.mean_rms_ax for e in outcome.pareto]
+        result.pareto_lengths_m = [e.design.length_m for e in outcome.pareto]
+        result.pareto_heights_m = [e.design.height_m for e in outcome.pareto]
+        if outcome.cancelled:
+            result.success = False
+            result.error_code = codes.CANCELLED
+            result.error_msg = (f"cancelled after generation {outcome.generations_done}; "
+                                "the best design so far is reported")
+            goal_handle.canceled()
+        else:
+            result.success = True
+            goal_handle.succeed()
+        self.get_logger().info(
+            f"{space.shape}: best {best.design.describe()} objective {best.objective:.5f} m/s^2 "
+            f"(baseline {baseline_eval.objective:.5f}), {evaluator.evaluations} designs, "
+            f"{pipeline.stats.runs} runs, {pipeline.stats.retries} retries"
+            + (f"; {result.bound_note}" if result.on_bound else ""))
+        return result
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = OptimiserNode()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
