@@ -70,8 +70,9 @@ FIELDS = {
         best_objective_mps2='double', baseline_design=DESIGN, baseline_objective_mps2='double',
         best_per_speed=PER_SPEED, baseline_per_speed=PER_SPEED, evaluations='uint32',
         runs='uint32', retries='uint32', on_bound='boolean', bound_note='string',
-        evaluated_lengths_m=F64S, evaluated_objectives_mps2=F64S, pareto_az_mps2=F64S,
-        pareto_ax_mps2=F64S, pareto_lengths_m=F64S),
+        evaluated_lengths_m=F64S, evaluated_objectives_mps2=F64S, evaluated_heights_m=F64S,
+        evaluated_ramp_ratios=F64S, evaluated_mean_az_mps2=F64S, evaluated_mean_ax_mps2=F64S,
+        pareto_az_mps2=F64S, pareto_ax_mps2=F64S, pareto_lengths_m=F64S, pareto_heights_m=F64S),
     'action/OptimiseHump.Feedback': dict(
         generation='uint32', generations_total='uint32', evaluations='uint32',
         best_length_m='double', best_objective_mps2='double', runs_in_flight='uint32',
