@@ -13,6 +13,7 @@
 # Defaults, set only where the variable is unset (export your own first to
 # override):
 #   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   DDS discovery stays on loopback
+#   OPENBLAS_NUM_THREADS=1                    small matrices, many processes
 #   RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 #   FASTRTPS_DEFAULT_PROFILES_FILE=ros_ws/config/fastdds_fast_discovery.xml
 #   ROS_LOG_DIR=ros_ws/log/ros                node logs stay in the workspace
@@ -61,7 +62,13 @@ done
 : "${ROS_AUTOMATIC_DISCOVERY_RANGE:=LOCALHOST}"
 : "${RMW_IMPLEMENTATION:=rmw_fastrtps_cpp}"
 : "${FASTRTPS_DEFAULT_PROFILES_FILE:=$_humps_ws/config/fastdds_fast_discovery.xml}"
+# One BLAS thread per process: the pipeline runs one process per node on
+# few cores, its matrices are small (20 x 20), and OpenBLAS's spinning
+# worker threads then steal the other nodes' CPU (measured: the driver node
+# took 23 ms of CPU per run with the default, 8.8 ms with one thread).
+: "${OPENBLAS_NUM_THREADS:=1}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE RMW_IMPLEMENTATION FASTRTPS_DEFAULT_PROFILES_FILE
+export OPENBLAS_NUM_THREADS
 if [ -z "${ROS_LOG_DIR:-}" ] && [ -z "${ROS_HOME:-}" ]; then
   export ROS_LOG_DIR="$_humps_ws/log/ros"
 fi

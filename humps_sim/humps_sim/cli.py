@@ -30,6 +30,7 @@ SUBCOMMANDS = [
 OPTIONAL_SUBCOMMANDS = [
     "humps_sim.cli_ros",
     "humps_optimiser.cli",
+    "humps_optimiser.study",
 ]
 
 

@@ -181,6 +181,13 @@ def test_humps_request_without_pipeline_fails_clearly(ros_env):
     assert time.monotonic() - started < 20
 
 
+def _node_count(process):
+    import re
+
+    line = next(line for line in process.lines if "humps pipeline ready" in line)
+    return int(re.search(r"(\d+) nodes", line).group(1))
+
+
 def _processes_of(namespace):
     out = subprocess.run(["pgrep", "-f", f"__ns:={namespace}( |$)"], capture_output=True,
                          text=True).stdout
@@ -190,7 +197,7 @@ def _processes_of(namespace):
 def test_killed_node_stops_the_pipeline(launch_pipeline):
     process, namespace = launch_pipeline()
     pids = _processes_of(namespace)
-    assert len(pids) == 4
+    assert len(pids) == _node_count(process) >= 4
     victim = [p for p in pids if "halfcar_node" in open(f"/proc/{p}/cmdline").read()][0]
     os.kill(victim, signal.SIGKILL)
     rc = process.wait(timeout=30)
@@ -202,7 +209,7 @@ def test_killed_node_stops_the_pipeline(launch_pipeline):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_everything(launch_pipeline, sig):
     process, namespace = launch_pipeline()
-    assert len(_processes_of(namespace)) == 4
+    assert len(_processes_of(namespace)) == _node_count(process) >= 4
     process.proc.send_signal(sig)
     assert process.wait(timeout=30) == 0
     assert not _processes_of(namespace)

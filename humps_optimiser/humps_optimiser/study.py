@@ -1,0 +1,331 @@
+"""The paper's study, run through the optimiser node and the pipeline.
+
+1. Circular versus half-sine at L = 3.5 and 4.5 m over the speeds (Fig. 11),
+   with the largest and median differences.
+2. For each optimised shape (sinusoidal, half-sine, trapezoidal): the GA's
+   optimum length, the objective before (3.5 m) and after, the change in
+   mean RMS a_z and a_x, whether the optimum is interior or on a bound, and
+   a sweep of the same range as the honest reference.
+3. The speed of the relative maximum of the head accelerations per shape
+   (the paper reports about 22 km/h), from a 1 km/h scan.
+
+Results go to ``OUT/study.json`` and CSV files; a table goes to the terminal.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from humps_optimiser.cli import RosSession, result_to_json, run_optimise
+from humps_sim.cli import EXIT_OK, CommandError, parse_speed_list
+from humps_sim.core.params import PAPER_SPEEDS_KMH, SHAPES
+
+OPTIMISED_SHAPES = ("sinusoidal", "half_sine", "trapezoidal")
+
+
+def log(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+class Remote:
+    """EvaluateDesign and OptimiseHump through one ROS session."""
+
+    def __init__(self, session: RosSession, wait_s: float):
+        from humps_msgs.srv import EvaluateDesign
+
+        self.session = session
+        self.evaluate_client = session.node.create_client(EvaluateDesign, "evaluate_design")
+        if not session.spin_until(self.evaluate_client.service_is_ready, wait_s):
+            raise CommandError("no optimiser node answered (is the pipeline running?)", 3)
+
+    def evaluate(self, shape, length_m, speeds_kmh, height_m=0.1, ramp_ratio=0.2) -> dict:
+        from humps_msgs.srv import EvaluateDesign
+
+        from humps_sim import conversions
+        from humps_sim.core.params import HumpDesign
+
+        design = HumpDesign(shape, length_m, height_m, ramp_ratio)
+        request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
+                                         speeds_mps=[v / 3.6 for v in speeds_kmh])
+        future = self.evaluate_client.call_async(request)
+        if not self.session.spin_until(future.done, 600):
+            raise CommandError(f"evaluate {design.describe()}: no answer")
+        response = future.result()
+        if not response.success:
+            raise CommandError(f"evaluate {design.describe()}: {response.error_msg}")
+        return {
+            "shape": shape, "length_m": length_m, "height_m": height_m,
+            "objective": response.objective_mps2,
+            "mean_rms_az_head": response.mean_rms_az_mps2,
+            "mean_rms_ax_head": response.mean_rms_ax_mps2,
+            "per_speed": [{"speed_kmh": r.speed_mps * 3.6, "rms_az_head": r.rms_az_head_mps2,
+                           "rms_ax_head": r.rms_ax_head_mps2, "peak_az_head": r.peak_az_head_mps2,
+                           "rms_az_body": r.rms_az_body_mps2,
+                           "min_tyre_force_n": r.min_tyre_force_n, "lift_off": r.lift_off,
+                           "run_id": r.run_id} for r in response.per_speed],
+        }
+
+    def optimise(self, shape, algorithm, speeds_kmh, population, generations, sweep_points,
+                 seed, progress) -> dict:
+        from humps_msgs.action import OptimiseHump
+
+        from humps_sim import conversions
+
+        goal = OptimiseHump.Goal(shape=conversions.SHAPE_CONSTANTS[shape], length_min_m=3.0,
+                                 length_max_m=4.5, height_m=0.1, ramp_ratio=0.2,
+                                 speeds_mps=[v / 3.6 for v in speeds_kmh], algorithm=algorithm,
+                                 population=population, generations=generations,
+                                 sweep_points=sweep_points, seed=seed, objective="paper",
+                                 baseline_length_m=3.5)
+        result = run_optimise(self.session, goal, 30.0, progress)
+        if not result.success:
+            raise CommandError(f"optimise {shape} ({algorithm}): {result.error_msg}")
+        return result_to_json(result, shape)
+
+
+def local_maxima(per_speed, key="rms_az_head"):
+    """Interior local maxima of ``key`` over speed: [(speed_kmh, value)], largest first."""
+    values = [row[key] for row in per_speed]
+    peaks = [(per_speed[i]["speed_kmh"], values[i]) for i in range(1, len(values) - 1)
+             if values[i] >= values[i - 1] and values[i] > values[i + 1]]
+    return sorted(peaks, key=lambda p: -p[1])
+
+
+def relative_maximum(per_speed, key="rms_az_head"):
+    """Speed (km/h) of the largest interior local maximum of ``key``, else None."""
+    peaks = local_maxima(per_speed, key)
+    return peaks[0][0] if peaks else None
+
+
+def differences(a_rows, b_rows, key):
+    rel = [abs(a[key] - b[key]) / max(abs(b[key]), 1e-12) for a, b in zip(a_rows, b_rows)]
+    return {"max_relative": max(rel), "median_relative": statistics.median(rel),
+            "max_at_kmh": a_rows[rel.index(max(rel))]["speed_kmh"]}
+
+
+def run_study(remote: Remote, shapes, speeds_kmh, population, generations, sweep_points,
+              seed, scan_kmh) -> dict:
+    started = time.monotonic()
+    study = {"settings": {"shapes": list(shapes), "speeds_kmh": list(speeds_kmh),
+                          "population": population, "generations": generations,
+                          "sweep_points": sweep_points, "seed": seed,
+                          "length_bounds_m": [3.0, 4.5], "height_m": 0.1, "ramp_ratio": 0.2,
+                          "baseline_length_m": 3.5, "objective": "paper (Eq. 45)",
+                          "relative_maximum_scan_kmh": list(scan_kmh)}}
+
+    log("[1/3] circular versus half-sine at L = 3.5 and 4.5 m (Fig. 11)")
+    comparison = {}
+    for length in (3.5, 4.5):
+        circular = remote.evaluate("circular", length, speeds_kmh)
+        half_sine = remote.evaluate("half_sine", length, speeds_kmh)
+        comparison[f"{length:g}"] = {
+            "circular": circular, "half_sine": half_sine,
+            "rms_az_difference": differences(half_sine["per_speed"], circular["per_speed"],
+                                             "rms_az_head"),
+            "rms_ax_difference": differences(half_sine["per_speed"], circular["per_speed"],
+                                             "rms_ax_head"),
+        }
+        d = comparison[f"{length:g}"]
+        log(f"      L = {length:g} m: half-sine vs circular RMS a_z differs by at most "
+            f"{d['rms_az_difference']['max_relative'] * 100:.1f} % (median "
+            f"{d['rms_az_difference']['median_relative'] * 100:.1f} %), RMS a_x at most "
+            f"{d['rms_ax_difference']['max_relative'] * 100:.1f} %")
+    study["circular_vs_half_sine"] = comparison
+
+    study["optimisation"] = {}
+    for index, shape in enumerate(shapes):
+        log(f"[2/3] optimising {shape} ({index + 1}/{len(shapes)}): GA, population "
+            f"{population}, {generations} generations")
+
+        def progress(feedback, shape=shape):
+            log(f"      {shape} generation {feedback.generation}/{feedback.generations_total}: "
+                f"{feedback.evaluations} designs, best L = {feedback.best_length_m:.4f} m, "
+                f"objective {feedback.best_objective_mps2:.5f} m/s^2")
+
+        ga = remote.optimise(shape, "ga", speeds_kmh, population, generations, sweep_points,
+                             seed, progress)
+        log(f"      {shape}: sweep of {sweep_points} lengths as the reference")
+        sweep = remote.optimise(shape, "sweep", speeds_kmh, population, generations,
+                                sweep_points, seed, None)
+        entry = {
+            "ga": ga, "sweep": sweep,
+            "optimum_length_m": ga["best_length_m"],
+            "objective_before": ga["baseline_objective"],
+            "objective_after": ga["best_objective"],
+            "objective_change_relative": ga["best_objective"] / ga["baseline_objective"] - 1,
+            "mean_rms_az_change_relative": ga["best_mean_rms_az"] / ga["baseline_mean_rms_az"] - 1,
+            "mean_rms_ax_change_relative": ga["best_mean_rms_ax"] / ga["baseline_mean_rms_ax"] - 1,
+            # The sweep is the reference: an optimum it puts on a bound is on
+            # the bound even if the GA stopped just short of it.
+            "on_bound": ga["on_bound"] or sweep["on_bound"],
+            "bound_note": ga["bound_note"] or sweep["bound_note"],
+            "ga_on_bound": ga["on_bound"], "sweep_on_bound": sweep["on_bound"],
+            "sweep_optimum_length_m": sweep["best_length_m"],
+            "sweep_optimum_objective": sweep["best_objective"],
+            "ga_vs_sweep_length_m": ga["best_length_m"] - sweep["best_length_m"],
+            "ga_vs_sweep_objective_relative": ga["best_objective"] / sweep["best_objective"] - 1,
+        }
+        study["optimisation"][shape] = entry
+
+    log(f"[3/3] speed of the relative maximum (scan {scan_kmh[0]:g}-{scan_kmh[-1]:g} km/h)")
+    maxima = {}
+    for shape in SHAPES:
+        before = remote.evaluate(shape, 3.5, scan_kmh)
+        row = {"baseline_length_m": 3.5, "per_speed": before["per_speed"],
+               "az_relative_maximum_kmh": relative_maximum(before["per_speed"], "rms_az_head"),
+               "az_local_maxima": local_maxima(before["per_speed"], "rms_az_head"),
+               "ax_relative_maximum_kmh": relative_maximum(before["per_speed"], "rms_ax_head")}
+        if shape in study["optimisation"]:
+            length = study["optimisation"][shape]["optimum_length_m"]
+            after = remote.evaluate(shape, length, scan_kmh)
+            row.update({"optimum_length_m": length, "per_speed_optimum": after["per_speed"],
+                        "az_relative_maximum_optimum_kmh":
+                            relative_maximum(after["per_speed"], "rms_az_head")})
+        maxima[shape] = row
+    study["relative_maximum"] = maxima
+    lift = sorted({r["speed_kmh"] for part in comparison.values()
+                   for design in ("circular", "half_sine") for r in part[design]["per_speed"]
+                   if r["lift_off"]})
+    study["notes"] = {
+        "window": "RMS over the whole 8 s run (16001 samples at 0.5 ms), as the paper",
+        "lift_off_speeds_kmh_fig11": lift,
+        "lift_off": "the bilateral tyre went into tension (a wheel would leave the road) at "
+                    + (", ".join(f"{v:g}" for v in lift) + " km/h in the Fig. 11 runs"
+                       if lift else "no speed of the Fig. 11 runs"),
+    }
+    study["wall_time_s"] = time.monotonic() - started
+    return study
+
+
+def write_results(study: dict, out: Path) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    files = [out / "study.json", out / "per_speed.csv", out / "optimisation.csv",
+             out / "evaluations.csv"]
+    files[0].write_text(json.dumps(study, indent=2))
+    with files[1].open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["case", "shape", "length_m", "speed_kmh", "rms_az_head_mps2",
+                         "rms_ax_head_mps2", "peak_az_head_mps2", "rms_az_body_mps2",
+                         "min_tyre_force_n", "lift_off"])
+        for length, part in study["circular_vs_half_sine"].items():
+            for shape in ("circular", "half_sine"):
+                for r in part[shape]["per_speed"]:
+                    writer.writerow(["fig11", shape, length, r["speed_kmh"], r["rms_az_head"],
+                                     r["rms_ax_head"], r["peak_az_head"], r["rms_az_body"],
+                                     r["min_tyre_force_n"], r["lift_off"]])
+        for shape, entry in study["optimisation"].items():
+            for case, rows, length in (("before", entry["ga"]["baseline_per_speed"], 3.5),
+                                       ("after", entry["ga"]["best_per_speed"],
+                                        entry["optimum_length_m"])):
+                for r in rows:
+                    writer.writerow([case, shape, length, r["speed_kmh"], r["rms_az_head"],
+                                     r["rms_ax_head"], r["peak_az_head"], r["rms_az_body"],
+                                     r["min_tyre_force_n"], r["lift_off"]])
+    with files[2].open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["shape", "optimum_length_m", "objective_before_mps2",
+                         "objective_after_mps2", "objective_change", "mean_rms_az_change",
+                         "mean_rms_ax_change", "on_bound", "sweep_optimum_length_m",
+                         "sweep_optimum_objective_mps2", "ga_evaluations"])
+        for shape, e in study["optimisation"].items():
+            writer.writerow([shape, e["optimum_length_m"], e["objective_before"],
+                             e["objective_after"], e["objective_change_relative"],
+                             e["mean_rms_az_change_relative"], e["mean_rms_ax_change_relative"],
+                             e["on_bound"], e["sweep_optimum_length_m"],
+                             e["sweep_optimum_objective"], e["ga"]["evaluations"]])
+    with files[3].open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["shape", "algorithm", "order", "length_m", "objective_mps2",
+                         "mean_rms_az_mps2", "mean_rms_ax_mps2"])
+        for shape, e in study["optimisation"].items():
+            for algorithm in ("ga", "sweep"):
+                for i, row in enumerate(e[algorithm]["evaluated"]):
+                    writer.writerow([shape, algorithm, i, row["length_m"], row["objective"],
+                                     row["mean_rms_az"], row["mean_rms_ax"]])
+    return files
+
+
+def print_summary(study: dict, stream=sys.stdout) -> None:
+    p = lambda *a: print(*a, file=stream)  # noqa: E731
+    p("")
+    p("Circular versus half-sine (Fig. 11): relative difference of half-sine from circular")
+    p(f"{'L m':>5} {'max az %':>9} {'median az %':>12} {'max ax %':>9} {'median ax %':>12}")
+    for length, d in study["circular_vs_half_sine"].items():
+        p(f"{length:>5} {d['rms_az_difference']['max_relative'] * 100:9.2f} "
+          f"{d['rms_az_difference']['median_relative'] * 100:12.2f} "
+          f"{d['rms_ax_difference']['max_relative'] * 100:9.2f} "
+          f"{d['rms_ax_difference']['median_relative'] * 100:12.2f}")
+    p("")
+    p("Optimisation of the hump length in [3, 4.5] m (Eq. 45 over "
+      f"{study['settings']['speeds_kmh'][0]:g}-{study['settings']['speeds_kmh'][-1]:g} km/h)")
+    p(f"{'shape':<12} {'L opt m':>8} {'y(3.5) m/s2':>12} {'y(opt)':>8} {'change':>7} "
+      f"{'az':>7} {'ax':>7} {'sweep L':>8} {'optimum':>9}")
+    for shape, e in study["optimisation"].items():
+        p(f"{shape:<12} {e['optimum_length_m']:8.3f} {e['objective_before']:12.4f} "
+          f"{e['objective_after']:8.4f} {e['objective_change_relative'] * 100:6.1f}% "
+          f"{e['mean_rms_az_change_relative'] * 100:6.1f}% "
+          f"{e['mean_rms_ax_change_relative'] * 100:6.1f}% {e['sweep_optimum_length_m']:8.3f} "
+          f"{'on bound' if e['on_bound'] else 'interior':>9}")
+    p("")
+    p("Speed of the relative maximum of head RMS a_z (paper: about 22 km/h); the largest "
+      "local maximum of the scan, others in brackets")
+    for shape, row in study["relative_maximum"].items():
+        before = row["az_relative_maximum_kmh"]
+        text = f"{before:g} km/h" if before is not None else "none (monotonic)"
+        others = [f"{v:g}" for v, _ in row["az_local_maxima"][1:]]
+        if others:
+            text += f" ({', '.join(others)} km/h)"
+        if "az_relative_maximum_optimum_kmh" in row:
+            after = row["az_relative_maximum_optimum_kmh"]
+            text += (f"; at the optimum {row['optimum_length_m']:.3f} m: "
+                     + (f"{after:g} km/h" if after is not None else "none"))
+        p(f"  {shape:<12} at 3.5 m: {text}")
+    p("")
+    p(f"note: {study['notes']['window']}; {study['notes']['lift_off']}.")
+
+
+def cmd_study(args) -> int:
+    shapes = args.shape or list(OPTIMISED_SHAPES)
+    speeds = args.speeds_kmh or list(PAPER_SPEEDS_KMH)
+    scan = args.scan_kmh or [float(v) for v in range(10, 41)]
+    session = RosSession("humps_study", args.namespace)
+    try:
+        remote = Remote(session, args.wait)
+        study = run_study(remote, shapes, speeds, args.population, args.generations,
+                          args.sweep_points, args.seed, scan)
+    finally:
+        session.close()
+    files = write_results(study, Path(args.out))
+    print_summary(study)
+    print(f"\nresults: {', '.join(str(f) for f in files)}")
+    print(f"study wall time: {study['wall_time_s']:.1f} s")
+    return EXIT_OK
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("study", help="run the paper's study through a running pipeline",
+                       description=__doc__.split("\n\n")[0] + " Needs ros_ws/launch.sh running; "
+                                   "ros_ws/run.sh does both.")
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder")
+    p.add_argument("--shape", action="append", choices=OPTIMISED_SHAPES + ("circular",),
+                   help="shape to optimise (repeat; default sinusoidal, half_sine, trapezoidal)")
+    p.add_argument("--speeds-kmh", type=parse_speed_list, default=None, metavar="LIST",
+                   help="speeds of the objective [km/h] (default 10:60:5)")
+    p.add_argument("--scan-kmh", type=parse_speed_list, default=None, metavar="LIST",
+                   help="speeds scanned for the relative maximum [km/h] (default 10:40:1)")
+    p.add_argument("--population", type=int, default=12, metavar="N",
+                   help="GA population (default 12)")
+    p.add_argument("--generations", type=int, default=8, metavar="N",
+                   help="GA generations (default 8)")
+    p.add_argument("--sweep-points", type=int, default=16, metavar="N",
+                   help="lengths of the reference sweep (default 16: every 0.1 m)")
+    p.add_argument("--seed", type=int, default=1, metavar="N", help="GA seed (default 1)")
+    p.add_argument("--namespace", default="/humps", help="pipeline namespace (default /humps)")
+    p.add_argument("--wait", type=float, default=30.0, metavar="S",
+                   help="wait this long for the optimiser [s] (default 30)")
+    p.set_defaults(func=cmd_study)

@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# ros_ws/run.sh: the main job. Bootstraps the workspace if needed, starts the
+# pipeline and the optimiser (ros_ws/launch.sh), runs the paper's study
+# through them, writes the results and stops everything.
+#
+#   ros_ws/run.sh [--out DIR] [--shape SHAPE ...] [--speeds-kmh LIST]
+#                 [--config DIR] [--population N] [--generations N]
+#                 [--sweep-points N] [--seed N] [--quick] [--help]
+#
+#   --out DIR          results folder (default results/<timestamp>)
+#   --shape SHAPE      optimise this shape (repeat; default sinusoidal,
+#                      half_sine, trapezoidal)
+#   --speeds-kmh LIST  speeds of the objective, '10,20' or '10:60:5' (default)
+#   --config DIR       vehicle.yaml, driver.yaml, run.yaml (default ros_ws/config)
+#   --population N, --generations N, --sweep-points N, --seed N: the GA and the
+#                      reference sweep (defaults 12, 8, 16, 1)
+#   --quick            a reduced study (one shape, four speeds, small GA)
+#
+# Prints progress while it works and a table at the end; writes study.json,
+# per_speed.csv, optimisation.csv and evaluations.csv to the results folder,
+# and the nodes' logs to its logs/ subfolder.
+set -u
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+repo="$(cd "$here/.." && pwd)"
+
+out=""
+config="$here/config"
+study_args=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    -h|--help) sed -n '2,21p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --out) out="$2"; shift 2 ;;
+    --config) config="$2"; shift 2 ;;
+    --quick) study_args+=(--shape half_sine --speeds-kmh 10,20,40,60 --population 6
+                          --generations 3 --sweep-points 6 --scan-kmh 14:30:2); shift ;;
+    --shape|--speeds-kmh|--population|--generations|--sweep-points|--seed|--scan-kmh)
+      study_args+=("$1" "$2"); shift 2 ;;
+    *) echo "run.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+
+"$here/setup.sh" || { echo "run.sh: setup failed" >&2; exit 1; }
+set +u
+# shellcheck disable=SC1091
+source "$here/env.sh" || exit 1
+set -u
+
+[ -n "$out" ] || out="$repo/results/$(date +%Y%m%d-%H%M%S)"
+mkdir -p "$out"
+out="$(cd "$out" && pwd)"
+namespace="/humps_run_$$"
+started=$SECONDS
+
+"$here/launch.sh" --config "$config" --namespace "$namespace" --log-dir "$out/logs" \
+  > "$out/logs.launch.txt" 2>&1 &
+launch_pid=$!
+
+cleanup() {
+  if kill -0 "$launch_pid" 2>/dev/null; then
+    kill -TERM "$launch_pid" 2>/dev/null
+    wait "$launch_pid" 2>/dev/null
+  fi
+}
+trap 'cleanup; exit 130' INT TERM
+
+echo "run.sh: starting the pipeline (namespace $namespace, logs in $out/logs)"
+for _ in $(seq 1 600); do
+  grep -q "humps pipeline ready" "$out/logs.launch.txt" 2>/dev/null && break
+  if ! kill -0 "$launch_pid" 2>/dev/null; then
+    cat "$out/logs.launch.txt" >&2
+    echo "run.sh: the pipeline did not start" >&2
+    exit 1
+  fi
+  sleep 0.1
+done
+grep -q "humps pipeline ready" "$out/logs.launch.txt" || { cleanup; echo "run.sh: pipeline not ready" >&2; exit 1; }
+head -n 1 "$out/logs.launch.txt"
+
+humps study --out "$out" --namespace "$namespace" "${study_args[@]}"
+rc=$?
+cleanup
+mv "$out/logs.launch.txt" "$out/logs/launch.txt" 2>/dev/null
+if [ $rc -ne 0 ]; then
+  echo "run.sh: the study failed (exit $rc); node logs in $out/logs" >&2
+  exit $rc
+fi
+echo "run.sh: done in $((SECONDS - started)) s; results in $out"

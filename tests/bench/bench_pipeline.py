@@ -1,0 +1,128 @@
+#!/usr/bin/env python3
+"""Benchmark: the node pipeline against the core in-process, in one run.
+
+Starts ros_ws/launch.sh in its own namespace, then times
+  - one design at 11 speeds (10-60 km/h) through the pipeline, against the
+    core simulating the same 11 runs in-process (median of repeats, ratio);
+  - a burst of whole designs (a GA population's worth) through the pipeline:
+    runs per second, designs (evaluations) per second, MB/s of run-sized
+    messages, against the core alone on the same designs (1 and 2 threads).
+
+    source ros_ws/env.sh; python tests/bench/bench_pipeline.py [--repeats 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import statistics
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def start_pipeline(namespace: str):
+    proc = subprocess.Popen([str(REPO / "ros_ws" / "launch.sh"), "--namespace", namespace,
+                             "--without", "optimiser"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    for line in proc.stdout:
+        if "humps pipeline ready" in line:
+            return proc
+    raise RuntimeError("the pipeline did not start")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--designs", type=int, default=20, help="designs in the burst")
+    args = parser.parse_args()
+
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.node import Node
+
+    from humps_msgs.msg import RunRequest
+    from humps_sim import conversions
+    from humps_sim.core import chain
+    from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign
+    from humps_sim.pipeline_client import PipelineClient
+
+    namespace = f"/humps_bench_{os.getpid()}"
+    launcher = start_pipeline(namespace)
+    rclpy.init()
+    node = Node("bench_client", namespace=namespace)
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    import threading
+
+    threading.Thread(target=executor.spin, daemon=True).start()
+    client = PipelineClient(node)
+    while not client.connected():
+        time.sleep(0.02)
+
+    speeds = [v / 3.6 for v in PAPER_SPEEDS_KMH]
+    design = HumpDesign("half_sine", 3.5)
+
+    def through_pipeline(designs):
+        pending = [client.submit(RunRequest(design=conversions.design_to_msg(d), speed_mps=v))
+                   for d in designs for v in speeds]
+        if not client.wait(pending, 600):
+            raise RuntimeError("runs lost")
+        return pending
+
+    def timed(function, repeats):
+        times = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            function()
+            times.append(time.perf_counter() - start)
+        return statistics.median(times), times
+
+    try:
+        through_pipeline([design])  # warm both ends
+        chain.simulate(design, speeds)
+        pipe_median, pipe_times = timed(lambda: through_pipeline([design]), args.repeats)
+        core_median, core_times = timed(lambda: chain.simulate(design, speeds, keep_series=False),
+                                        args.repeats)
+        print("one design x 11 speeds (10-60 km/h), 8 s at 0.5 ms each")
+        print(f"  pipeline : median {pipe_median * 1e3:7.1f} ms  all "
+              + ", ".join(f"{t * 1e3:.0f}" for t in pipe_times))
+        print(f"  core     : median {core_median * 1e3:7.1f} ms  all "
+              + ", ".join(f"{t * 1e3:.0f}" for t in core_times))
+        print(f"  ratio pipeline / core: {pipe_median / core_median:.2f}")
+
+        designs = [HumpDesign("half_sine", L) for L in np.linspace(3.0, 4.5, args.designs)]
+        runs = len(designs) * len(speeds)
+        burst_median, _ = timed(lambda: through_pipeline(designs), max(3, args.repeats // 2))
+        core1, _ = timed(lambda: chain.simulate_batch(designs, speeds, workers=1), 3)
+        core2, _ = timed(lambda: chain.simulate_batch(designs, speeds, workers=2), 3)
+        # Bytes a run puts on the wire: excitation, vehicle and driver
+        # responses (float64 arrays), the request and the metrics.
+        samples = 16001
+        payload = 8 * (4 * (2 * samples - 1) + 8 * samples + 5 * samples)
+        print(f"burst: {len(designs)} designs x 11 speeds = {runs} runs in flight at once")
+        print(f"  pipeline : median {burst_median:.2f} s = {runs / burst_median:.1f} runs/s, "
+              f"{len(designs) / burst_median:.2f} evaluations/s, "
+              f"{runs * payload / burst_median / 1e6:.0f} MB/s of run-sized messages "
+              f"({payload / 1e6:.2f} MB per run over three topics)")
+        print(f"  core     : 1 thread {core1:.2f} s = {len(designs) / core1:.2f} evaluations/s; "
+              f"2 threads {core2:.2f} s = {len(designs) / core2:.2f} evaluations/s")
+        print(f"  ratio pipeline / core (1 thread): {burst_median / core1:.2f}; "
+              f"(2 threads): {burst_median / core2:.2f}")
+        print(f"  every run answered (a lost run raises); duplicates: {client.duplicates}, "
+              f"stray answers: {client.unknown}")
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        launcher.send_signal(signal.SIGTERM)
+        launcher.wait(30)
+
+
+if __name__ == "__main__":
+    main()

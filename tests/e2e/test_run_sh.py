@@ -1,0 +1,39 @@
+"""ros_ws/run.sh end to end with a reduced study, as a user runs it."""
+
+import csv
+import json
+import subprocess
+
+import pytest
+
+
+@pytest.mark.slow
+def test_run_sh_quick_study(repo_root, ros_env, tmp_path):
+    out = tmp_path / "results"
+    proc = subprocess.run([str(repo_root / "ros_ws" / "run.sh"), "--quick", "--out", str(out)],
+                          env=ros_env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "humps pipeline ready" in proc.stdout
+    assert "Optimisation of the hump length" in proc.stdout
+    assert "generation 3/3" in proc.stderr, "progress is printed while it works"
+    study = json.loads((out / "study.json").read_text())
+    assert set(study["circular_vs_half_sine"]) == {"3.5", "4.5"}
+    entry = study["optimisation"]["half_sine"]
+    assert 3.0 <= entry["optimum_length_m"] <= 4.5
+    assert entry["objective_after"] <= entry["objective_before"]
+    assert isinstance(entry["on_bound"], bool)
+    assert study["relative_maximum"]["half_sine"]["az_relative_maximum_kmh"] is not None
+    with (out / "optimisation.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert rows[0]["shape"] == "half_sine"
+    assert float(rows[0]["optimum_length_m"]) == entry["optimum_length_m"]
+    assert (out / "logs" / "road.log").is_file()
+    # Nothing of the pipeline is left running.
+    left = subprocess.run(["pgrep", "-f", "__ns:=/humps_run_"], capture_output=True, text=True)
+    assert left.stdout.strip() == ""
+
+
+def test_run_sh_help(repo_root):
+    proc = subprocess.run([str(repo_root / "ros_ws" / "run.sh"), "--help"], capture_output=True,
+                          text=True, timeout=30)
+    assert proc.returncode == 0 and "--quick" in proc.stdout and "--shape" in proc.stdout

@@ -1,0 +1,161 @@
+"""The optimiser node over the real pipeline (separate processes, DDS)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from humps_msgs.action import OptimiseHump
+from humps_msgs.srv import EvaluateDesign
+from humps_sim import conversions
+from humps_sim.core import chain
+from humps_sim.core.params import HumpDesign
+
+SPEEDS_KMH = (10, 25, 40, 60)
+
+
+def wait_until(predicate, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}", pytrace=False)
+        time.sleep(0.02)
+
+
+@pytest.fixture(scope="module")
+def pipeline(launch_pipeline):
+    return launch_pipeline()
+
+
+class ActionCaller:
+    def __init__(self, node, namespace):
+        from rclpy.action import ActionClient
+
+        self.client = ActionClient(node, OptimiseHump, f"{namespace}/optimise_hump")
+        assert self.client.wait_for_server(timeout_sec=20)
+
+    def send(self, goal, timeout=300, cancel_after_feedback=None):
+        feedback = []
+        sent = self.client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
+            m.feedback))
+        wait_until(sent.done, 20, "goal acceptance")
+        handle = sent.result()
+        assert handle.accepted
+        result = handle.get_result_async()
+        if cancel_after_feedback is not None:
+            wait_until(lambda: len(feedback) >= cancel_after_feedback or result.done(), timeout,
+                       "feedback before cancel")
+            handle.cancel_goal_async()
+        wait_until(result.done, timeout, "the action result")
+        return result.result(), feedback
+
+
+@pytest.fixture(scope="module")
+def action(pipeline, ros_client):
+    return ActionCaller(ros_client.node, pipeline[1])
+
+
+def goal(shape="half_sine", **fields):
+    base = dict(shape=conversions.SHAPE_CONSTANTS[shape], speeds_mps=[v / 3.6 for v in SPEEDS_KMH],
+                algorithm="ga", population=10, generations=6, seed=3)
+    base.update(fields)
+    return OptimiseHump.Goal(**base)
+
+
+def test_evaluate_design_service_equals_core(pipeline, ros_client):
+    client = ros_client.node.create_client(EvaluateDesign, f"{pipeline[1]}/evaluate_design")
+    assert client.wait_for_service(timeout_sec=20)
+    design = HumpDesign("trapezoidal", 4.2)
+    future = client.call_async(EvaluateDesign.Request(
+        design=conversions.design_to_msg(design), speeds_mps=[v / 3.6 for v in SPEEDS_KMH]))
+    wait_until(future.done, 60, "the service")
+    response = future.result()
+    assert response.success, response.error_msg
+    core = chain.simulate(design, [v / 3.6 for v in SPEEDS_KMH])
+    assert response.objective_mps2 == pytest.approx(core.objective, rel=1e-15)
+    for row, run in zip(response.per_speed, core.runs):
+        assert row.rms_az_head_mps2 == run.metrics["rms_az_head"]
+        assert row.rms_ax_head_mps2 == run.metrics["rms_ax_head"]
+    bad = client.call_async(EvaluateDesign.Request(
+        design=conversions.design_to_msg(design), speeds_mps=[5.0, -1.0]))
+    wait_until(bad.done, 20, "the service")
+    assert not bad.result().success and "speeds_mps[1]" in bad.result().error_msg
+    ros_client.node.destroy_client(client)
+
+
+def test_ga_finds_the_sweeps_optimum_with_feedback_every_generation(action):
+    sweep, _ = action.send(goal(algorithm="sweep", sweep_points=16))
+    assert sweep.success, sweep.error_msg
+    ga, feedback = action.send(goal(algorithm="ga", population=10, generations=6))
+    assert ga.success, ga.error_msg
+    assert [f.generation for f in feedback] == list(range(1, 7))
+    assert all(f.generations_total == 6 for f in feedback)
+    assert feedback[-1].evaluations <= ga.evaluations
+    assert ga.best_design.length_m == pytest.approx(sweep.best_design.length_m, abs=0.02)
+    assert ga.best_objective_mps2 == pytest.approx(sweep.best_objective_mps2, rel=1e-3)
+    assert ga.baseline_design.length_m == 3.5
+    assert ga.best_objective_mps2 < ga.baseline_objective_mps2
+    # Every design was simulated once: runs = designs x speeds (+ none retried).
+    assert ga.runs == ga.evaluations * len(SPEEDS_KMH) and ga.retries == 0
+    assert len(set(np.round(ga.evaluated_lengths_m, 9))) == ga.evaluations
+    assert ga.on_bound == (abs(ga.best_design.length_m - 4.5) < 0.015)
+
+
+def test_cancel_stops_within_one_generation(action):
+    result, feedback = action.send(goal(generations=40, population=6), cancel_after_feedback=1)
+    assert not result.success
+    assert result.error_code == OptimiseHump.Result.CANCELLED
+    assert len(feedback) <= 3
+    assert result.best_per_speed, "the best design so far is reported"
+
+
+@pytest.mark.parametrize("fields,code,needle", [
+    ({"length_min_m": 4.5, "length_max_m": 3.0}, OptimiseHump.Result.INVALID_DESIGN,
+     "length_min_m < length_max_m"),
+    ({"shape": 9}, OptimiseHump.Result.INVALID_DESIGN, "shape = 9"),
+    ({"speeds_mps": [5.0, 0.0]}, OptimiseHump.Result.INVALID_SPEEDS, "speeds_mps[1]"),
+    ({"algorithm": "simplex"}, OptimiseHump.Result.INVALID_SETTINGS, "algorithm"),
+    ({"population": 2}, OptimiseHump.Result.INVALID_SETTINGS, "population"),
+])
+def test_invalid_goal_rejected_with_reason_and_server_keeps_serving(action, fields, code, needle):
+    result, _ = action.send(goal(**fields), timeout=30)
+    assert not result.success and result.error_code == code
+    assert needle in result.error_msg
+    ok, _ = action.send(goal(algorithm="sweep", sweep_points=2, speeds_mps=[20 / 3.6]))
+    assert ok.success, ok.error_msg
+
+
+def test_killed_pipeline_node_fails_the_optimisation_clearly(launch_pipeline, ros_client,
+                                                            ros_env):
+    process, namespace = launch_pipeline("--without", "optimiser")
+    optimiser = subprocess.Popen(
+        ["optimiser_node", "--ros-args", "-r", f"__ns:={namespace}", "-p", "run_timeout_s:=3.0",
+         "-p", "per_run_timeout_s:=0.05"], env=ros_env, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
+    try:
+        caller = ActionCaller(ros_client.node, namespace)
+        feedback = []
+        sent = caller.client.send_goal_async(goal(generations=50, population=8),
+                                             feedback_callback=lambda m: feedback.append(m))
+        wait_until(sent.done, 20, "acceptance")
+        result = sent.result().get_result_async()
+        wait_until(lambda: len(feedback) >= 1, 60, "a first generation")
+        out = subprocess.run(["pgrep", "-f", f"halfcar_node.*__ns:={namespace}( |$)"],
+                             capture_output=True, text=True).stdout.split()
+        os.kill(int(out[0]), signal.SIGKILL)
+        started = time.monotonic()
+        wait_until(result.done, 60, "the optimiser to give up")
+        elapsed = time.monotonic() - started
+        outcome = result.result().result
+        assert not outcome.success
+        assert outcome.error_code == OptimiseHump.Result.PIPELINE_TIMEOUT
+        assert "pipeline" in outcome.error_msg
+        assert elapsed < 30
+        assert process.wait(timeout=30) == 1
+    finally:
+        optimiser.send_signal(signal.SIGINT)
+        optimiser.wait(timeout=15)
