@@ -51,7 +51,7 @@ class ActionCaller:
                        "feedback before cancel")
             handle.cancel_goal_async()
         wait_until(result.done, timeout, "the action result")
-        return result.result(), feedback
+        return result.result().result, feedback
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +60,8 @@ def action(pipeline, ros_client):
 
 
 def goal(shape="half_sine", **fields):
-    base = dict(shape=conversions.SHAPE_CONSTANTS[shape], speeds_mps=[v / 3.6 for v in SPEEDS_KMH],
+    shape = conversions.SHAPE_CONSTANTS[shape] if isinstance(shape, str) else shape
+    base = dict(shape=shape, speeds_mps=[v / 3.6 for v in SPEEDS_KMH],
                 algorithm="ga", population=10, generations=6, seed=3)
     base.update(fields)
     return OptimiseHump.Goal(**base)
@@ -88,21 +89,34 @@ def test_evaluate_design_service_equals_core(pipeline, ros_client):
 
 
 def test_ga_finds_the_sweeps_optimum_with_feedback_every_generation(action):
-    sweep, _ = action.send(goal(algorithm="sweep", sweep_points=16))
+    # At 22 km/h alone the half-sine's objective has an interior minimum near
+    # L = 4.8 m (the paper's 10-60 km/h objective falls all the way to the
+    # 4.5 m bound, which would not test the search).  A 61-point sweep over
+    # [4.3, 5.2] m has 0.015 m spacing, finer than the 0.02 m asked of the GA.
+    bounds = dict(length_min_m=4.3, length_max_m=5.2, speeds_mps=[22 / 3.6])
+    sweep, _ = action.send(goal(algorithm="sweep", sweep_points=61, **bounds))
     assert sweep.success, sweep.error_msg
-    ga, feedback = action.send(goal(algorithm="ga", population=10, generations=6))
+    assert not sweep.on_bound, "the reference optimum must be interior"
+    ga, feedback = action.send(goal(algorithm="ga", population=10, generations=8, **bounds))
     assert ga.success, ga.error_msg
-    assert [f.generation for f in feedback] == list(range(1, 7))
-    assert all(f.generations_total == 6 for f in feedback)
+    assert [f.generation for f in feedback] == list(range(1, 9))
+    assert all(f.generations_total == 8 for f in feedback)
     assert feedback[-1].evaluations <= ga.evaluations
     assert ga.best_design.length_m == pytest.approx(sweep.best_design.length_m, abs=0.02)
     assert ga.best_objective_mps2 == pytest.approx(sweep.best_objective_mps2, rel=1e-3)
     assert ga.baseline_design.length_m == 3.5
-    assert ga.best_objective_mps2 < ga.baseline_objective_mps2
-    # Every design was simulated once: runs = designs x speeds (+ none retried).
-    assert ga.runs == ga.evaluations * len(SPEEDS_KMH) and ga.retries == 0
+    assert not ga.on_bound
+    # Every design was simulated once: runs = designs x speeds, none retried.
+    assert ga.runs == ga.evaluations and ga.retries == 0
     assert len(set(np.round(ga.evaluated_lengths_m, 9))) == ga.evaluations
-    assert ga.on_bound == (abs(ga.best_design.length_m - 4.5) < 0.015)
+
+
+def test_optimum_on_the_paper_range_bound_is_reported(action):
+    result, _ = action.send(goal(algorithm="sweep", sweep_points=4))
+    assert result.success, result.error_msg
+    assert result.best_design.length_m == 4.5
+    assert result.on_bound and "upper bound 4.5" in result.bound_note
+    assert result.best_objective_mps2 < result.baseline_objective_mps2
 
 
 def test_cancel_stops_within_one_generation(action):
