@@ -173,3 +173,35 @@ def test_killed_pipeline_node_fails_the_optimisation_clearly(launch_pipeline, ro
     finally:
         optimiser.send_signal(signal.SIGINT)
         optimiser.wait(timeout=15)
+
+
+def test_nsga2_with_height_returns_a_pareto_front(action):
+    result, feedback = action.send(goal(algorithm="nsga2", population=8, generations=3,
+                                        optimise_height=True, height_min_m=0.05,
+                                        height_max_m=0.1, speeds_mps=[20 / 3.6, 40 / 3.6]))
+    assert result.success, result.error_msg
+    assert len(feedback) == 3
+    assert len(result.pareto_az_mps2) >= 1
+    assert len(result.pareto_az_mps2) == len(result.pareto_ax_mps2) == len(result.pareto_heights_m)
+    assert all(0.05 <= h <= 0.1 for h in result.evaluated_heights_m)
+    assert len(set(result.evaluated_heights_m)) > 1, "the height was searched"
+    points = list(zip(result.evaluated_mean_az_mps2, result.evaluated_mean_ax_mps2))
+    for az, ax in zip(result.pareto_az_mps2, result.pareto_ax_mps2):
+        assert not any(a < az and b < ax for a, b in points), "front points are non-dominated"
+
+
+def test_humps_optimise_cli_json(pipeline, ros_env):
+    import json
+
+    proc = subprocess.run(["humps", "optimise", "--shape", "trapezoidal", "--algorithm", "sweep",
+                           "--sweep-points", "3", "--speeds-kmh", "20,40", "--namespace",
+                           pipeline[1], "--json"], env=ros_env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    for key in ("best_length_m", "best_objective", "baseline_objective", "on_bound",
+                "evaluations"):
+        assert key in data
+    assert data["evaluations"] == 4  # 3 grid lengths + the 3.5 m baseline
+    assert data["best_length_m"] in (3.0, 3.75, 4.5)
+    assert "generation 1/1" in proc.stderr
