@@ -16,7 +16,9 @@ The driver is linear and time-invariant and the car does not feel it, so it
 is integrated after the car by an exact discretisation for inputs that are
 linear between samples (first-order hold, via one matrix exponential), and
 the input terms of the whole run are one matrix product; only the state
-recursion runs step by step, compiled with numba.
+recursion runs step by step, compiled with numba.  The vertical and the
+horizontal DOFs share no element, so they are integrated as two independent
+systems (half the work of one 20-state system).
 """
 
 from __future__ import annotations
@@ -133,25 +135,54 @@ def state_space(matrices: DriverMatrices):
     return a, b
 
 
+def coupled_blocks(matrices: DriverMatrices) -> list[np.ndarray]:
+    """Groups of DOFs that M, C and K couple (connected components).
+
+    The seated driver's vertical DOFs (z1..z5, and the seat) and its
+    horizontal ones (x1..x4, phi) share no element, so they are two
+    independent systems: integrating them apart halves the work.
+    """
+    n = matrices.n_dof
+    linked = (np.abs(matrices.mass) + np.abs(matrices.damping) + np.abs(matrices.stiffness)) > 0
+    label = -np.ones(n, dtype=int)
+    blocks = []
+    for start in range(n):
+        if label[start] >= 0:
+            continue
+        stack, members = [start], []
+        label[start] = len(blocks)
+        while stack:
+            i = stack.pop()
+            members.append(i)
+            for j in np.flatnonzero(linked[i]):
+                if label[j] < 0:
+                    label[j] = len(blocks)
+                    stack.append(j)
+        blocks.append(np.array(sorted(members)))
+    return blocks
+
+
+@dataclass(frozen=True)
+class _Block:
+    """One independent group of DOFs, discretised on its own inputs."""
+
+    dofs: np.ndarray           # DOF indices of the block
+    inputs: np.ndarray         # indices into w = [u, u'] that drive it
+    phi: np.ndarray            # state transition over one step, state [q_b, q_b']
+    gamma_now: np.ndarray      # weight of w_k (its inputs only)
+    gamma_next: np.ndarray     # weight of w_{k+1}
+    state_to_acceleration: np.ndarray   # -M_b^-1 [K_b, C_b]
+    input_to_acceleration: np.ndarray   # M_b^-1 [K_in, C_in] on its inputs
+
+
 @dataclass(frozen=True)
 class _Discretisation:
     matrices: DriverMatrices
-    mass_inv: np.ndarray
-    phi: np.ndarray            # state transition over one step
-    gamma_now: np.ndarray      # weight of w_k
-    gamma_next: np.ndarray     # weight of w_{k+1}
-    state_to_acceleration: np.ndarray   # -M^-1 [K, C]
-    input_to_acceleration: np.ndarray   # M^-1 [K_in, C_in]
+    blocks: tuple
 
 
-@lru_cache(maxsize=32)
-def discretise(driver: DriverParams, sample_period_s: float, seat_dof: bool = False,
-               head_gravity: bool = False, gravity_mps2: float = 9.81) -> _Discretisation:
-    """Exact first-order-hold discretisation of the driver at step h."""
-    matrices = assemble(driver, seat_dof, head_gravity, gravity_mps2)
-    a, b = state_space(matrices)
+def _discretise_block(a: np.ndarray, b: np.ndarray, h: float):
     ns, nw = a.shape[0], b.shape[1]
-    h = float(sample_period_s)
     # expm of [[A, B, 0], [0, 0, I/h], [0, 0, 0]] h maps [s, w_k, dw] over
     # one step for w linear in between: s_{k+1} = Phi s_k + G1 w_k + G2 dw.
     big = np.zeros((ns + 2 * nw, ns + 2 * nw))
@@ -159,42 +190,65 @@ def discretise(driver: DriverParams, sample_period_s: float, seat_dof: bool = Fa
     big[:ns, ns:ns + nw] = b * h
     big[ns:ns + nw, ns + nw:] = np.eye(nw)
     e = scipy.linalg.expm(big)
-    phi = np.ascontiguousarray(e[:ns, :ns])
     gamma1 = e[:ns, ns:ns + nw]
     gamma2 = e[:ns, ns + nw:]
-    n = matrices.n_dof
-    return _Discretisation(matrices, np.linalg.inv(matrices.mass), phi,
-                           np.ascontiguousarray(gamma1 - gamma2), np.ascontiguousarray(gamma2),
-                           a[n:, :].copy(), b[n:, :].copy())
+    return (np.ascontiguousarray(e[:ns, :ns]), np.ascontiguousarray(gamma1 - gamma2),
+            np.ascontiguousarray(gamma2))
+
+
+@lru_cache(maxsize=32)
+def discretise(driver: DriverParams, sample_period_s: float, seat_dof: bool = False,
+               head_gravity: bool = False, gravity_mps2: float = 9.81) -> _Discretisation:
+    """Exact first-order-hold discretisation of the driver at step h, block by block."""
+    matrices = assemble(driver, seat_dof, head_gravity, gravity_mps2)
+    blocks = []
+    for dofs in coupled_blocks(matrices):
+        sub = DriverMatrices(matrices.mass[np.ix_(dofs, dofs)],
+                             matrices.damping[np.ix_(dofs, dofs)],
+                             matrices.stiffness[np.ix_(dofs, dofs)],
+                             matrices.input_stiffness[dofs], matrices.input_damping[dofs],
+                             tuple(matrices.dof_names[i] for i in dofs))
+        a, b = state_space(sub)
+        used = np.flatnonzero(np.any(b != 0.0, axis=0))
+        b = b[:, used]
+        phi, gamma_now, gamma_next = _discretise_block(a, b, float(sample_period_s))
+        m = len(dofs)
+        blocks.append(_Block(dofs, used, phi, gamma_now, gamma_next, a[m:, :].copy(),
+                             b[m:, :].copy()))
+    return _Discretisation(matrices, tuple(blocks))
 
 
 @njit(cache=True, nogil=True)
 def _recursion_kernel(phi, forcing, states):
-    """states[k + 1] = phi states[k] + forcing[k], from states[0] = 0."""
+    """states[:, k + 1] = phi states[:, k] + forcing[:, k], from states[:, 0] = 0.
+
+    Time runs along the second axis (one row per state), the layout the
+    matrix products before and after it produce without copies.
+    """
     ns = phi.shape[0]
     s = np.zeros(ns)
     nxt = np.zeros(ns)
-    for k in range(forcing.shape[0]):
+    for k in range(forcing.shape[1]):
         for i in range(ns):
-            acc = forcing[k, i]
+            acc = forcing[i, k]
             for j in range(ns):
                 acc += phi[i, j] * s[j]
             nxt[i] = acc
         for i in range(ns):
             s[i] = nxt[i]
-            states[k + 1, i] = nxt[i]
+            states[i, k + 1] = nxt[i]
 
 
-def _propagate(disc: _Discretisation, inputs: np.ndarray) -> np.ndarray:
-    """States s_k (n_samples, 2n) from rest for inputs w_k (n_samples, 12)."""
-    n_samples = inputs.shape[0]
-    states = np.zeros((n_samples, disc.phi.shape[0]))
+def _propagate(block: _Block, inputs: np.ndarray) -> np.ndarray:
+    """The block's states (2 m, n_samples) from rest for its inputs (k, n_samples)."""
+    n_samples = inputs.shape[1]
+    states = np.zeros((block.phi.shape[0], n_samples))
     if n_samples < 2:
         return states
     # The input part is one matrix product for the whole run (BLAS); only
     # the state recursion is sequential.
-    forcing = inputs[:-1] @ disc.gamma_now.T + inputs[1:] @ disc.gamma_next.T
-    _recursion_kernel(disc.phi, np.ascontiguousarray(forcing), states)
+    forcing = block.gamma_now @ inputs[:, :-1] + block.gamma_next @ inputs[:, 1:]
+    _recursion_kernel(block.phi, forcing, states)
     return states
 
 
@@ -274,10 +328,19 @@ def respond(driver: DriverParams, motion: SeatPointMotion, sample_period_s: floa
     """Driver response, from rest, to the contact-point motion."""
     disc = discretise(driver, float(sample_period_s), bool(seat_dof), bool(head_gravity),
                       float(gravity_mps2))
-    inputs = np.hstack([motion.u, motion.udot])
-    states = _propagate(disc, inputs)
-    n = disc.matrices.n_dof
-    # q'' = M^-1 (K_in u + C_in u' - K q - C q'), as two products for the run.
-    qddot = states @ disc.state_to_acceleration.T + inputs @ disc.input_to_acceleration.T
-    return DriverResponse(states[:, :n], states[:, n:], qddot, disc.matrices.dof_names,
-                          driver.head_lever_m)
+    inputs = np.vstack([motion.u.T, motion.udot.T])       # (12, n_samples)
+    n_samples, n = inputs.shape[1], disc.matrices.n_dof
+    # One row per DOF: every block writes whole contiguous rows.
+    q = np.empty((n, n_samples))
+    qdot = np.empty((n, n_samples))
+    qddot = np.empty((n, n_samples))
+    for block in disc.blocks:
+        block_inputs = inputs[block.inputs]
+        states = _propagate(block, block_inputs)
+        m = len(block.dofs)
+        q[block.dofs] = states[:m]
+        qdot[block.dofs] = states[m:]
+        # q'' = M^-1 (K_in u + C_in u' - K q - C q'), as two products for the run.
+        qddot[block.dofs] = (block.state_to_acceleration @ states
+                             + block.input_to_acceleration @ block_inputs)
+    return DriverResponse(q.T, qdot.T, qddot.T, disc.matrices.dof_names, driver.head_lever_m)
