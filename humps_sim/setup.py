@@ -28,6 +28,7 @@ setup(
             'halfcar_node = humps_sim.nodes.halfcar_node:main',
             'driver_node = humps_sim.nodes.driver_node:main',
             'comfort_node = humps_sim.nodes.comfort_node:main',
+            'recorder_node = humps_sim.recording.recorder_node:main',
         ],
     },
 )

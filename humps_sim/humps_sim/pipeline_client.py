@@ -61,8 +61,16 @@ class PipelineClient:
         self.unknown = 0
 
     def connected(self) -> bool:
-        """Both ends matched: the road node hears us, the comfort node talks to us."""
-        return (self.publisher.get_subscription_count() > 0
+        """Both ends matched: the road node hears us, the comfort node talks to us.
+
+        "Hears us" means every subscription of run_requests that the graph
+        shows has matched, not just one: with a recorder running, the first
+        match is often the recorder's, and a request sent then would be
+        recorded but never reach the road node.
+        """
+        matched = self.publisher.get_subscription_count()
+        known = len(self.node.get_subscriptions_info_by_topic(self.publisher.topic_name))
+        return (matched > 0 and matched >= known
                 and self.subscription.get_publisher_count() > 0)
 
     def submit(self, request: RunRequest) -> PendingRun:

@@ -109,26 +109,48 @@ class ReadyReporter:
     The launcher sets HUMPS_READY_DIR; the node writes ``<dir>/<name>`` once
     every listed publisher has a subscriber and every listed subscription a
     publisher, so the launcher's "ready" means no first message is lost.
+
+    ``publishers`` feed a node of the pipeline (one internal subscriber
+    each); ``outputs`` are publishers whose subscribers are clients that may
+    come later.  When the launcher also starts the recorder it sets
+    HUMPS_RECORDER=1, and then every publisher of either kind must also have
+    matched the recorder's subscription (one subscriber more), so that the
+    recording holds the first message too.  ``condition``, if given, is one
+    more callable that must return True (the recorder waits on it for its
+    expected topics).
     """
 
-    def __init__(self, node: Node, publishers=(), subscriptions=(), period_s: float = 0.05):
+    def __init__(self, node: Node, publishers=(), subscriptions=(), period_s: float = 0.05,
+                 outputs=(), condition=None):
         self._node = node
         self._publishers = list(publishers)
+        self._outputs = list(outputs)
         self._subscriptions = list(subscriptions)
+        self._condition = condition
+        self._recorder = 1 if os.environ.get("HUMPS_RECORDER") == "1" else 0
         directory = os.environ.get("HUMPS_READY_DIR")
         self._path = Path(directory) / node.get_name() if directory else None
         self.ready = False
         self._timer = node.create_timer(period_s, self._check)
 
+    def _matched(self) -> bool:
+        extra = self._recorder
+        return (all(p.get_subscription_count() >= 1 + extra for p in self._publishers)
+                and all(p.get_subscription_count() >= extra for p in self._outputs)
+                and all(s.get_publisher_count() > 0 for s in self._subscriptions)
+                and (self._condition is None or bool(self._condition())))
+
     def _check(self):
-        if all(p.get_subscription_count() > 0 for p in self._publishers) and all(
-                s.get_publisher_count() > 0 for s in self._subscriptions):
+        if self._matched():
             self.ready = True
             self._timer.cancel()
             self._node.destroy_timer(self._timer)
             if self._path is not None:
                 self._path.write_text(f"{os.getpid()}\n")
-            self._node.get_logger().info("ready: pipeline links matched")
+            with_recorder = self._recorder and (self._publishers or self._outputs)
+            self._node.get_logger().info(
+                "ready: pipeline links matched" + (" (the recorder's too)" if with_recorder
+                                                   else ""))
 
 
 def run_node(node_class, args=None) -> int:

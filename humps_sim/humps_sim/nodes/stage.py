@@ -37,7 +37,8 @@ class PipelineStage(Node):
                                                      self._on_message, qos.PIPELINE)
         self.ready = ReadyReporter(
             self, publishers=[self.publisher] if self.wait_for_output else [],
-            subscriptions=[self.subscription] if self.wait_for_input else [])
+            subscriptions=[self.subscription] if self.wait_for_input else [],
+            outputs=[] if self.wait_for_output else [self.publisher])
         self.runs_done = 0
         self.runs_failed = 0
 
