@@ -29,6 +29,7 @@ SUBCOMMANDS = [
 ]
 OPTIONAL_SUBCOMMANDS = [
     "humps_sim.cli_ros",
+    "humps_sim.cli_mcap",
     "humps_optimiser.cli",
     "humps_optimiser.study",
 ]
