@@ -49,6 +49,7 @@ def result_to_json(result, shape: str) -> dict:
                  "rms_az_head": r.rms_az_head_mps2, "rms_ax_head": r.rms_ax_head_mps2,
                  "peak_az_head": r.peak_az_head_mps2, "rms_az_body": r.rms_az_body_mps2,
                  "min_tyre_force_n": r.min_tyre_force_n, "lift_off": r.lift_off,
+                 "iso_awz_wk": r.iso_awz_wk_mps2, "iso_vdv_z": r.iso_vdv_z_mps175,
                  "run_id": r.run_id} for r in rows]
 
     def mean(rows, key):
@@ -61,6 +62,9 @@ def result_to_json(result, shape: str) -> dict:
     return {
         "shape": shape,
         "success": result.success,
+        "feasible": result.feasible,
+        "constraint_violation": result.constraint_violation,
+        "objective_note": result.objective_note,
         "error_code": result.error_code,
         "error_msg": result.error_msg,
         "best_length_m": result.best_design.length_m if design else None,
@@ -86,9 +90,12 @@ def result_to_json(result, shape: str) -> dict:
                           result.evaluated_lengths_m, result.evaluated_heights_m,
                           result.evaluated_ramp_ratios, result.evaluated_objectives_mps2,
                           result.evaluated_mean_az_mps2, result.evaluated_mean_ax_mps2)],
-        "pareto": [{"length_m": a, "height_m": b, "mean_rms_az": c, "mean_rms_ax": d}
-                   for a, b, c, d in zip(result.pareto_lengths_m, result.pareto_heights_m,
-                                         result.pareto_az_mps2, result.pareto_ax_mps2)],
+        "pareto": [{"length_m": a, "height_m": b, "mean_rms_az": c, "mean_rms_ax": d,
+                    "objective1": e, "objective2": f}
+                   for a, b, c, d, e, f in zip(result.pareto_lengths_m, result.pareto_heights_m,
+                                               result.pareto_az_mps2, result.pareto_ax_mps2,
+                                               result.pareto_objective1,
+                                               result.pareto_objective2)],
         "units": {"length": "m", "acceleration": "m/s^2", "objective": "m/s^2"},
     }
 
@@ -99,10 +106,22 @@ def goal_from_args(args):
     from humps_sim import conversions
 
     goal = OptimiseHump.Goal()
-    goal.shape = conversions.SHAPE_CONSTANTS[args.shape]
+    shape, height, ramp, baseline = args.shape, args.height, args.ramp_ratio, args.baseline_length
+    if args.preset is not None:
+        from humps_sim.core.presets import preset
+
+        design = preset(args.preset).design
+        shape = shape or design.shape
+        height = design.height_m if height is None else height
+        ramp = design.ramp_ratio if ramp is None else ramp
+        baseline = design.length_m if baseline is None else baseline
+    if shape is None:
+        raise CommandError("give --shape or --preset", 2)
+    args.shape = shape
+    goal.shape = conversions.SHAPE_CONSTANTS[shape]
     goal.length_min_m, goal.length_max_m = args.length_min, args.length_max
-    goal.height_m = args.height
-    goal.ramp_ratio = args.ramp_ratio
+    goal.height_m = 0.1 if height is None else height
+    goal.ramp_ratio = 0.2 if ramp is None else ramp
     if args.height_range:
         goal.optimise_height = True
         goal.height_min_m, goal.height_max_m = args.height_range
@@ -115,8 +134,15 @@ def goal_from_args(args):
     goal.generations = args.generations
     goal.sweep_points = args.sweep_points
     goal.seed = args.seed
-    goal.objective = "paper"
-    goal.baseline_length_m = args.baseline_length
+    goal.objective = args.objective
+    goal.metric = args.metric
+    goal.speed_limit_mps = args.speed_limit_kmh / 3.6
+    goal.tolerance_band_mps = args.band_kmh / 3.6 if args.band_kmh > 0 else -1.0
+    goal.comfort_threshold = args.comfort_threshold or 0.0
+    goal.discomfort_threshold = args.discomfort_threshold or 0.0
+    goal.comfort_weight = args.comfort_weight
+    goal.discomfort_weight = args.discomfort_weight
+    goal.baseline_length_m = 3.5 if baseline is None else baseline
     return goal
 
 
@@ -139,8 +165,25 @@ def run_optimise(session: RosSession, goal, wait_s: float, progress=None, timeou
     if handle is None or not handle.accepted:
         raise CommandError("the optimiser rejected the goal")
     result_future = handle.get_result_async()
+    deadline = time.monotonic() + (timeout_s or 1e9)
+    gone_since = [None]
+
+    def finished_or_server_gone():
+        # A server that vanishes (its process died) never answers: notice it
+        # instead of waiting forever.
+        if result_future.done():
+            return True
+        if client.server_is_ready():
+            gone_since[0] = None
+        elif gone_since[0] is None:
+            gone_since[0] = time.monotonic()
+        elif time.monotonic() - gone_since[0] > 5.0:
+            raise CommandError("the optimiser went away while optimising (its node died?)")
+        return time.monotonic() > deadline
+
     try:
-        if not session.spin_until(result_future.done, timeout_s or 1e9):
+        session.spin_until(finished_or_server_gone, 1e9)
+        if not result_future.done():
             handle.cancel_goal_async()
             raise CommandError(f"no result within {timeout_s:g} s; cancelled the goal")
     except KeyboardInterrupt:
@@ -163,9 +206,9 @@ def print_progress(feedback, stream=sys.stderr):
 
 
 def cmd_optimise(args) -> int:
+    goal = goal_from_args(args)
     session = RosSession("humps_optimise", args.namespace)
     try:
-        goal = goal_from_args(args)
         print(f"optimising {args.shape} ({args.algorithm}) through {args.namespace} ...",
               file=sys.stderr, flush=True)
         result = run_optimise(session, goal, args.wait, print_progress, args.timeout)
@@ -180,6 +223,10 @@ def cmd_optimise(args) -> int:
               f"m/s^2; baseline {data['baseline_length_m']:g} m: "
               f"{data['baseline_objective']:.5f} m/s^2; {data['evaluations']} designs, "
               f"{data['runs']} runs, {data['retries']} retries")
+        print(f"objective: {data['objective_note']}")
+        if not data["feasible"]:
+            print(f"INFEASIBLE: no design met the constraint; the closest misses it by "
+                  f"{data['constraint_violation']:.4g}")
         print("optimum on a bound: " + data["bound_note"] if data["on_bound"]
               else "optimum inside the search range")
     if not result.success:
@@ -249,7 +296,31 @@ def add_commands(sub) -> None:
                        description="Ask the optimiser node (started by ros_ws/launch.sh) to "
                                    "search the hump geometry; progress per generation on "
                                    "stderr, the result on stdout. Ctrl-C cancels the goal.")
-    p.add_argument("--shape", required=True, choices=SHAPES, help="hump profile")
+    p.add_argument("--shape", choices=SHAPES, default=None,
+                   help="hump profile (required without --preset)")
+    p.add_argument("--preset", metavar="NAME", default=None,
+                   help="start from a real design (`humps presets`): its shape, height and ramp "
+                        "ratio, and its length as the baseline")
+    p.add_argument("--objective", choices=("paper", "limit", "goal"), default="paper",
+                   help="paper: Eq. 45 (default); limit: least discomfort up to the speed limit, "
+                        "constrained to be uncomfortable from limit + band; goal: goal "
+                        "attainment below/above the limit")
+    p.add_argument("--metric", choices=("iso_awz", "head_rms", "vdv", "peak"), default="iso_awz",
+                   help="limit/goal: the discomfort measure (default iso_awz: ISO 2631-1 "
+                        "Wk-weighted head RMS [m/s^2]; vdv in m/s^1.75)")
+    p.add_argument("--speed-limit-kmh", type=float, default=30.0, metavar="V",
+                   help="limit/goal: the speed limit [km/h] (default 30)")
+    p.add_argument("--band-kmh", type=float, default=10.0, metavar="V",
+                   help="limit/goal: discomfort required from limit + band [km/h] (default 10)")
+    p.add_argument("--comfort-threshold", type=float, default=None, metavar="X",
+                   help="limit/goal: comfortable at most X, in the metric's unit "
+                        "(default: the metric's, see the docs)")
+    p.add_argument("--discomfort-threshold", type=float, default=None, metavar="X",
+                   help="limit/goal: uncomfortable at least X (default: the metric's)")
+    p.add_argument("--comfort-weight", type=float, default=1.0, metavar="W",
+                   help="goal: weight of the comfort shortfall (default 1)")
+    p.add_argument("--discomfort-weight", type=float, default=1.0, metavar="W",
+                   help="goal: weight of the discomfort shortfall (default 1)")
     p.add_argument("--algorithm", choices=("ga", "de", "sweep", "nsga2"), default="ga",
                    help="ga: pymoo genetic algorithm (default); de: scipy differential "
                         "evolution; sweep: grid; nsga2: two objectives (mean RMS az, ax)")
@@ -264,16 +335,17 @@ def add_commands(sub) -> None:
                    help="lower bound of the length [m] (default 3)")
     p.add_argument("--length-max", type=float, default=4.5, metavar="M",
                    help="upper bound of the length [m] (default 4.5)")
-    p.add_argument("--height", type=float, default=0.1, metavar="M",
+    p.add_argument("--height", type=float, default=None, metavar="M",
                    help="hump height [m], fixed unless --height-range (default 0.1)")
     p.add_argument("--height-range", type=_pair, default=None, metavar="MIN,MAX",
                    help="also search the height within MIN,MAX [m]")
-    p.add_argument("--ramp-ratio", type=float, default=0.2, metavar="A",
+    p.add_argument("--ramp-ratio", type=float, default=None, metavar="A",
                    help="trapezoid ramp ratio, fixed unless --ramp-ratio-range (default 0.2)")
     p.add_argument("--ramp-ratio-range", type=_pair, default=None, metavar="MIN,MAX",
                    help="trapezoid only: also search the ramp ratio within MIN,MAX")
-    p.add_argument("--baseline-length", type=float, default=3.5, metavar="M",
-                   help="length of the baseline design compared against [m] (default 3.5)")
+    p.add_argument("--baseline-length", type=float, default=None, metavar="M",
+                   help="length of the baseline design compared against [m] (default 3.5, or "
+                        "the preset's)")
     p.add_argument("--speeds-kmh", type=parse_speed_list, default=None, metavar="LIST",
                    help="speeds [km/h], '10,20' or '10:60:5' (default 10:60:5)")
     p.add_argument("--namespace", default="/humps", help="pipeline namespace (default /humps)")

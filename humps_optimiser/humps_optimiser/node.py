@@ -19,16 +19,17 @@ from rclpy.node import Node
 from humps_msgs.action import OptimiseHump
 from humps_msgs.msg import PerSpeedMetrics
 from humps_msgs.srv import EvaluateDesign
+from humps_optimiser.objectives import (DEFAULT_SPEED_LIMIT_MPS, DEFAULT_TOLERANCE_BAND_MPS,
+                                        METRICS, ObjectiveSpec, score)
 from humps_optimiser.pipeline_evaluator import PipelineEvaluator
 from humps_optimiser.search import (BASELINE_LENGTH_M, DEFAULT_GENERATIONS, DEFAULT_POPULATION,
                                     DEFAULT_SWEEP_POINTS, CachingEvaluator, EvaluationError,
-                                    SearchSettings, SearchSpace, run_search)
+                                    SearchSettings, SearchSpace, design_key, run_search)
 from humps_sim import conversions
 from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign, ParameterError, check_speed
 from humps_sim.nodes.common import ReadyReporter
 from humps_sim.pipeline_client import PipelineClient
 
-OBJECTIVES = ("paper",)
 
 
 class GoalError(Exception):
@@ -51,8 +52,44 @@ def per_speed_msgs(evaluation) -> list[PerSpeedMetrics]:
                             peak_az_head_mps2=m.peak_az_head_mps2,
                             rms_az_body_mps2=m.rms_az_body_mps2,
                             min_tyre_force_n=m.min_tyre_force_n, lift_off=m.lift_off,
-                            run_id=m.run_id)
+                            run_id=m.run_id, iso_awz_wk_mps2=m.iso_awz_wk_mps2,
+                            iso_vdv_z_mps175=m.iso_vdv_z_mps175)
             for m in evaluation.per_speed]
+
+
+def objective_from_goal(goal, speeds) -> ObjectiveSpec:
+    """The objective of a goal, its defaults filled in; bad values raise GoalError."""
+    band = goal.tolerance_band_mps
+    band = DEFAULT_TOLERANCE_BAND_MPS if band == 0.0 else max(band, 0.0)
+    try:
+        spec = ObjectiveSpec(name=goal.objective or "paper", metric=goal.metric or "iso_awz",
+                             speed_limit_mps=goal.speed_limit_mps or DEFAULT_SPEED_LIMIT_MPS,
+                             tolerance_band_mps=band,
+                             comfort_threshold=goal.comfort_threshold,
+                             discomfort_threshold=goal.discomfort_threshold,
+                             comfort_weight=goal.comfort_weight or 1.0,
+                             discomfort_weight=goal.discomfort_weight or 1.0)
+        spec.check_speeds(speeds)
+    except ParameterError as exc:
+        code = (OptimiseHump.Result.INVALID_SPEEDS if exc.field == "speeds_mps"
+                else OptimiseHump.Result.INVALID_SETTINGS)
+        raise GoalError(code, str(exc)) from None
+    return spec
+
+
+def objective_note(spec: ObjectiveSpec) -> str:
+    if spec.name == "paper":
+        return "Eq. 45: 0.5 mean RMS a_z,head + 0.5 mean RMS a_x,head over the speeds [m/s^2]"
+    field, unit, what = METRICS[spec.metric]
+    limit = spec.speed_limit_mps * 3.6
+    above = (spec.speed_limit_mps + spec.tolerance_band_mps) * 3.6
+    if spec.name == "limit":
+        return (f"worst {what} at or below {limit:g} km/h [{unit}], subject to it being >= "
+                f"{spec.discomfort_threshold:g} {unit} from {above:g} km/h up")
+    return (f"worst weighted shortfall of {what} [{unit}]: comfort goal <= "
+            f"{spec.comfort_threshold:g} at or below {limit:g} km/h (weight {spec.comfort_weight:g}),"
+            f" discomfort goal >= {spec.discomfort_threshold:g} from {above:g} km/h "
+            f"(weight {spec.discomfort_weight:g}); negative = both goals met")
 
 
 def space_from_goal(goal) -> SearchSpace:
@@ -162,16 +199,12 @@ class OptimiserNode(Node):
             space = space_from_goal(goal)
             speeds = validate_speeds(goal.speeds_mps)
             algorithm = goal.algorithm or "ga"
-            objective = goal.objective or "paper"
-            if objective not in OBJECTIVES:
-                raise GoalError(codes.INVALID_SETTINGS,
-                                f"objective = {objective!r} is invalid: allowed "
-                                + ", ".join(OBJECTIVES))
+            spec = objective_from_goal(goal, speeds)
             try:
                 settings = SearchSettings(algorithm, int(goal.population or DEFAULT_POPULATION),
                                           int(goal.generations or DEFAULT_GENERATIONS),
                                           int(goal.sweep_points or DEFAULT_SWEEP_POINTS),
-                                          int(goal.seed))
+                                          int(goal.seed), spec)
             except ParameterError as exc:
                 raise GoalError(codes.INVALID_SETTINGS, str(exc)) from None
             baseline_length = goal.baseline_length_m or BASELINE_LENGTH_M
@@ -193,6 +226,9 @@ class OptimiserNode(Node):
         pipeline = self._evaluator(speeds)
         evaluator = CachingEvaluator(pipeline)
 
+        def scorer_value(evaluation):
+            return score(spec, evaluation).scalar
+
         def on_progress(progress):
             feedback = OptimiseHump.Feedback(
                 generation=progress.generation, generations_total=progress.generations_total,
@@ -200,7 +236,7 @@ class OptimiserNode(Node):
                 retries=pipeline.stats.retries)
             if progress.best is not None:
                 feedback.best_length_m = progress.best.design.length_m
-                feedback.best_objective_mps2 = progress.best.objective
+                feedback.best_objective_mps2 = float(scorer_value(progress.best))
             goal_handle.publish_feedback(feedback)
 
         try:
@@ -222,9 +258,12 @@ class OptimiserNode(Node):
 
         best = outcome.best
         result.best_design = conversions.design_to_msg(best.design)
-        result.best_objective_mps2 = best.objective
+        result.best_objective_mps2 = float(outcome.best_score.scalar)
+        result.feasible = bool(outcome.best_score.feasible)
+        result.constraint_violation = float(outcome.best_score.violation)
+        result.objective_note = objective_note(spec)
         result.baseline_design = conversions.design_to_msg(baseline)
-        result.baseline_objective_mps2 = baseline_eval.objective
+        result.baseline_objective_mps2 = float(scorer_value(baseline_eval))
         result.best_per_speed = per_speed_msgs(best)
         result.baseline_per_speed = per_speed_msgs(baseline_eval)
         result.evaluations = evaluator.evaluations
@@ -236,19 +275,32 @@ class OptimiserNode(Node):
         result.evaluated_lengths_m = [e.design.length_m for e in history]
         result.evaluated_heights_m = [e.design.height_m for e in history]
         result.evaluated_ramp_ratios = [e.design.ramp_ratio for e in history]
-        result.evaluated_objectives_mps2 = [e.objective for e in history]
+        result.evaluated_objectives_mps2 = [float(scorer_value(e)) for e in history]
         result.evaluated_mean_az_mps2 = [e.mean_rms_az for e in history]
         result.evaluated_mean_ax_mps2 = [e.mean_rms_ax for e in history]
         result.pareto_az_mps2 = [e.mean_rms_az for e in outcome.pareto]
         result.pareto_ax_mps2 = [e.mean_rms_ax for e in outcome.pareto]
         result.pareto_lengths_m = [e.design.length_m for e in outcome.pareto]
         result.pareto_heights_m = [e.design.height_m for e in outcome.pareto]
+        result.pareto_objective1 = [float(outcome.scores[design_key(e.design)].objectives[0])
+                                    for e in outcome.pareto]
+        result.pareto_objective2 = [float(outcome.scores[design_key(e.design)].objectives[1])
+                                    for e in outcome.pareto]
         if outcome.cancelled:
             result.success = False
             result.error_code = codes.CANCELLED
             result.error_msg = (f"cancelled after generation {outcome.generations_done}; "
                                 "the best design so far is reported")
             goal_handle.canceled()
+        elif not result.feasible:
+            # The search finished; no design met the constraint.  The closest
+            # one is reported, flagged, never passed off as an optimum.
+            result.success = False
+            result.error_code = codes.INFEASIBLE
+            result.error_msg = (f"no design met the discomfort constraint; the closest misses it "
+                                f"by {result.constraint_violation:.4g} "
+                                f"{METRICS[spec.metric][1]}")
+            goal_handle.succeed()
         else:
             result.success = True
             goal_handle.succeed()

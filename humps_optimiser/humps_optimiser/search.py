@@ -25,6 +25,7 @@ from typing import Callable, Protocol, Sequence
 
 import numpy as np
 
+from humps_optimiser.objectives import ObjectiveSpec, Score, score
 from humps_sim.core.params import HumpDesign, ParameterError
 
 ALGORITHMS = ("ga", "de", "sweep", "nsga2")
@@ -178,10 +179,16 @@ class SearchSettings:
     generations: int = DEFAULT_GENERATIONS
     sweep_points: int = DEFAULT_SWEEP_POINTS
     seed: int = 1
+    objective: ObjectiveSpec = field(default_factory=ObjectiveSpec)
 
     def __post_init__(self):
         if self.algorithm not in ALGORITHMS:
             raise ParameterError("algorithm", self.algorithm, "one of " + ", ".join(ALGORITHMS))
+        if self.algorithm == "de" and self.objective.name == "limit":
+            # scipy's differential evolution takes constraints only one design
+            # at a time, which would defeat batching whole generations.
+            raise ParameterError("algorithm", self.algorithm,
+                                 "ga, sweep or nsga2 for the 'limit' objective")
         for name, low in (("population", 4), ("generations", 1), ("sweep_points", 2)):
             value = getattr(self, name)
             if not isinstance(value, int) or value < low or value > 10000:
@@ -204,20 +211,44 @@ class SearchResult:
     generations_done: int = 0
     cancelled: bool = False
     bound_notes: list = field(default_factory=list)
+    best_score: Score | None = None
+    scores: dict = field(default_factory=dict)     # design_key -> Score
+
+    @property
+    def feasible(self) -> bool:
+        return self.best_score is None or self.best_score.feasible
 
 
-def _best(history: Sequence[Evaluation]) -> Evaluation | None:
-    return min(history, key=lambda e: e.objective) if history else None
+class Scorer:
+    """Scores evaluations for one objective, once per design."""
+
+    def __init__(self, spec: ObjectiveSpec, two_objectives: bool):
+        self.spec = spec
+        self.two_objectives = two_objectives
+        self.scores: dict[tuple, Score] = {}
+
+    def __call__(self, evaluation: Evaluation) -> Score:
+        key = design_key(evaluation.design)
+        if key not in self.scores:
+            self.scores[key] = score(self.spec, evaluation, self.two_objectives)
+        return self.scores[key]
+
+    def best(self, history: Sequence[Evaluation]) -> Evaluation | None:
+        # Feasible designs first (least violation), then the smallest objective.
+        if not history:
+            return None
+        return min(history, key=lambda e: (self(e).violation, self(e).scalar))
 
 
-def pareto_front(evaluations: Sequence[Evaluation]) -> list[Evaluation]:
-    """Non-dominated designs on (mean RMS a_z, mean RMS a_x), sorted by a_z."""
-    points = sorted(evaluations, key=lambda e: (e.mean_rms_az, e.mean_rms_ax))
-    front, best_ax = [], math.inf
+def pareto_front(evaluations: Sequence[Evaluation], key=None) -> list[Evaluation]:
+    """Non-dominated designs on two objectives (default: mean RMS a_z, a_x)."""
+    key = key or (lambda e: (e.mean_rms_az, e.mean_rms_ax))
+    points = sorted(evaluations, key=key)
+    front, best_second = [], math.inf
     for e in points:
-        if e.mean_rms_ax < best_ax:
+        if key(e)[1] < best_second:
             front.append(e)
-            best_ax = e.mean_rms_ax
+            best_second = key(e)[1]
     return front
 
 
@@ -225,23 +256,28 @@ def run_search(space: SearchSpace, evaluator: CachingEvaluator, settings: Search
                on_progress: Callable[[Progress], None] = lambda p: None,
                cancelled: Callable[[], bool] = lambda: False) -> SearchResult:
     """Run the chosen algorithm to completion or until ``cancelled()``."""
+    scorer = Scorer(settings.objective, settings.algorithm == "nsga2")
     runners = {"ga": _run_pymoo, "nsga2": _run_pymoo, "de": _run_de, "sweep": _run_sweep}
-    generations, was_cancelled = runners[settings.algorithm](space, evaluator, settings,
+    generations, was_cancelled = runners[settings.algorithm](space, evaluator, settings, scorer,
                                                               on_progress, cancelled)
-    best = _best(evaluator.history)
+    best = scorer.best(evaluator.history)
     if best is None:
         raise EvaluationError("the search was cancelled before any design was evaluated",
                               "CANCELLED")
-    pareto = pareto_front(evaluator.history) if settings.algorithm == "nsga2" else []
+    pareto = []
+    if settings.algorithm == "nsga2":
+        feasible = [e for e in evaluator.history if scorer(e).feasible] or evaluator.history
+        pareto = pareto_front(feasible, key=lambda e: scorer(e).objectives)
     return SearchResult(best, list(evaluator.history), pareto, generations, was_cancelled,
-                        space.bound_notes(best.design))
+                        space.bound_notes(best.design), scorer(best), dict(scorer.scores))
 
 
-def _report(evaluator, generation, total, on_progress):
-    on_progress(Progress(generation, total, evaluator.evaluations, _best(evaluator.history)))
+def _report(evaluator, scorer, generation, total, on_progress):
+    on_progress(Progress(generation, total, evaluator.evaluations,
+                         scorer.best(evaluator.history)))
 
 
-def _run_pymoo(space, evaluator, settings, on_progress, cancelled):
+def _run_pymoo(space, evaluator, settings, scorer, on_progress, cancelled):
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.algorithms.soo.nonconvex.ga import GA
     from pymoo.core.evaluator import Evaluator as PymooEvaluator
@@ -250,7 +286,11 @@ def _run_pymoo(space, evaluator, settings, on_progress, cancelled):
 
     variables = space.variables()
     two_objectives = settings.algorithm == "nsga2"
+    constrained = settings.objective.name == "limit"
+    # The 'limit' constraints (one per speed above limit + band) enter as
+    # their worst one: pymoo ranks feasible designs first, then by violation.
     problem = Problem(n_var=len(variables), n_obj=2 if two_objectives else 1,
+                      n_ieq_constr=1 if constrained else 0,
                       xl=np.array([v.low for v in variables]),
                       xu=np.array([v.high for v in variables]))
     algorithm = (NSGA2 if two_objectives else GA)(pop_size=settings.population,
@@ -261,20 +301,23 @@ def _run_pymoo(space, evaluator, settings, on_progress, cancelled):
     while algorithm.has_next():
         population = algorithm.ask()
         results = evaluator.evaluate([space.design(x) for x in population.get("X")])
-        if two_objectives:
-            f = np.array([[r.mean_rms_az, r.mean_rms_ax] for r in results])
+        scores = [scorer(r) for r in results]
+        f = np.array([list(sc.objectives) for sc in scores])
+        if constrained:
+            g = np.array([[max(sc.constraints)] for sc in scores])
+            static = StaticProblem(problem, F=f, G=g)
         else:
-            f = np.array([[r.objective] for r in results])
-        PymooEvaluator().eval(StaticProblem(problem, F=f), population)
+            static = StaticProblem(problem, F=f)
+        PymooEvaluator().eval(static, population)
         algorithm.tell(infills=population)
         generation += 1
-        _report(evaluator, generation, settings.generations, on_progress)
+        _report(evaluator, scorer, generation, settings.generations, on_progress)
         if cancelled():
             return generation, True
     return generation, False
 
 
-def _run_de(space, evaluator, settings, on_progress, cancelled):
+def _run_de(space, evaluator, settings, scorer, on_progress, cancelled):
     from scipy.optimize import differential_evolution
 
     variables = space.variables()
@@ -283,11 +326,11 @@ def _run_de(space, evaluator, settings, on_progress, cancelled):
     def objective(x):
         # vectorized=True: x is (n_var, S), one column per member.
         designs = [space.design(column) for column in np.atleast_2d(x).T]
-        return np.array([r.objective for r in evaluator.evaluate(designs)])
+        return np.array([scorer(r).scalar for r in evaluator.evaluate(designs)])
 
     def callback(intermediate_result):
         state["generation"] += 1
-        _report(evaluator, state["generation"], settings.generations, on_progress)
+        _report(evaluator, scorer, state["generation"], settings.generations, on_progress)
         if cancelled():
             raise SearchCancelled
 
@@ -303,7 +346,7 @@ def _run_de(space, evaluator, settings, on_progress, cancelled):
     return state["generation"], False
 
 
-def _run_sweep(space, evaluator, settings, on_progress, cancelled):
+def _run_sweep(space, evaluator, settings, scorer, on_progress, cancelled):
     variables = space.variables()
     axes = [np.linspace(v.low, v.high, settings.sweep_points) for v in variables]
     grid = [np.array(point) for point in itertools.product(*axes)]
@@ -313,7 +356,7 @@ def _run_sweep(space, evaluator, settings, on_progress, cancelled):
     total = math.ceil(len(grid) / chunk)
     for index in range(total):
         evaluator.evaluate([space.design(x) for x in grid[index * chunk:(index + 1) * chunk]])
-        _report(evaluator, index + 1, total, on_progress)
+        _report(evaluator, scorer, index + 1, total, on_progress)
         if cancelled() and index + 1 < total:
             return index + 1, True
     return total, False

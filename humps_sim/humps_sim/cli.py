@@ -30,6 +30,7 @@ SUBCOMMANDS = [
 OPTIONAL_SUBCOMMANDS = [
     "humps_sim.cli_ros",
     "humps_sim.cli_mcap",
+    "humps_sim.cli_imu",
     "humps_optimiser.cli",
     "humps_optimiser.study",
 ]
@@ -69,14 +70,18 @@ def parse_speed_list(text: str) -> list[float]:
             f"speeds must be 'V1,V2,...' or 'START:STOP:STEP' in km/h, got {text!r}") from None
 
 
-def add_design_arguments(parser: argparse.ArgumentParser, length_required: bool = True) -> None:
-    parser.add_argument("--shape", required=True, choices=SHAPES,
-                        help="hump profile")
-    parser.add_argument("--length", type=float, required=length_required, metavar="M",
-                        help="hump length along the road [m] (paper: 3 to 4.5)")
-    parser.add_argument("--height", type=float, default=0.1, metavar="M",
+def add_design_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--preset", metavar="NAME", default=None,
+                        help="a real design (see `humps presets`); --shape, --length, --height "
+                             "and --ramp-ratio then override its values")
+    parser.add_argument("--shape", choices=SHAPES, default=None,
+                        help="hump profile (required without --preset)")
+    parser.add_argument("--length", type=float, default=None, metavar="M",
+                        help="hump length along the road [m] (paper: 3 to 4.5; required "
+                             "without --preset)")
+    parser.add_argument("--height", type=float, default=None, metavar="M",
                         help="hump height [m] (default 0.1, the paper's)")
-    parser.add_argument("--ramp-ratio", type=float, default=0.2, metavar="A",
+    parser.add_argument("--ramp-ratio", type=float, default=None, metavar="A",
                         help="trapezoid only: ramp length / hump length, in (0, 0.5) "
                              "(default 0.2, the paper's)")
 
@@ -102,7 +107,42 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def design_from_args(args) -> HumpDesign:
-    return HumpDesign(args.shape, args.length, args.height, args.ramp_ratio)
+    """The design of --preset and/or --shape/--length/--height/--ramp-ratio."""
+    if args.preset is not None:
+        from humps_sim.core.presets import preset
+
+        base = preset(args.preset).design
+    else:
+        if args.shape is None:
+            raise ParameterError("shape", None, "one of " + ", ".join(SHAPES)
+                                 + " (give --shape or --preset)")
+        if args.length is None:
+            raise ParameterError("length_m", None, "in (0, 100] (give --length or --preset)")
+        base = HumpDesign(args.shape, args.length)
+    return HumpDesign(args.shape or base.shape,
+                      base.length_m if args.length is None else args.length,
+                      base.height_m if args.height is None else args.height,
+                      base.ramp_ratio if args.ramp_ratio is None else args.ramp_ratio)
+
+
+def cmd_presets(args) -> int:
+    from humps_sim.core.presets import PRESETS
+
+    if args.json:
+        print(json.dumps({name: {"shape": p.design.shape, "length_m": p.design.length_m,
+                                 "height_m": p.design.height_m,
+                                 "ramp_ratio": p.design.ramp_ratio, "geometry": p.geometry,
+                                 "source": p.source, "note": p.note}
+                          for name, p in PRESETS.items()}, indent=2))
+        return EXIT_OK
+    for name, p in PRESETS.items():
+        d = p.design
+        ramp = f", ramp ratio {d.ramp_ratio:.3f}" if d.shape == "trapezoidal" else ""
+        print(f"{name:<14} {d.shape:<11} L = {d.length_m:.3f} m, H = {d.height_m * 1000:.0f} mm"
+              f"{ramp}")
+        print(f"{'':14} {p.geometry}")
+        print(f"{'':14} source: {p.source}" + (f"; {p.note}" if p.note else ""))
+    return EXIT_OK
 
 
 def models_from_args(args):
@@ -129,7 +169,12 @@ def models_from_args(args):
 
 PER_SPEED_KEYS = ("speed_kmh", "rms_az_head", "rms_ax_head", "peak_az_head", "peak_ax_head",
                   "rms_ax_head_absolute", "rms_az_seat", "rms_az_body", "min_tyre_force_n",
-                  "lift_off")
+                  "lift_off",
+                  # ISO 2631-1 beside the paper's plain RMS (chain.iso_metrics, doc/iso2631.md)
+                  "iso_awz_wk_head", "iso_awx_wd_head", "iso_av_head", "iso_vdv_z_head",
+                  "iso_crest_factor_z_head", "iso_mtvv_z_head", "iso_comfort_reaction_head",
+                  "iso_awz_wk_seat", "iso_vdv_z_seat", "iso_crest_factor_z_seat",
+                  "iso_mtvv_z_seat", "iso_comfort_reaction_seat", "iso_band_high_hz")
 
 
 def result_to_json(result, vehicle, options) -> dict:
@@ -266,6 +311,12 @@ def add_simulate_commands(sub) -> None:
     add_run_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("presets", help="list the real hump designs usable with --preset",
+                       description="Hump designs from UK and US guidance, with their geometry "
+                                   "and source, as the model's shapes approximate them.")
+    p.add_argument("--json", action="store_true", help="print them as JSON")
+    p.set_defaults(func=cmd_presets)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -53,7 +53,8 @@ FIELDS = {
     'msg/PerSpeedMetrics': dict(
         speed_mps='double', rms_az_head_mps2='double', rms_ax_head_mps2='double',
         peak_az_head_mps2='double', rms_az_body_mps2='double', min_tyre_force_n='double',
-        lift_off='boolean', run_id='uint64'),
+        lift_off='boolean', run_id='uint64', iso_awz_wk_mps2='double',
+        iso_vdv_z_mps175='double'),
     'srv/EvaluateDesign.Request': dict(design=DESIGN, speeds_mps=F64S, timeout_s='double'),
     'srv/EvaluateDesign.Response': dict(
         success='boolean', error_code='uint16', error_msg='string', per_speed=PER_SPEED,
@@ -64,15 +65,19 @@ FIELDS = {
         ramp_ratio='double', optimise_ramp_ratio='boolean', ramp_ratio_min='double',
         ramp_ratio_max='double', speeds_mps=F64S, algorithm='string', population='uint32',
         generations='uint32', sweep_points='uint32', seed='int64', objective='string',
-        baseline_length_m='double'),
+        metric='string', speed_limit_mps='double', tolerance_band_mps='double',
+        comfort_threshold='double', discomfort_threshold='double', comfort_weight='double',
+        discomfort_weight='double', baseline_length_m='double'),
     'action/OptimiseHump.Result': dict(
         success='boolean', error_code='uint16', error_msg='string', best_design=DESIGN,
         best_objective_mps2='double', baseline_design=DESIGN, baseline_objective_mps2='double',
         best_per_speed=PER_SPEED, baseline_per_speed=PER_SPEED, evaluations='uint32',
-        runs='uint32', retries='uint32', on_bound='boolean', bound_note='string',
+        runs='uint32', retries='uint32', feasible='boolean', constraint_violation='double',
+        objective_note='string', on_bound='boolean', bound_note='string',
         evaluated_lengths_m=F64S, evaluated_objectives_mps2=F64S, evaluated_heights_m=F64S,
         evaluated_ramp_ratios=F64S, evaluated_mean_az_mps2=F64S, evaluated_mean_ax_mps2=F64S,
-        pareto_az_mps2=F64S, pareto_ax_mps2=F64S, pareto_lengths_m=F64S, pareto_heights_m=F64S),
+        pareto_az_mps2=F64S, pareto_ax_mps2=F64S, pareto_lengths_m=F64S, pareto_heights_m=F64S,
+        pareto_objective1=F64S, pareto_objective2=F64S),
     'action/OptimiseHump.Feedback': dict(
         generation='uint32', generations_total='uint32', evaluations='uint32',
         best_length_m='double', best_objective_mps2='double', runs_in_flight='uint32',
@@ -85,7 +90,8 @@ CONSTANTS = {
     'srv/EvaluateDesign.Response': dict(NONE=0, INVALID_DESIGN=1, INVALID_SPEEDS=2,
                                         PIPELINE_TIMEOUT=3, RUN_FAILED=4),
     'action/OptimiseHump.Result': dict(NONE=0, INVALID_DESIGN=1, INVALID_SPEEDS=2,
-                                       PIPELINE_TIMEOUT=3, RUN_FAILED=4, CANCELLED=5),
+                                       PIPELINE_TIMEOUT=3, RUN_FAILED=4, CANCELLED=5,
+                                       INVALID_SETTINGS=6, INFEASIBLE=7),
 }
 
 INT_RANGES = {'uint8': (0, 2**8 - 1), 'uint16': (0, 2**16 - 1), 'uint32': (0, 2**32 - 1),

@@ -205,3 +205,34 @@ def test_humps_optimise_cli_json(pipeline, ros_env):
     assert data["evaluations"] == 4  # 3 grid lengths + the 3.5 m baseline
     assert data["best_length_m"] in (3.0, 3.75, 4.5)
     assert "generation 1/1" in proc.stderr
+
+
+def test_limit_objective_through_the_pipeline_matches_a_grid(action):
+    """'limit' on head RMS: the node's answer equals the one a core grid gives."""
+    speeds_kmh = (20, 30, 40, 50)
+    lengths = np.linspace(3.0, 4.5, 4)
+    threshold = 4.0
+    fields = dict(algorithm="sweep", sweep_points=4, objective="limit", metric="head_rms",
+                  speed_limit_mps=30 / 3.6, tolerance_band_mps=10 / 3.6,
+                  discomfort_threshold=threshold, speeds_mps=[v / 3.6 for v in speeds_kmh])
+    result, _ = action.send(goal(**fields))
+    grid = []
+    for length in lengths:
+        runs = chain.simulate(HumpDesign("half_sine", length), [v / 3.6 for v in speeds_kmh]).runs
+        d = [r.metrics["rms_az_head"] for r in runs]
+        violation = sum(max(0.0, threshold - x) for x in d[2:])
+        grid.append((violation, max(d[:2]), length))
+    violation, worst_below, best_length = min(grid)
+    assert result.best_design.length_m == pytest.approx(best_length)
+    assert result.feasible == (violation == 0.0)
+    assert result.success == result.feasible
+    if result.feasible:
+        assert result.best_objective_mps2 == pytest.approx(worst_below, rel=1e-12)
+    else:
+        assert result.error_code == OptimiseHump.Result.INFEASIBLE
+        assert result.constraint_violation == pytest.approx(violation, rel=1e-9)
+    assert "at or below 30 km/h" in result.objective_note
+    infeasible, _ = action.send(goal(**dict(fields, discomfort_threshold=100.0)))
+    assert not infeasible.success and not infeasible.feasible
+    assert infeasible.error_code == OptimiseHump.Result.INFEASIBLE
+    assert "closest" in infeasible.error_msg and infeasible.best_per_speed
