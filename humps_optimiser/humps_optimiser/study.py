@@ -67,23 +67,26 @@ class Remote:
                            "rms_ax_head": r.rms_ax_head_mps2, "peak_az_head": r.peak_az_head_mps2,
                            "rms_az_body": r.rms_az_body_mps2,
                            "min_tyre_force_n": r.min_tyre_force_n, "lift_off": r.lift_off,
+                           "iso_awz_wk": r.iso_awz_wk_mps2, "iso_vdv_z": r.iso_vdv_z_mps175,
                            "run_id": r.run_id} for r in response.per_speed],
         }
 
     def optimise(self, shape, algorithm, speeds_kmh, population, generations, sweep_points,
-                 seed, progress) -> dict:
+                 seed, progress, allow_infeasible=False, **fields) -> dict:
         from humps_msgs.action import OptimiseHump
 
         from humps_sim import conversions
 
-        goal = OptimiseHump.Goal(shape=conversions.SHAPE_CONSTANTS[shape], length_min_m=3.0,
-                                 length_max_m=4.5, height_m=0.1, ramp_ratio=0.2,
+        values = dict(length_min_m=3.0, length_max_m=4.5, height_m=0.1, ramp_ratio=0.2,
+                      objective="paper", baseline_length_m=3.5)
+        values.update(fields)
+        goal = OptimiseHump.Goal(shape=conversions.SHAPE_CONSTANTS[shape],
                                  speeds_mps=[v / 3.6 for v in speeds_kmh], algorithm=algorithm,
                                  population=population, generations=generations,
-                                 sweep_points=sweep_points, seed=seed, objective="paper",
-                                 baseline_length_m=3.5)
+                                 sweep_points=sweep_points, seed=seed, **values)
         result = run_optimise(self.session, goal, 30.0, progress)
-        if not result.success:
+        infeasible = result.error_code == OptimiseHump.Result.INFEASIBLE
+        if not result.success and not (allow_infeasible and infeasible):
             raise CommandError(f"optimise {shape} ({algorithm}): {result.error_msg}")
         return result_to_json(result, shape)
 
@@ -202,6 +205,83 @@ def run_study(remote: Remote, shapes, speeds_kmh, population, generations, sweep
     return study
 
 
+LIMIT_SHAPES = ("circular", "trapezoidal")
+METRIC_KEYS = {"iso_awz": "iso_awz_wk", "head_rms": "rms_az_head", "vdv": "iso_vdv_z",
+               "peak": "peak_az_head"}
+
+
+def design_ranges(per_speed, metric, comfort, discomfort, limit_kmh) -> dict:
+    """Passing-speed figures of one design on ``metric`` (see core.speed_range)."""
+    from humps_sim.core.speed_range import speed_ranges
+
+    key = METRIC_KEYS[metric]
+    speeds = [r["speed_kmh"] for r in per_speed]
+    values = [r[key] for r in per_speed]
+    calm = speed_ranges(speeds, values, comfort, limit_kmh)
+    harsh = speed_ranges(speeds, values, discomfort, limit_kmh)
+    below = [v for s, v in zip(speeds, values) if s <= limit_kmh + 1e-9]
+    return {
+        "values": values,
+        "comfortable_kmh": [list(r) for r in calm.comfortable_mps],
+        "comfort_crossings_kmh": list(calm.crossings_mps),
+        "uncomfortable_from_kmh": harsh.uncomfortable_from_mps,
+        "discomfort_crossings_kmh": list(harsh.crossings_mps),
+        "worst_at_or_below_limit": max(below) if below else None,
+        "ratio_above_below": calm.ratio_above_below,
+    }
+
+
+def run_limit_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, population,
+                    generations, seed) -> dict:
+    """Presets and designs optimised for a speed limit, on one metric and thresholds."""
+    from humps_optimiser.objectives import DEFAULT_THRESHOLDS, METRICS
+    from humps_sim.core.presets import PRESETS
+
+    comfort, discomfort = DEFAULT_THRESHOLDS[metric]
+    out = {"settings": {"speed_limit_kmh": limit_kmh, "tolerance_band_kmh": band_kmh,
+                        "metric": metric, "metric_unit": METRICS[metric][1],
+                        "metric_meaning": METRICS[metric][2], "comfort_threshold": comfort,
+                        "discomfort_threshold": discomfort, "speeds_kmh": list(speeds_kmh),
+                        "objective": "goal", "population": population,
+                        "generations": generations, "seed": seed},
+           "designs": []}
+    log(f"[4/4] speed-limit study: {limit_kmh:g} km/h limit, {metric}, presets and optimised "
+        "designs")
+    for name, preset in PRESETS.items():
+        d = preset.design
+        evaluation = remote.evaluate(d.shape, d.length_m, speeds_kmh, d.height_m, d.ramp_ratio)
+        out["designs"].append({"name": name, "kind": "preset", "shape": d.shape,
+                               "length_m": d.length_m, "height_m": d.height_m,
+                               "ramp_ratio": d.ramp_ratio, "source": preset.source,
+                               "per_speed": evaluation["per_speed"],
+                               **design_ranges(evaluation["per_speed"], metric, comfort,
+                                               discomfort, limit_kmh)})
+    for shape in LIMIT_SHAPES:
+        def progress(feedback, shape=shape):
+            log(f"      {shape} (goal) generation {feedback.generation}/"
+                f"{feedback.generations_total}: best L = {feedback.best_length_m:.3f} m, "
+                f"shortfall {feedback.best_objective_mps2:.4f}")
+
+        result = remote.optimise(shape, "ga", speeds_kmh, population, generations, 2, seed,
+                                 progress, objective="goal", metric=metric,
+                                 speed_limit_mps=limit_kmh / 3.6,
+                                 tolerance_band_mps=band_kmh / 3.6 if band_kmh > 0 else -1.0,
+                                 length_min_m=2.5, length_max_m=9.0, optimise_height=True,
+                                 height_min_m=0.025, height_max_m=0.1,
+                                 ramp_ratio=0.15 if shape == "trapezoidal" else 0.2)
+        out["designs"].append({"name": f"optimised_{shape}", "kind": "optimised", "shape": shape,
+                               "length_m": result["best_length_m"],
+                               "height_m": result["best_height_m"],
+                               "ramp_ratio": result["best_ramp_ratio"],
+                               "objective": result["best_objective"],
+                               "objective_note": result["objective_note"],
+                               "on_bound": result["on_bound"], "bound_note": result["bound_note"],
+                               "per_speed": result["best_per_speed"],
+                               **design_ranges(result["best_per_speed"], metric, comfort,
+                                               discomfort, limit_kmh)})
+    return out
+
+
 def write_results(study: dict, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "study.json", out / "per_speed.csv", out / "optimisation.csv",
@@ -247,6 +327,20 @@ def write_results(study: dict, out: Path) -> list[Path]:
                 for i, row in enumerate(e[algorithm]["evaluated"]):
                     writer.writerow([shape, algorithm, i, row["length_m"], row["objective"],
                                      row["mean_rms_az"], row["mean_rms_ax"]])
+    if "speed_limit_study" in study:
+        path = out / "limit_study.csv"
+        files.append(path)
+        with path.open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["name", "kind", "shape", "length_m", "height_m", "ramp_ratio",
+                             "worst_at_or_below_limit", "uncomfortable_from_kmh",
+                             "comfortable_kmh", "ratio_above_below"])
+            for d in study["speed_limit_study"]["designs"]:
+                writer.writerow([d["name"], d["kind"], d["shape"], d["length_m"], d["height_m"],
+                                 d["ramp_ratio"], d["worst_at_or_below_limit"],
+                                 d["uncomfortable_from_kmh"],
+                                 ";".join(f"{a:.1f}-{b:.1f}" for a, b in d["comfortable_kmh"]),
+                                 d["ratio_above_below"]])
     return files
 
 
@@ -287,9 +381,27 @@ def print_summary(study: dict, stream=sys.stdout) -> None:
         p(f"  {shape:<12} at 3.5 m: {text}")
     p("")
     p(f"note: {study['notes']['window']}; {study['notes']['lift_off']}.")
+    if "speed_limit_study" in study:
+        ls = study["speed_limit_study"]
+        st = ls["settings"]
+        p("")
+        p(f"Speed-limit study: limit {st['speed_limit_kmh']:g} km/h, metric {st['metric']} "
+          f"({st['metric_meaning']}, {st['metric_unit']}); comfortable <= "
+          f"{st['comfort_threshold']:g}, uncomfortable >= {st['discomfort_threshold']:g}")
+        p(f"{'design':<22} {'shape':<11} {'L m':>6} {'H mm':>5} {'worst<=lim':>10} "
+          f"{'uncomf. from':>12} {'above/below':>11}  comfortable km/h")
+        for d in ls["designs"]:
+            worst = d["worst_at_or_below_limit"]
+            frm = d["uncomfortable_from_kmh"]
+            ratio = d["ratio_above_below"]
+            p(f"{d['name']:<22} {d['shape']:<11} {d['length_m']:6.2f} {d['height_m'] * 1000:5.0f} "
+              f"{worst:10.3f} {(f'{frm:.1f}' if frm is not None else 'never'):>12} "
+              f"{(f'{ratio:.2f}' if ratio is not None else '-'):>11}  "
+              + (", ".join(f"{a:.1f}-{b:.1f}" for a, b in d["comfortable_kmh"]) or "none"))
 
 
 def cmd_study(args) -> int:
+    started = time.monotonic()
     shapes = args.shape or list(OPTIMISED_SHAPES)
     speeds = args.speeds_kmh or list(PAPER_SPEEDS_KMH)
     scan = args.scan_kmh or [float(v) for v in range(10, 41)]
@@ -298,6 +410,11 @@ def cmd_study(args) -> int:
         remote = Remote(session, args.wait)
         study = run_study(remote, shapes, speeds, args.population, args.generations,
                           args.sweep_points, args.seed, scan)
+        if args.limit_kmh > 0:
+            study["speed_limit_study"] = run_limit_study(
+                remote, speeds, args.limit_kmh, args.band_kmh, args.limit_metric,
+                args.limit_population, args.limit_generations, args.seed)
+            study["wall_time_s"] = time.monotonic() - started
     finally:
         session.close()
     files = write_results(study, Path(args.out))
@@ -325,6 +442,17 @@ def add_commands(sub) -> None:
     p.add_argument("--sweep-points", type=int, default=16, metavar="N",
                    help="lengths of the reference sweep (default 16: every 0.1 m)")
     p.add_argument("--seed", type=int, default=1, metavar="N", help="GA seed (default 1)")
+    p.add_argument("--limit-kmh", type=float, default=30.0, metavar="V",
+                   help="speed limit of the second study (presets and designs optimised for it) "
+                        "[km/h]; 0 skips it (default 30)")
+    p.add_argument("--band-kmh", type=float, default=10.0, metavar="V",
+                   help="discomfort wanted from limit + band [km/h] (default 10)")
+    p.add_argument("--limit-metric", choices=("iso_awz", "head_rms", "vdv", "peak"),
+                   default="iso_awz", help="metric of the second study (default iso_awz)")
+    p.add_argument("--limit-population", type=int, default=12, metavar="N",
+                   help="GA population of the second study (default 12)")
+    p.add_argument("--limit-generations", type=int, default=6, metavar="N",
+                   help="GA generations of the second study (default 6)")
     p.add_argument("--namespace", default="/humps", help="pipeline namespace (default /humps)")
     p.add_argument("--wait", type=float, default=30.0, metavar="S",
                    help="wait this long for the optimiser [s] (default 30)")
