@@ -179,6 +179,78 @@ def metrics_to_msg(metrics: dict, request: RunRequest) -> ComfortMetrics:
     msg.rms_az_seat_mps2 = metrics["rms_az_seat"]
     msg.min_tyre_force_n = metrics["min_tyre_force_n"]
     msg.lift_off = bool(metrics["lift_off"])
+    # ISO 2631-1 fields of a simulated run: the head's figures (chain.iso_metrics):
+    # z with Wk, x with Wd on the absolute head acceleration, y zero (planar model).
+    if "iso_awz_wk_head" in metrics:
+        msg.iso_awz_wk_mps2 = metrics["iso_awz_wk_head"]
+        msg.iso_awx_wd_mps2 = metrics["iso_awx_wd_head"]
+        msg.iso_awy_wd_mps2 = 0.0
+        msg.iso_vtv_mps2 = metrics["iso_av_head"]
+        msg.iso_vdv_z_mps175 = metrics["iso_vdv_z_head"]
+        msg.iso_crest_factor_z = metrics["iso_crest_factor_z_head"]
+        msg.iso_mtvv_z_mps2 = _float(metrics["iso_mtvv_z_head"])
+        msg.iso_band_high_hz = metrics["iso_band_high_hz"]
+        msg.iso_comfort_reaction = metrics["iso_comfort_reaction_head"]
+    return msg
+
+
+def _float(value) -> float:
+    """A message float: None (a metric the data cannot give) travels as NaN."""
+    return float("nan") if value is None else float(value)
+
+
+IMU_WINDOW_FRAME = "imu_window"
+IMU_SUMMARY_FRAME = "imu_summary"
+
+
+def imu_result_to_msg(result: dict) -> ComfortMetrics:
+    """A window or summary of ``humps_sim.imu.stream`` as ComfortMetrics (SOURCE_IMU).
+
+    ``header.frame_id`` is ``imu_window`` or ``imu_summary``; ``run_id`` the
+    stream's number.  ISO fields: the IMU's own (seat) axes; head fields: the
+    10-DOF driver estimated from the vehicle motion (NaN without the head
+    estimate); body and seat RMS: the IMU's unweighted vertical r.m.s. about
+    its mean.  A metric the data cannot give (an absent axis, an MTVV of a
+    record under 1 s) is NaN.  Tyre force and lift-off are unknown (NaN, false).
+    """
+    msg = ComfortMetrics(run_id=int(result.get("stream_id", 0)),
+                         source=ComfortMetrics.SOURCE_IMU)
+    msg.header.frame_id = IMU_SUMMARY_FRAME if result["kind"] == "summary" else IMU_WINDOW_FRAME
+    msg.window_start_s = float(result.get("window_start_s", 0.0))
+    msg.window_end_s = float(result.get("window_end_s", 0.0))
+    msg.samples = int(result.get("samples", 0))
+    msg.bad_nan = int(result.get("bad_nan", 0))
+    msg.bad_stamp = int(result.get("bad_stamp", 0))
+    msg.bad_backwards = int(result.get("bad_backwards", 0))
+    msg.bad_gap = int(result.get("bad_gap", 0))
+    msg.min_tyre_force_n = float("nan")
+    nan = float("nan")
+    if result.get("success", True) is False:
+        msg.success = False
+        msg.error_msg = str(result.get("message", "no valid IMU samples"))
+        for name in ("rms_az_head_mps2", "rms_ax_head_mps2", "peak_az_head_mps2",
+                     "peak_ax_head_mps2", "rms_az_body_mps2", "rms_az_seat_mps2",
+                     "iso_awz_wk_mps2", "iso_awx_wd_mps2", "iso_awy_wd_mps2", "iso_vtv_mps2",
+                     "iso_vdv_z_mps175", "iso_crest_factor_z", "iso_mtvv_z_mps2",
+                     "iso_band_high_hz"):
+            setattr(msg, name, nan)
+        return msg
+    msg.success = True
+    head = result.get("head") or {}
+    msg.rms_az_head_mps2 = _float(head.get("rms_az_head"))
+    msg.rms_ax_head_mps2 = _float(head.get("rms_ax_head"))
+    msg.peak_az_head_mps2 = _float(head.get("peak_az_head"))
+    msg.peak_ax_head_mps2 = _float(head.get("peak_ax_head"))
+    msg.rms_az_body_mps2 = msg.rms_az_seat_mps2 = _float(result.get("rms_z"))
+    msg.iso_awz_wk_mps2 = _float(result.get("awz_wk"))
+    msg.iso_awx_wd_mps2 = _float(result.get("awx_wd"))
+    msg.iso_awy_wd_mps2 = _float(result.get("awy_wd"))
+    msg.iso_vtv_mps2 = _float(result.get("av"))
+    msg.iso_vdv_z_mps175 = _float(result.get("vdv_z"))
+    msg.iso_crest_factor_z = _float(result.get("crest_factor_z"))
+    msg.iso_mtvv_z_mps2 = _float(result.get("mtvv_z"))
+    msg.iso_band_high_hz = _float(result.get("iso_band_high_hz"))
+    msg.iso_comfort_reaction = str(result.get("comfort_reaction", ""))
     return msg
 
 

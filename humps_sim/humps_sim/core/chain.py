@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import comfort, driver as driver_model, halfcar, road
+from . import comfort, driver as driver_model, halfcar, iso2631, road
 from .params import (DriverParams, HumpDesign, ParameterError, RunOptions, VehicleParams,
                      check_speed)
 
@@ -156,7 +156,7 @@ def comfort_metrics(series: DriverSeries, window_s: tuple[float, float]) -> dict
     mask = comfort.window_mask(time, *window_s)
     if not np.any(mask):
         raise ParameterError("window_s", window_s, "a window holding at least one sample")
-    return {
+    metrics = {
         "rms_az_head": comfort.rms(series.head_vertical[mask]),
         "rms_ax_head": comfort.rms(series.head_horizontal[mask]),
         "peak_az_head": comfort.peak(series.head_vertical[mask]),
@@ -169,6 +169,51 @@ def comfort_metrics(series: DriverSeries, window_s: tuple[float, float]) -> dict
         "window_start_s": float(window_s[0]),
         "window_end_s": float(window_s[1]),
         "samples": int(np.count_nonzero(mask)),
+    }
+    metrics.update(iso_metrics(series, mask))
+    return metrics
+
+
+ISO_HEAD_KEYS = ("iso_awz_wk_head", "iso_awx_wd_head", "iso_av_head", "iso_vdv_z_head",
+                 "iso_crest_factor_z_head", "iso_mtvv_z_head", "iso_comfort_reaction_head")
+ISO_SEAT_KEYS = ("iso_awz_wk_seat", "iso_vdv_z_seat", "iso_crest_factor_z_seat",
+                 "iso_mtvv_z_seat", "iso_comfort_reaction_seat")
+
+
+def _defined(value: float):
+    """None for a metric the window cannot give (an MTVV of a window under 1 s)."""
+    return None if value != value else value
+
+
+def iso_metrics(series: DriverSeries, mask: np.ndarray) -> dict:
+    """ISO 2631-1 figures of a simulated run, beside the paper's plain RMS.
+
+    The weightings run over the whole run (it starts from rest, so the
+    filters start at rest too) and the window's samples are measured.  Head:
+    vertical with Wk, horizontal with Wd on the head's absolute horizontal
+    acceleration x4'' + lh phi'' (what the head feels; the paper's lh phi''
+    is relative), total value with k = 1 (y is zero in the planar model).
+    Seat: vertical with Wk (the body at the pelvis point without the seat
+    DOF).  ISO 2631-1 defines the weightings at the seat surface; on the
+    head they serve for comparison only (see doc/iso2631.md).
+    """
+    rate = 1.0 / series.sample_period_s
+    head_z = iso2631.SignalStats(rate)
+    head_z.add(iso2631.weight(series.head_vertical, rate, "Wk")[mask])
+    head_x = iso2631.SignalStats(rate)
+    head_x.add(iso2631.weight(series.head_absolute_horizontal, rate, "Wd")[mask])
+    seat_z = iso2631.SignalStats(rate)
+    seat_z.add(iso2631.weight(series.seat_vertical, rate, "Wk")[mask])
+    av_head = float(np.hypot(head_x.rms, head_z.rms))
+    return {
+        "iso_awz_wk_head": head_z.rms, "iso_awx_wd_head": head_x.rms, "iso_av_head": av_head,
+        "iso_vdv_z_head": head_z.vdv, "iso_crest_factor_z_head": head_z.crest_factor,
+        "iso_mtvv_z_head": _defined(head_z.mtvv),
+        "iso_comfort_reaction_head": iso2631.comfort_reaction(av_head),
+        "iso_awz_wk_seat": seat_z.rms, "iso_vdv_z_seat": seat_z.vdv,
+        "iso_crest_factor_z_seat": seat_z.crest_factor, "iso_mtvv_z_seat": _defined(seat_z.mtvv),
+        "iso_comfort_reaction_seat": iso2631.comfort_reaction(seat_z.rms),
+        "iso_band_high_hz": iso2631.design("Wk", rate).band_hz[1],
     }
 
 
