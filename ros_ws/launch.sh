@@ -1,16 +1,20 @@
 #!/usr/bin/env bash
 # ros_ws/launch.sh: start the humps pipeline, one process per node.
 #
-#   ros_ws/launch.sh [--config DIR] [--namespace NS] [--log-dir DIR] [--no-record]
-#                    [--record-dir DIR] [--with NODE ...] [--without NODE ...]
+#   ros_ws/launch.sh [--config DIR] [--namespace NS] [--log-dir DIR]
+#                    [--record FILE | --no-record] [--with NODE ...] [--without NODE ...]
 #
 # Starts every node of NODES below with the parameter files of --config
 # (vehicle.yaml, driver.yaml, run.yaml), under the namespace NS (default
-# /humps), each writing its log to LOG_DIR/<node>.log.  Waits until every
-# node reports that its pipeline links have matched, then prints one line:
-#   humps pipeline ready: namespace /humps, 4 nodes, logs in ...
-# Stops them all on Ctrl-C or SIGTERM (exit 0).  If any node dies, stops
-# the others and exits 1 naming the node that died.  No process is left.
+# /humps), each writing its log to LOG_DIR/<node>.log (default
+# results/<timestamp>/logs).  The recorder writes every topic of the
+# namespace to FILE (default: LOG_DIR/session.mcap with --log-dir, else
+# results/<timestamp>/session.mcap); --no-record leaves it out.  Waits until
+# every node (the recorder too) has matched its topics, then prints one line:
+#   humps pipeline ready: namespace /humps, 6 nodes (...), ..., logs in ...
+# Stops them all on Ctrl-C or SIGTERM (exit 0), the recorder last so that
+# it gets their last messages.  If any node dies, stops the others and
+# exits 1 naming the node that died.  No process is left.
 set -u
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -22,23 +26,34 @@ NODES=(
   "driver:driver_node"
   "comfort:comfort_node"
   "optimiser:optimiser_node"
+  "recorder:recorder_node"
+)
+# The topics each node publishes (relative to the namespace): the recorder
+# reports ready only once it has matched the publishers of the started nodes.
+declare -A PUBLISHES=(
+  [road]=road_excitation [halfcar]=vehicle_response [driver]=driver_response
+  [comfort]=comfort_metrics [optimiser]=run_requests
 )
 OPTIONAL_NODES=()   # started only with --with NAME (name:executable)
 
 config_dir="$here/config"
 namespace="/humps"
 log_dir=""
+record=""
+no_record=0
 ready_timeout=60
 extra=()
 without=()
 
-usage() { sed -n '2,16p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 while [ $# -gt 0 ]; do
   case "$1" in
     --config) config_dir="$2"; shift 2 ;;
     --namespace) namespace="$2"; shift 2 ;;
     --log-dir) log_dir="$2"; shift 2 ;;
+    --record) record="$2"; shift 2 ;;
+    --no-record) no_record=1; shift ;;
     --ready-timeout) ready_timeout="$2"; shift 2 ;;
     --with) extra+=("$2"); shift 2 ;;
     --without) without+=("$2"); shift 2 ;;
@@ -60,9 +75,15 @@ set +u
 # shellcheck disable=SC1091
 source "$here/env.sh" || exit 2
 set -u
-[ -n "$log_dir" ] || log_dir="$here/log/launch/$(date +%Y%m%d-%H%M%S)-$$"
+if [ -z "$log_dir" ]; then
+  results_dir="$(cd "$here/.." && pwd)/results/$(date +%Y%m%d-%H%M%S)"
+  log_dir="$results_dir/logs"
+  [ -n "$record" ] || record="$results_dir/session.mcap"
+fi
 mkdir -p "$log_dir"
 log_dir="$(cd "$log_dir" && pwd)"
+[ -n "$record" ] || record="$log_dir/session.mcap"
+[ "$no_record" = 1 ] && without+=("recorder")
 ready_dir="$(mktemp -d "${TMPDIR:-/tmp}/humps-ready.XXXXXX")"
 export HUMPS_READY_DIR="$ready_dir"
 
@@ -78,29 +99,58 @@ for entry in "${NODES[@]}" "${OPTIONAL_NODES[@]}"; do
   [ "$skip" = 1 ] || selected+=("$entry")
 done
 
+recording=0
+expected=()
+for entry in "${selected[@]}"; do
+  name="${entry%%:*}"
+  [ "$name" = recorder ] && recording=1
+  [ -n "${PUBLISHES[$name]:-}" ] && expected+=("${PUBLISHES[$name]}")
+done
+if [ "$recording" = 1 ]; then
+  mkdir -p "$(dirname "$record")"
+  record="$(cd "$(dirname "$record")" && pwd)/$(basename "$record")"
+  # Every node's ReadyReporter then also waits for the recorder's
+  # subscription on each of its publishers: the log holds the first message.
+  export HUMPS_RECORDER=1
+else
+  unset HUMPS_RECORDER
+fi
+
 declare -A pid_of=()
 declare -A name_of=()
 stopping=0
 
-stop_all() {
-  # SIGINT first (rclpy shuts down cleanly and the recorder finishes its
-  # file), then SIGKILL whatever is still there after the grace period.
-  local pids=("${!name_of[@]}")
-  [ ${#pids[@]} -gt 0 ] || return 0
-  kill -INT "${pids[@]}" 2>/dev/null
-  local deadline=$((SECONDS + 10))
+# stop_group GRACE PID...: SIGINT, wait up to GRACE s, then SIGKILL what is left.
+stop_group() {
+  local grace=$1; shift
+  [ $# -gt 0 ] || return 0
+  kill -INT "$@" 2>/dev/null
+  local deadline=$((SECONDS + grace))
   while [ $SECONDS -lt $deadline ]; do
     local alive=0
-    for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null && alive=1; done
+    for p in "$@"; do kill -0 "$p" 2>/dev/null && alive=1; done
     [ $alive = 0 ] && break
     sleep 0.1
   done
-  for p in "${pids[@]}"; do
+  for p in "$@"; do
     if kill -0 "$p" 2>/dev/null; then
-      echo "launch.sh: ${name_of[$p]} did not stop within 10 s; killing it" >&2
+      echo "launch.sh: ${name_of[$p]:-$p} did not stop within $grace s; killing it" >&2
       kill -KILL "$p" 2>/dev/null
     fi
   done
+}
+
+stop_all() {
+  # SIGINT first (rclpy shuts down cleanly), then SIGKILL whatever is still
+  # there after the grace period.  The recorder goes last, once the others
+  # are gone, so that it has their last messages; it takes what DDS has
+  # delivered, then finishes the file (a large log needs a few seconds).
+  local others=() recorder=()
+  for p in "${!name_of[@]}"; do
+    if [ "${name_of[$p]}" = recorder ]; then recorder+=("$p"); else others+=("$p"); fi
+  done
+  stop_group 10 "${others[@]}"
+  stop_group 60 "${recorder[@]}"
   wait 2>/dev/null
   rm -rf "$ready_dir"
 }
@@ -120,9 +170,17 @@ for entry in "${selected[@]}"; do
     echo "launch.sh: executable '$exe' of node '$name' not found; run ros_ws/setup.sh" >&2
     stop_all; exit 2
   fi
-  "$exe" --ros-args -r "__ns:=$namespace" -r "__node:=$name" \
-    --params-file "$config_dir/vehicle.yaml" --params-file "$config_dir/driver.yaml" \
-    --params-file "$config_dir/run.yaml" >"$log_dir/$name.log" 2>&1 &
+  if [ "$name" = recorder ]; then
+    args=(-p "output:=$record")
+    if [ ${#expected[@]} -gt 0 ]; then
+      args+=(-p "expected_topics:=[$(IFS=,; echo "${expected[*]}")]")
+    fi
+  else
+    args=(--params-file "$config_dir/vehicle.yaml" --params-file "$config_dir/driver.yaml"
+          --params-file "$config_dir/run.yaml")
+  fi
+  "$exe" --ros-args -r "__ns:=$namespace" -r "__node:=$name" "${args[@]}" \
+    >"$log_dir/$name.log" 2>&1 &
   pid_of[$name]=$!
   name_of[$!]=$name
 done
@@ -152,7 +210,7 @@ while :; do
   sleep 0.1
 done
 
-echo "humps pipeline ready: namespace $namespace, ${#selected[@]} nodes ($(for e in "${selected[@]}"; do printf '%s ' "${e%%:*}"; done| sed 's/ $//')), ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, logs in $log_dir"
+echo "humps pipeline ready: namespace $namespace, ${#selected[@]} nodes ($(for e in "${selected[@]}"; do printf '%s ' "${e%%:*}"; done| sed 's/ $//')), ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, logs in $log_dir$([ "$recording" = 1 ] && printf ', recording to %s' "$record")"
 
 # Supervise: the first node to exit ends the pipeline.
 while :; do

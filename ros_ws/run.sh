@@ -5,7 +5,7 @@
 #
 #   ros_ws/run.sh [--out DIR] [--shape SHAPE ...] [--speeds-kmh LIST]
 #                 [--config DIR] [--population N] [--generations N]
-#                 [--sweep-points N] [--seed N] [--quick] [--help]
+#                 [--sweep-points N] [--seed N] [--quick] [--no-record] [--help]
 #
 #   --out DIR          results folder (default results/<timestamp>)
 #   --shape SHAPE      optimise this shape (repeat; default sinusoidal,
@@ -15,10 +15,13 @@
 #   --population N, --generations N, --sweep-points N, --seed N: the GA and the
 #                      reference sweep (defaults 12, 8, 16, 1)
 #   --quick            a reduced study (one shape, four speeds, small GA)
+#   --no-record        do not record the topics (default: every message of every
+#                      run to study.mcap in the results folder)
 #
 # Prints progress while it works and a table at the end; writes study.json,
 # per_speed.csv, optimisation.csv and evaluations.csv to the results folder,
-# and the nodes' logs to its logs/ subfolder.
+# the log of every run (rosbag2-compatible MCAP: humps info / analyze /
+# replay) to study.mcap, and the nodes' logs to its logs/ subfolder.
 set -u
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$here/.." && pwd)"
@@ -26,11 +29,13 @@ repo="$(cd "$here/.." && pwd)"
 out=""
 config="$here/config"
 study_args=()
+record=1
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,21p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,25p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     --config) config="$2"; shift 2 ;;
+    --no-record) record=0; shift ;;
     --quick) study_args+=(--shape half_sine --speeds-kmh 10,20,40,60 --population 6
                           --generations 3 --sweep-points 6 --scan-kmh 14:30:2); shift ;;
     --shape|--speeds-kmh|--population|--generations|--sweep-points|--seed|--scan-kmh)
@@ -51,8 +56,13 @@ out="$(cd "$out" && pwd)"
 namespace="/humps_run_$$"
 started=$SECONDS
 
+if [ "$record" = 1 ]; then
+  record_args=(--record "$out/study.mcap")
+else
+  record_args=(--no-record)
+fi
 "$here/launch.sh" --config "$config" --namespace "$namespace" --log-dir "$out/logs" \
-  > "$out/logs.launch.txt" 2>&1 &
+  "${record_args[@]}" > "$out/logs.launch.txt" 2>&1 &
 launch_pid=$!
 
 cleanup() {
@@ -85,3 +95,10 @@ if [ $rc -ne 0 ]; then
   exit $rc
 fi
 echo "run.sh: done in $((SECONDS - started)) s; results in $out"
+if [ "$record" = 1 ]; then
+  if [ -f "$out/study.mcap" ]; then
+    echo "run.sh: log of every run: $out/study.mcap ($(du -h "$out/study.mcap" | cut -f1); humps info / analyze / replay)"
+  else
+    echo "run.sh: the recording $out/study.mcap is missing; see $out/logs/recorder.log" >&2
+  fi
+fi
