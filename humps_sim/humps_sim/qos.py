@@ -20,8 +20,22 @@ PIPELINE = QoSProfile(
 )
 """Run requests, excitations, responses and metrics."""
 
-IMU_INPUT = qos_profile_sensor_data
-"""sensor_msgs/Imu from a driver or a replay (best effort, depth 5)."""
+IMU_SENSOR_DATA = qos_profile_sensor_data
+"""What IMU drivers publish with (best effort, keep last 5); humps imu-play too."""
+
+IMU_INPUT = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""sensor_msgs/Imu into the comfort node: best effort, so that it matches the
+sensor-data publishers of IMU drivers (a reliable subscription would not),
+but 1000 deep (1 s at 1 kHz) rather than 5, so that a busy executor does
+not drop samples that arrived in a burst."""
+
+IMU_TOPIC = "/imu/data"
+"""Default IMU topic (absolute: drivers publish outside the pipeline's namespace)."""
 
 # Topic names, relative to the pipeline's namespace (default /humps).
 RUN_REQUESTS = "run_requests"

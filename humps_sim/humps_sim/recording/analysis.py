@@ -188,8 +188,22 @@ def show_runs(rows, stream=sys.stdout) -> None:
       f"{s['not_recomputed']} without a driver response")
 
 
+def collect_imu(logs):
+    """sensor_msgs/Imu topics: their ISO 2631-1 summary (humps_sim.imu.offline)."""
+    from humps_sim.imu.offline import collect_imu_summary
+
+    return collect_imu_summary(logs)
+
+
+def show_imu(value, stream=sys.stdout) -> None:
+    from humps_sim.imu.offline import show_imu_summary
+
+    show_imu_summary(value, stream)
+
+
 SECTIONS = [
     Section("runs", collect_runs, show_runs),
+    Section("imu_summary", collect_imu, show_imu),
 ]
 
 
