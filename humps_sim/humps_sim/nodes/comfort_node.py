@@ -1,10 +1,20 @@
-"""Comfort node: driver response in, comfort metrics out (paper's head RMS)."""
+"""Comfort node: driver response in, comfort metrics out (paper's head RMS, ISO 2631-1).
+
+Two inputs, one output topic (``comfort_metrics``):
+
+- ``driver_response`` (the simulated pipeline): one ComfortMetrics per run,
+  ``source = SOURCE_SIMULATION``, exactly the core's ``chain.comfort_metrics``;
+- ``sensor_msgs/Imu`` on the parameter ``imu_topic`` (default ``/imu/data``,
+  best effort): ComfortMetrics with ``source = SOURCE_IMU`` per sliding window
+  and a summary when the stream ends (see ``nodes/imu_input.py``).
+"""
 
 from humps_msgs.msg import ComfortMetrics, DriverResponse
 
 from humps_sim import conversions, qos
 from humps_sim.core import chain
 from humps_sim.nodes.common import main_for
+from humps_sim.nodes.imu_input import ImuInput
 from humps_sim.nodes.stage import PipelineStage
 
 
@@ -17,9 +27,14 @@ class ComfortNode(PipelineStage):
 
     def __init__(self):
         super().__init__("comfort")
+        self.imu = ImuInput(self, self.publisher)
         self.get_logger().info(
             f"comfort node: {self.resolve_topic_name(qos.DRIVER_RESPONSE)} -> "
             f"{self.resolve_topic_name(qos.COMFORT_METRICS)}")
+
+    def destroy_node(self):
+        self.imu.destroy()
+        return super().destroy_node()
 
     def process(self, msg: DriverResponse) -> ComfortMetrics:
         if not msg.success:

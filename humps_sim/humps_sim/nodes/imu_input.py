@@ -1,0 +1,285 @@
+"""The comfort node's IMU input: sensor_msgs/Imu in, ComfortMetrics (SOURCE_IMU) out.
+
+A thin wrapper.  The subscription belongs to a helper node that the executor
+does not spin: a timer on the comfort node drains it every
+``imu.process_period_s`` (raw CDR, no deserialization per sample), decodes
+the batch at once and hands it to the ROS-free
+``humps_sim.imu.stream.ImuStreamProcessor``.  Measured on a 1 kHz stream: an
+executor callback per message took 21.5 % of a core and still dropped 6 % of
+the samples; draining takes 3.7 % and drops none (the best-effort queue is
+1000 deep, 50 ms of 1 kHz data waits in it between drains).  Its results
+are published on ``comfort_metrics``: one message per sliding window
+(``header.frame_id = "imu_window"``) and one summary when the stream ends
+(``header.frame_id = "imu_summary"``).  The stream ends on an end marker (an
+Imu message whose ``header.frame_id`` is ``humps/end_of_stream``; ``humps
+imu-play`` sends it) or when no sample came for ``imu.end_timeout_s``.
+
+Nothing here computes: no physics in a node.  Any exception in a batch is
+logged and that stream is dropped; the node keeps serving.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from sensor_msgs.msg import Imu
+
+from rclpy.node import Node
+
+from humps_sim import conversions, qos
+from humps_sim.core.params import DriverParams, ParameterError, VehicleParams
+from humps_sim.imu.mcap_io import ImuLogError, decode_imu
+from humps_sim.imu.stream import (END_OF_STREAM_FRAME_ID, ImuStreamProcessor, StreamConfig,
+                                  describe_bad)
+from humps_sim.nodes.common import DataclassParameters
+
+_END = END_OF_STREAM_FRAME_ID.encode()
+_END_LENGTH = (len(_END) + 1).to_bytes(4, "little")
+
+# parameter name -> (StreamConfig field, description with unit, range or None)
+_STREAM_PARAMETERS = {
+    "imu.sample_rate_hz": ("sample_rate_hz", "rate of the uniform grid the samples are "
+                           "resampled onto; 0: the mean of the first 200 regular intervals [Hz]",
+                           (0.0, 1e6)),
+    "imu.window_s": ("window_s", "length of the sliding window; 0: summary only [s]",
+                     (0.0, 3600.0)),
+    "imu.hop_s": ("hop_s", "time between the ends of successive windows [s]", (0.001, 3600.0)),
+    "imu.max_gap_s": ("max_gap_s", "a longer jump between samples splits the stream "
+                      "(counted as a gap, never bridged) [s]", (0.0, 3600.0)),
+    "imu.gravity": ("gravity", "gravity in the readings: static (+g along the seat's z, "
+                    "REP 145), orientation (the message's quaternion), none [-]", None),
+    "imu.gravity_mps2": ("gravity_mps2", "local gravity [m/s^2]", (1.0, 100.0)),
+    "imu.axis_map": ("axis_map", "seat axes (x forward, y left, z up) from sensor axes, e.g. "
+                     "'x,y,z' or '-y,x,z' [-]", None),
+    "imu.rotation_rpy_deg": ("rotation_rpy_deg", "then rotated by roll, pitch, yaw [deg]", None),
+    "imu.head_estimate": ("head_estimate", "estimate the driver's head with the 10-DOF model "
+                          "[-]", None),
+    "imu.position_behind_cg_m": ("imu_behind_cg_m", "IMU position behind the car's centre of "
+                                 "gravity (negative: ahead) [m]", (-10.0, 10.0)),
+    "imu.highpass_hz": ("highpass_hz", "corner of the high-pass after each integration of the "
+                        "head estimate (drift removal) [Hz]", (0.001, 5.0)),
+}
+
+
+class ImuInput:
+    """IMU subscription, parameters and publishing for the comfort node."""
+
+    def __init__(self, node, publisher):
+        self.node = node
+        self.publisher = publisher
+        self.log = node.get_logger()
+        node.declare_parameter("imu_topic", qos.IMU_TOPIC, ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING, read_only=True,
+            description="sensor_msgs/Imu topic to measure (absolute, outside the pipeline's "
+                        "namespace) [-]"))
+        node.declare_parameter("imu.end_timeout_s", 2.0, ParameterDescriptor(
+            type=ParameterType.PARAMETER_DOUBLE,
+            description="a stream ends when no sample came for this long [s]",
+            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=3600.0)]))
+        node.declare_parameter("imu.process_period_s", 0.05, ParameterDescriptor(
+            type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+            description="how often the received samples are processed as one batch [s]",
+            floating_point_range=[FloatingPointRange(from_value=0.005, to_value=10.0)]))
+        defaults = StreamConfig()
+        for name, (field, text, bounds) in _STREAM_PARAMETERS.items():
+            value = getattr(defaults, field)
+            descriptor = ParameterDescriptor(description=text)
+            if isinstance(value, bool):
+                descriptor.type = ParameterType.PARAMETER_BOOL
+            elif isinstance(value, str):
+                descriptor.type = ParameterType.PARAMETER_STRING
+            elif isinstance(value, tuple):
+                descriptor.type = ParameterType.PARAMETER_DOUBLE_ARRAY
+                value = [float(v) for v in value]
+            else:
+                descriptor.type = ParameterType.PARAMETER_DOUBLE
+                if bounds:
+                    descriptor.floating_point_range = [FloatingPointRange(
+                        from_value=bounds[0], to_value=bounds[1])]
+            node.declare_parameter(name, value, descriptor)
+        self.vehicle = DataclassParameters(node, "vehicle", VehicleParams)
+        self.driver = DataclassParameters(node, "driver", DriverParams)
+        self.config = self._build({})
+        node.add_on_set_parameters_callback(self._on_set)
+        self.topic = node.get_parameter("imu_topic").value
+        self._warm_up()
+        self.processor = None
+        self._last_arrival = None
+        self._logged = set()
+        self._streams = 0
+        # Not spun: _tick takes its messages (see the module docstring).
+        self.side_node = Node(f"{node.get_name()}_imu_input", namespace=node.get_namespace(),
+                              context=node.context, start_parameter_services=False)
+        self.subscription = self.side_node.create_subscription(
+            Imu, self.topic, self._unused_callback, qos.IMU_INPUT, raw=True)
+        period = node.get_parameter("imu.process_period_s").value
+        self.timer = node.create_timer(period, self._tick)
+        self.log.info(f"IMU input: {self.topic} (best effort, depth {qos.IMU_INPUT.depth}) -> "
+                      f"{node.resolve_topic_name(qos.COMFORT_METRICS)}, windows of "
+                      f"{self.config.window_s:g} s every {self.config.hop_s:g} s")
+
+    def _warm_up(self) -> None:
+        """Run a short synthetic stream once, before subscribing.
+
+        The first batch would otherwise load numba's compiled kernels and
+        build the filters (measured: 0.26 s), long enough for a 2-4 kHz
+        stream to overflow the subscription's queue and lose samples.
+        """
+        started = time.perf_counter()
+        n = 300
+        stamps = np.int64(10**18) + np.arange(n, dtype=np.int64) * 1_000_000
+        acc = np.zeros((n, 3))
+        acc[:, 2] = self.config.gravity_mps2
+        proc = ImuStreamProcessor(replace(self.config, sample_rate_hz=0.0, window_s=0.2,
+                                          hop_s=0.1), self.vehicle.snapshot(),
+                                  self.driver.snapshot())
+        proc.feed(stamps, acc, np.zeros((n, 3)))
+        proc.finish()
+        self.log.debug(f"IMU warm-up: {time.perf_counter() - started:.3f} s")
+
+    # -- parameters -------------------------------------------------------------------------
+    def _build(self, overrides: dict) -> StreamConfig:
+        values = {}
+        for name, (field, _, _) in _STREAM_PARAMETERS.items():
+            value = overrides.get(name, self.node.get_parameter(name).value)
+            values[field] = tuple(value) if field == "rotation_rpy_deg" else value
+        return StreamConfig(**values)
+
+    def _on_set(self, parameters) -> SetParametersResult:
+        mine = {p.name: p.value for p in parameters if p.name in _STREAM_PARAMETERS}
+        if not mine:
+            return SetParametersResult(successful=True)
+        try:
+            candidate = self._build(mine)
+        except (ParameterError, TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=f"imu.{exc}")
+        self.config = candidate
+        self.log.info(f"IMU parameters changed ({', '.join(sorted(mine))}); they apply from "
+                      "the next stream")
+        return SetParametersResult(successful=True)
+
+    # -- input ------------------------------------------------------------------------------
+    @staticmethod
+    def _unused_callback(_data) -> None:
+        """Never called: the helper node is not spun; _drain takes the messages."""
+
+    def _drain(self) -> list:
+        """Every message waiting in the subscription's queue, as raw CDR, in arrival order."""
+        batch = []
+        handle = self.subscription.handle
+        with handle:
+            while True:
+                taken = handle.take_message(Imu, True)
+                if taken is None:
+                    break
+                batch.append(taken[0])
+        if batch:
+            self._last_arrival = time.monotonic()
+        return batch
+
+    def destroy(self) -> None:
+        self.side_node.destroy_node()
+
+    def _tick(self) -> None:
+        try:
+            batch = self._drain()
+            start = 0
+            for i, data in enumerate(batch):
+                if data[12:16] == _END_LENGTH and data[16:16 + len(_END)] == _END:
+                    self._feed(batch[start:i])
+                    self._end("end marker")
+                    start = i + 1
+            self._feed(batch[start:])
+            timeout = self.node.get_parameter("imu.end_timeout_s").value
+            if (self.processor is not None and self.processor.active
+                    and self._last_arrival is not None
+                    and time.monotonic() - self._last_arrival > timeout):
+                self._end(f"no sample for {timeout:g} s")
+        except Exception as exc:  # noqa: BLE001 - the node must keep serving
+            self.log.error(f"IMU stream dropped after an error: {type(exc).__name__}: {exc}")
+            self.processor = None
+
+    def _feed(self, messages) -> None:
+        if not messages:
+            return
+        try:
+            data = decode_imu(messages)
+        except ImuLogError:
+            good = []
+            for m in messages:
+                try:
+                    decode_imu([m])
+                    good.append(m)
+                except ImuLogError as exc:
+                    self._once("undecodable", f"IMU: an undecodable message was skipped ({exc}); "
+                                              "further ones are skipped silently")
+            if not good:
+                return
+            data = decode_imu(good)
+        if self.processor is None:
+            self.processor = ImuStreamProcessor(self.config, self.vehicle.snapshot(),
+                                                self.driver.snapshot(), self._next_stream_id())
+            self.log.info(f"IMU stream {self.processor.stream_id} started on {self.topic} "
+                          f"(frame {data.frame_id!r})")
+        orientation = data.orientation if self.config.gravity == "orientation" else None
+        proc = self.processor
+        results = proc.feed(data.stamps_ns, data.acceleration, data.angular_velocity,
+                            orientation)
+        # A clock restart inside the batch starts a new stream id in the processor.
+        self._streams = max(self._streams, proc.stream_id)
+        self._publish(proc, results)
+
+    def _next_stream_id(self) -> int:
+        self._streams += 1
+        return self._streams
+
+    def _end(self, reason: str) -> None:
+        if self.processor is None:
+            return
+        proc, self.processor = self.processor, None
+        if proc.active:
+            self._publish(proc, proc.finish(reason))
+
+    # -- output -----------------------------------------------------------------------------
+    def _once(self, key, text) -> None:
+        if key not in self._logged:
+            self._logged.add(key)
+            self.log.warning(text)
+
+    def _publish(self, proc, results) -> None:
+        if proc is not None:
+            for kind, example in proc.new_bad:
+                self.log.warning(f"IMU stream {proc.stream_id}: bad sample ({describe_bad(kind)}, "
+                                 f"first at {example}); further ones are counted, not logged")
+            proc.new_bad.clear()
+            for note in proc.notes:
+                self.log.warning(f"IMU stream {proc.stream_id}: {note}")
+            proc.notes.clear()
+        for result in results:
+            sid = result.get("stream_id")
+            for text in result.get("warnings", []):
+                self._once((sid, text.split(":")[0]), f"IMU stream {sid}: {text}")
+            msg = conversions.imu_result_to_msg(result)
+            msg.header.stamp = self.node.get_clock().now().to_msg()
+            self.publisher.publish(msg)
+            if result["kind"] == "summary":
+                if result.get("success"):
+                    self.log.info(
+                        f"IMU stream {sid} ended ({result['reason']}): {result['samples']} "
+                        f"samples, {result['duration_s']:.2f} s at {result['sample_rate_hz']:g} "
+                        f"Hz, awz {_f(result.get('awz_wk'))} m/s^2 (Wk), av "
+                        f"{_f(result.get('av'))} m/s^2, VDV z {_f(result.get('vdv_z'))} "
+                        f"m/s^1.75; bad {result['bad']}")
+                else:
+                    self.log.warning(f"IMU stream {sid} ended ({result['reason']}): "
+                                     f"{result.get('message')}")
+
+
+def _f(value) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:.3f}"
