@@ -100,6 +100,8 @@ class PipelineClient:
             return sum(1 for p in self._pending.values() if not p.done.is_set())
 
     def _on_metrics(self, msg: ComfortMetrics) -> None:
+        if msg.source == ComfortMetrics.SOURCE_IMU:
+            return    # the comfort node's IMU windows share the topic; they answer no run
         with self._lock:
             pending = self._pending.pop(msg.run_id, None)
         if pending is None:
