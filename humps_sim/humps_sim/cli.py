@@ -31,6 +31,7 @@ OPTIONAL_SUBCOMMANDS = [
     "humps_sim.cli_ros",
     "humps_sim.cli_mcap",
     "humps_sim.cli_imu",
+    "humps_sim.cli_report",
     "humps_optimiser.cli",
     "humps_optimiser.study",
 ]
