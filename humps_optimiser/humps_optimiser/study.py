@@ -415,6 +415,13 @@ def cmd_study(args) -> int:
                 remote, speeds, args.limit_kmh, args.band_kmh, args.limit_metric,
                 args.limit_population, args.limit_generations, args.seed)
             study["wall_time_s"] = time.monotonic() - started
+        # Into the study's own log too (when a recorder runs in the namespace), so that
+        # `humps report LOG.mcap` knows the settings and which designs were GA or sweep.
+        from humps_sim.report.record import publish_study_record
+
+        outcome = publish_study_record(
+            session.node, lambda s: session.executor.spin_once(timeout_sec=s), study)
+        log(f"      {outcome}")
     finally:
         session.close()
     files = write_results(study, Path(args.out))
