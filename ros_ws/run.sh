@@ -102,3 +102,10 @@ if [ "$record" = 1 ]; then
     echo "run.sh: the recording $out/study.mcap is missing; see $out/logs/recorder.log" >&2
   fi
 fi
+# The study report (the paper's figures and tables, humps report) into the results folder.
+if page="$(humps report "$out" --out "$out/report")"; then
+  echo "run.sh: report: $page"
+else
+  echo "run.sh: the report could not be built; the results are complete (retry: humps report $out)" >&2
+  exit 1
+fi
