@@ -185,6 +185,13 @@ def test_windows_slide_by_the_hop_and_the_stream_end_is_a_window_too():
     acc = vibration(n, rate) + [0, 0, G]
     results, _ = run_stream(stamps, acc, config=StreamConfig(window_s=10.0, hop_s=5.0))
     windows = [r for r in results if r["kind"] == "window"]
+    # One chunk holding the whole stream gives the same windows (none may read rows the
+    # window tails no longer hold).
+    whole = [r for r in run_stream(stamps, acc, config=StreamConfig(window_s=10.0, hop_s=5.0),
+                                   chunks=1)[0] if r["kind"] == "window"]
+    assert [w["awz_wk"] for w in whole] == pytest.approx([w["awz_wk"] for w in windows],
+                                                         rel=1e-12)
+    assert all(w["samples"] == 1000 for w in whole)
     ends = [round(w["window_end_s"], 6) for w in windows]
     # Windows of 1000 samples every 500; then the last 1000 samples up to the end (at
     # least half a hop newer than the last window).  Times: first and last sample's.

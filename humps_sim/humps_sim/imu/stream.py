@@ -232,7 +232,7 @@ class _Segment:
         self.head_stats = _HeadStats()
         # The unweighted series runs ahead of the weighted ones by their latency.
         lag = max(self.weighting.latency, self.head.latency if self.head else 0)
-        keep = proc.window_samples + proc.hop_samples + lag + 1
+        keep = proc.window_samples + 2 * proc.hop_samples + lag + 1
         self.weighted = _Tail(keep, 4)
         self.plain = _Tail(keep, 1)
         self.heads = _Tail(keep, 3)
@@ -251,21 +251,31 @@ class _Segment:
             grid = self.t0 + period * np.arange(self.next_grid, last_index + 1, dtype=np.int64)
             rows = resample(stamps_all, values_all, grid)
             self.next_grid = last_index + 1
-            self._grid_rows(rows)
+            out = self._grid_rows(rows)
+        else:
+            out = []
         self.last_stamp = int(stamps_all[-1])
         self.last_values = values_all[-1]
-        return self._due_windows(final=False)
+        return out
 
     def first_row(self) -> list:
         """The segment's first sample lies on its grid (index 0)."""
         self.next_grid = 1
-        self._grid_rows(self.last_values[None, :])
-        return []
+        return self._grid_rows(self.last_values[None, :])
 
-    def _grid_rows(self, rows: np.ndarray) -> None:
-        ax, ay, az, wy = rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3]
-        weighted = self.weighting.process(ax, ay, az)
-        self._add(weighted, az, self.head.process(az, wy) if self.head else None)
+    def _grid_rows(self, rows: np.ndarray) -> list:
+        """Weight and store grid rows; the windows that became due."""
+        # With windows, at most a hop at a time: the tails keep only what the next
+        # windows need, so a long chunk must not run past a window before it is taken.
+        step = self.proc.hop_samples if self.proc.window_samples else rows.shape[0]
+        out = []
+        for a in range(0, rows.shape[0], max(step, 1)):
+            piece = rows[a:a + step]
+            ax, ay, az, wy = piece[:, 0], piece[:, 1], piece[:, 2], piece[:, 3]
+            weighted = self.weighting.process(ax, ay, az)
+            self._add(weighted, az, self.head.process(az, wy) if self.head else None)
+            out += self._due_windows(final=False)
+        return out
 
     def _add(self, weighted, az, head) -> None:
         self.stats.add(weighted, az)
