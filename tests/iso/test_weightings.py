@@ -139,6 +139,10 @@ def test_vdv_and_mtvv_of_a_sine_match_their_closed_forms(rate, f, seconds):
     assert stats.vdv == pytest.approx(b * (3 * seconds / 8) ** 0.25, rel=1e-4)
     # MTVV: every 1 s window of an integer-Hz sine holds whole periods: max = r.m.s.
     assert stats.mtvv == pytest.approx(b / math.sqrt(2), rel=1e-4)
+    running = iso.running_rms(y, rate)
+    assert running.size == n - int(rate) + 1
+    assert np.max(running) == pytest.approx(stats.mtvv, rel=1e-12)
+    assert np.min(running) == pytest.approx(b / math.sqrt(2), rel=1e-4)
     assert stats.rms == pytest.approx(b / math.sqrt(2), rel=1e-4)
 
 

@@ -444,6 +444,20 @@ def comfort_reaction(total_value_mps2: float) -> str:
     return " / ".join(labels)
 
 
+def running_rms(weighted, sample_rate_hz: float, tau_s: float = RUNNING_RMS_WINDOW_S):
+    """Running r.m.s. with linear integration over ``tau_s`` (ISO 2631-1 Eq. 5), full windows.
+
+    Element k is sqrt(mean of a_w^2 over the ``tau_s`` ending at sample
+    k + window - 1); its maximum is the MTVV.  Empty when the record is shorter.
+    """
+    a = np.asarray(weighted, dtype=float)
+    window = max(1, int(round(tau_s * check_rate(sample_rate_hz))))
+    if a.size < window:
+        return np.zeros(0)
+    c = np.concatenate([[0.0], np.cumsum(a * a)])
+    return np.sqrt(np.maximum((c[window:] - c[:-window]) / window, 0.0))
+
+
 class SignalStats:
     """Running sums of one weighted signal: r.m.s., peak, VDV, running r.m.s. (MTVV).
 
@@ -531,8 +545,6 @@ class PlainStats:
         self.sum2 += float(np.sum(a * a))
         self.low = min(self.low, float(np.min(a)))
         self.high = max(self.high, float(np.max(a)))
-
-    merge_fields = ("n", "sum1", "sum2")
 
     def merge(self, other: "PlainStats") -> None:
         self.n += other.n
@@ -746,7 +758,7 @@ def signal_metrics(a, sample_rate_hz: float, name) -> dict:
 __all__ = [
     "WK", "WD", "WF", "WEIGHTINGS", "WeightingSpec", "IsoError", "analogue_response",
     "analogue_sections", "design", "DigitalWeighting", "WeightingFilter", "Interpolator",
-    "weight", "comfort_reaction", "COMFORT_REACTIONS", "SignalStats", "PlainStats",
+    "weight", "comfort_reaction", "COMFORT_REACTIONS", "SignalStats", "PlainStats", "running_rms",
     "SeatWeighting", "SeatStats", "seat_metrics", "seat_result", "signal_metrics",
     "band_description", "band_warnings", "steady_state", "internal_factor", "sos_filter",
     "bilinear_section",
