@@ -166,3 +166,37 @@ def test_command_errors_are_one_line(tmp_path, args, needle, code):
     assert proc.returncode == code, proc.stderr
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_reader_finds_a_topic_declared_mid_chunk_among_others(tmp_path):
+    # A recorder declares topics as they appear: the second channel's record sits inside a
+    # chunk, after messages of the first, and the two topics' messages interleave.
+    from mcap.writer import Writer
+
+    from humps_sim.recording import schemas
+
+    rng = np.random.default_rng(1)
+    a = mcap_io.ImuData(10**18 + np.arange(300, dtype=np.int64) * 10**7, rng.normal(size=(300, 3)),
+                        None, None, "a")
+    b = mcap_io.ImuData(10**18 + np.arange(300, dtype=np.int64) * 10**7 + 5,
+                        rng.normal(size=(300, 3)), None, None, "bb")
+    ma, mb = mcap_io.encode_imu(a), mcap_io.encode_imu(b)
+    path = tmp_path / "two.mcap"
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start("ros2", "test")
+        sid = w.register_schema("sensor_msgs/msg/Imu", "ros2msg",
+                                schemas.message_definition("sensor_msgs/msg/Imu").encode())
+        ca = w.register_channel("/a", "cdr", sid)
+        for i in range(100):
+            w.add_message(ca, log_time=int(a.stamps_ns[i]), data=ma[i], publish_time=0)
+        cb = w.register_channel("/b", "cdr", sid)
+        for i in range(100, 300):
+            w.add_message(ca, log_time=int(a.stamps_ns[i]), data=ma[i], publish_time=0)
+            w.add_message(cb, log_time=int(b.stamps_ns[i]), data=mb[i], publish_time=0)
+        w.finish()
+    ra, rb = mcap_io.read_imu_mcap(path, "/a"), mcap_io.read_imu_mcap(path, "/b")
+    assert np.array_equal(ra.acceleration, a.acceleration)
+    assert np.array_equal(rb.acceleration, b.acceleration[100:]) and rb.frame_id == "bb"
+    with pytest.raises(mcap_io.ImuLogError, match="several Imu topics"):
+        mcap_io.read_imu_mcap(path)

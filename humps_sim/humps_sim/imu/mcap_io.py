@@ -249,12 +249,14 @@ _METADATA = 12
 _MESSAGE_HEAD = 22    # channel id u16, sequence u32, log time u64, publish time u64
 
 
-def _message_runs(buf: bytes, channels: set) -> list:
+def _message_runs(buf: bytes, channels: set, topic: bytes) -> list:
     """Runs of payloads of ``channels`` in a chunk's records: (first start, stride, count, size).
 
     The common case, many equal-size Message records back to back (one IMU
     topic, one frame id), is recognised with numpy and returned as one run;
-    anything else is walked record by record.
+    anything else is walked record by record.  Channel records of ``topic``
+    met on the way (a recorder declares topics as they appear, so inside a
+    chunk too) add to ``channels``; a channel always precedes its messages.
     """
     arr = np.frombuffer(buf, np.uint8)
     size = len(buf)
@@ -265,7 +267,11 @@ def _message_runs(buf: bytes, channels: set) -> list:
         length = int.from_bytes(buf[pos + 1:pos + 9], "little")
         record = 9 + length
         payload = length - _MESSAGE_HEAD
-        if opcode == _MESSAGE:
+        if opcode == _CHANNEL:
+            tlen = int.from_bytes(buf[pos + 13:pos + 17], "little")
+            if buf[pos + 17:pos + 17 + tlen] == topic:
+                channels.add(int.from_bytes(buf[pos + 9:pos + 11], "little"))
+        elif opcode == _MESSAGE:
             count = (size - pos) // record
             if count > 1:
                 at = pos + record * np.arange(count)
@@ -357,9 +363,8 @@ def _read_channel(path: Path, topic: str):
                     buf = data
                 else:
                     raise ImuLogError(f"{path}: unsupported chunk compression {compression!r}")
-                # Channels are declared before their first message, possibly in this chunk.
-                _scan_channels(buf, topic, channels)
-                _add_payloads(decoded, buf, _message_runs(buf, channels), where)
+                _add_payloads(decoded, buf, _message_runs(buf, channels, topic.encode()),
+                              where)
             elif opcode == _CHANNEL:
                 name, _ = _string(body, 4)
                 if name == topic:
@@ -372,23 +377,6 @@ def _read_channel(path: Path, topic: str):
                 if name == "humps_imu":
                     metadata = _string_map(body, pos)
     return decoded, metadata
-
-
-def _scan_channels(buf: bytes, topic: str, channels: set) -> None:
-    """Channel records inside a chunk (they precede the messages that use them)."""
-    pos, size = 0, len(buf)
-    wanted = topic.encode()
-    while pos < size:
-        opcode = buf[pos]
-        length = int.from_bytes(buf[pos + 1:pos + 9], "little")
-        if opcode == _CHANNEL:
-            cid = int.from_bytes(buf[pos + 9:pos + 11], "little")
-            tlen = int.from_bytes(buf[pos + 13:pos + 17], "little")
-            if buf[pos + 17:pos + 17 + tlen] == wanted:
-                channels.add(cid)
-        elif opcode == _MESSAGE:
-            return            # channels come first; stop at the messages
-        pos += 9 + length
 
 
 def _add_payloads(decoded: "_Decoded", buf: bytes, runs: list, where: str) -> None:
