@@ -28,6 +28,20 @@ def test_run_sh_quick_study(repo_root, ros_env, tmp_path):
     assert rows[0]["shape"] == "half_sine"
     assert float(rows[0]["optimum_length_m"]) == entry["optimum_length_m"]
     assert (out / "logs" / "road.log").is_file()
+    # The study's log holds every run the optimiser requested, each complete,
+    # and recomputing it offline gives the metrics the study used.
+    assert f"log of every run: {out / 'study.mcap'}" in proc.stdout
+    analyzed = subprocess.run(["humps", "analyze", str(out / "study.mcap"), "--json"],
+                              env=ros_env, capture_output=True, text=True, timeout=300)
+    assert analyzed.returncode == 0, analyzed.stderr
+    log = json.loads(analyzed.stdout)
+    summary = log["runs_summary"]
+    assert summary["runs"] == summary["exact"] >= entry["ga"]["runs"] + entry["sweep"]["runs"]
+    info = json.loads(subprocess.run(["humps", "info", str(out / "study.mcap"), "--json"],
+                                     env=ros_env, capture_output=True, text=True,
+                                     timeout=60).stdout)
+    counts = {t["name"].rsplit("/", 1)[1]: t["count"] for t in info["topics"]}
+    assert counts["run_requests"] == counts["comfort_metrics"] == summary["runs"]
     # Nothing of the pipeline is left running.
     left = subprocess.run(["pgrep", "-f", "__ns:=/humps_run_"], capture_output=True, text=True)
     assert left.stdout.strip() == ""

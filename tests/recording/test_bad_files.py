@@ -1,0 +1,163 @@
+"""Bad logs: every command says what is wrong in one line and exits non-zero.
+
+The logs are made here without DDS: a good one with the recorder's writer,
+then broken in each way a user meets (missing, truncated, random bytes,
+corrupted, an MCAP that is not a ROS 2 log, a log of types this workspace
+lacks).
+"""
+
+import os
+import subprocess
+
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from humps_sim.recording.reader import LogError, open_log
+
+COMMANDS = {
+    "info": lambda log, tmp: ["humps", "info", str(log)],
+    "analyze": lambda log, tmp: ["humps", "analyze", str(log)],
+    "replay": lambda log, tmp: ["humps", "replay", str(log), "--wait", "0", "--quiet"],
+    "mcap-recover": lambda log, tmp: ["humps", "mcap-recover", str(log), str(tmp / "out.mcap")],
+}
+
+
+def run(args, env):
+    return subprocess.run(args, env=env, capture_output=True, text=True, timeout=120)
+
+
+def assert_one_line_error(proc, *needles):
+    assert proc.returncode != 0, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+
+
+def last_chunk_of(path, topic_suffix):
+    """(offset, length) of the last chunk holding a message of the topic."""
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    ids = {c.id for c in summary.channels.values() if c.topic.endswith(topic_suffix)}
+    found = [(i.chunk_start_offset, i.chunk_length) for i in summary.chunk_indexes
+             if ids & set(i.message_index_offsets)]
+    assert found, f"no chunk holds {topic_suffix}"
+    return found[-1]
+
+
+@pytest.fixture
+def broken(small_log, tmp_path):
+    data = small_log.read_bytes()
+    made = {}
+
+    made["missing"] = tmp_path / "does_not_exist.mcap"
+    made["truncated"] = tmp_path / "truncated.mcap"
+    made["truncated"].write_bytes(data[: len(data) * 2 // 3])
+    made["random"] = tmp_path / "random.mcap"
+    made["random"].write_bytes(os.urandom(4096))
+    made["empty"] = tmp_path / "empty.mcap"
+    made["empty"].write_bytes(b"")
+
+    # A flipped byte in the summary (its CRC catches it: every command reads it).
+    # The footer is the 29 bytes before the closing magic; summary_start follows
+    # its opcode and length.
+    summary_start = int.from_bytes(data[-37 + 9:-37 + 17], "little")
+    corrupt = bytearray(data)
+    corrupt[summary_start + 20] ^= 0xFF
+    made["corrupt_summary"] = tmp_path / "corrupt_summary.mcap"
+    made["corrupt_summary"].write_bytes(bytes(corrupt))
+
+    # A flipped byte inside the last run's chunk, which holds a DriverResponse
+    # (what analyze and replay read); the runs before it stay recoverable.
+    start, length = last_chunk_of(small_log, "driver_response")
+    corrupt = bytearray(data)
+    corrupt[start + length // 2] ^= 0xFF
+    made["corrupt_chunk"] = tmp_path / "corrupt_chunk.mcap"
+    made["corrupt_chunk"].write_bytes(bytes(corrupt))
+
+    # A valid MCAP file that is not a ROS 2 log: no profile, JSON messages.
+    made["not_ros"] = tmp_path / "not_ros.mcap"
+    with open(made["not_ros"], "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="test")
+        schema = w.register_schema("Thing", "jsonschema", b'{"type": "object"}')
+        channel = w.register_channel("/things", "json", schema)
+        w.add_message(channel, log_time=1, data=b'{"x": 1}', publish_time=1)
+        w.finish()
+    return made
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+@pytest.mark.parametrize("kind,needle", [
+    ("missing", "no such file"),
+    ("truncated", "truncated or not finished"),
+    ("random", "not an MCAP file"),
+    ("empty", "not an MCAP file"),
+    ("corrupt_summary", "corrupted"),
+    ("not_ros", "not a ROS 2 log"),
+])
+def test_bad_file_is_one_clear_line(broken, ros_env, tmp_path, command, kind, needle):
+    if command == "mcap-recover" and kind in ("truncated", "corrupt_summary"):
+        pytest.skip("recovering these is what mcap-recover is for (tested below)")
+    proc = run(COMMANDS[command](broken[kind], tmp_path), ros_env)
+    assert_one_line_error(proc, needle, str(broken[kind]))
+
+
+@pytest.mark.parametrize("command", ["analyze", "replay"])
+def test_corrupted_chunk_is_found_by_what_reads_it(broken, ros_env, tmp_path, command):
+    proc = run(COMMANDS[command](broken["corrupt_chunk"], tmp_path), ros_env)
+    assert_one_line_error(proc, "corrupted", "CRC")
+
+
+def test_info_verify_reads_every_chunk(broken, small_log, ros_env):
+    proc = run(["humps", "info", "--verify", str(broken["corrupt_chunk"])], ros_env)
+    assert_one_line_error(proc, "corrupted", "CRC")
+    good = run(["humps", "info", "--verify", str(small_log)], ros_env)
+    assert good.returncode == 0, good.stderr
+    assert "every chunk passes its CRC (15 messages read)" in good.stdout
+
+
+def test_recover_of_truncated_and_corrupted_files(broken, small_log, ros_env, tmp_path):
+    whole = open_log(small_log)
+    for kind in ("truncated", "corrupt_chunk", "corrupt_summary"):
+        fixed = tmp_path / f"fixed_{kind}.mcap"
+        proc = run(["humps", "mcap-recover", str(broken[kind]), str(fixed)], ros_env)
+        assert proc.returncode == 0, proc.stderr
+        log = open_log(fixed)
+        assert 0 < log.message_count <= whole.message_count
+        # Every message recovered is one of the original's, in order.
+        original = [(r.topic.name, r.log_time, r.data) for r in whole.records()]
+        recovered = [(r.topic.name, r.log_time, r.data) for r in log.records()]
+        assert recovered == original[:len(recovered)]
+        if kind == "corrupt_summary":
+            assert len(recovered) == len(original)  # the data section is intact
+
+
+def test_replay_names_the_missing_types(tmp_path, ros_env):
+    path = tmp_path / "foreign.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="test")
+        for name in ("fake_msgs/msg/Thing", "other_msgs/msg/Widget"):
+            schema = w.register_schema(name, "ros2msg", b"int32 x\n")
+            channel = w.register_channel(f"/{name.split('/')[-1].lower()}", "cdr", schema,
+                                         {"offered_qos_profiles": ""})
+            w.add_message(channel, log_time=1, data=b"\x00\x01\x00\x00\x05\x00\x00\x00",
+                          publish_time=1)
+        w.finish()
+    proc = run(["humps", "replay", str(path), "--wait", "0"], ros_env)
+    assert_one_line_error(proc, "lacks", "fake_msgs/msg/Thing", "other_msgs/msg/Widget")
+    # analyze has nothing of its own to read there: it says so and succeeds.
+    proc = run(["humps", "analyze", str(path)], ros_env)
+    assert proc.returncode == 0 and "nothing to analyze" in proc.stdout
+
+
+def test_reader_raises_log_error_not_library_errors(broken):
+    for kind in ("missing", "truncated", "random", "empty", "corrupt_summary", "not_ros"):
+        with pytest.raises(LogError):
+            open_log(broken[kind])
+    log = open_log(broken["corrupt_chunk"])
+    with pytest.raises(LogError, match="CRC"):
+        list(log.messages([t.name for t in log.topics.values()]))
