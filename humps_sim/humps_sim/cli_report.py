@@ -2,7 +2,7 @@
 
     humps report RESULTS_DIR_OR_LOG.mcap [--out DIR] [--format md|html]
                  [--comfort-level LEVEL | --comfort-threshold A] [--config DIR]
-                 [--runs-only] [--no-log-check]
+                 [--runs-only] [--check-log | --no-log-check]
 
 Prints the page's path.  A path that gives no report (no such file, not a
 results folder, a bad log) is one line on stderr and exit status 1, never
@@ -31,7 +31,7 @@ def cmd_report(args) -> int:
         level = page.comfort_levels()[args.comfort_level]
     try:
         report = build_report(args.source, args.out, args.format, level, args.config,
-                              use_record=not args.runs_only, check_log=not args.no_log_check)
+                              use_record=not args.runs_only, check_log=args.check_log)
     except (SourceError, ReportError, LogError) as exc:
         raise CommandError(str(exc), EXIT_FAILED) from None
     except OSError as exc:
@@ -85,6 +85,12 @@ def add_commands(sub) -> None:
     p.add_argument("--runs-only", action="store_true",
                    help="from a log: ignore the study record in it and show what the run "
                         "messages alone can tell (the structure is then inferred)")
-    p.add_argument("--no-log-check", action="store_true",
-                   help="do not rebuild the tables from the folder's study.mcap to compare")
+    check = p.add_mutually_exclusive_group()
+    check.add_argument("--check-log", dest="check_log", action="store_const", const=True,
+                       default=None,
+                       help="rebuild the tables from the folder's study.mcap and say whether "
+                            "they are identical, however large the log (default: only logs "
+                            "up to 2 GB)")
+    check.add_argument("--no-log-check", dest="check_log", action="store_const", const=False,
+                       help="do not rebuild the tables from the folder's study.mcap")
     p.set_defaults(func=cmd_report)

@@ -48,11 +48,20 @@ def load_model(config_dir):
     return Model(vehicle, driver, options, origin=f"{directory}")
 
 
-def log_check(folder: Path, tables: dict, level) -> str | None:
+LOG_CHECK_MAX_BYTES = 2_000_000_000
+"""Rebuild from logs up to this size by default: the reader goes through every chunk
+that holds a run's metrics, about 6-7 s per GB here (a quick study's log: 0.4 GB)."""
+
+
+def log_check(folder: Path, tables: dict, level, force: bool = False) -> str | None:
     """Rebuild the tables from the folder's study.mcap and say whether they are the same."""
     log = folder / "study.mcap"
     if not log.is_file():
         return None
+    size = log.stat().st_size
+    if size > LOG_CHECK_MAX_BYTES and not force:
+        return (f"Tables not rebuilt from {log.name} ({size / 1e9:.1f} GB: about a minute; "
+                f"`humps report {log}` rebuilds them from the log alone, `--check-log` here).")
     from humps_sim.recording.reader import LogError
 
     try:
@@ -76,7 +85,8 @@ def log_check(folder: Path, tables: dict, level) -> str | None:
 
 
 def build_report(path, out=None, fmt: str = "md", level=None, config=None,
-                 use_record: bool = True, check_log: bool = True) -> Report:
+                 use_record: bool = True, check_log: bool | None = None) -> Report:
+    """``check_log``: None rebuilds from the folder's log if it is not too large."""
     started = time.monotonic()
     level = level or page.comfort_levels()["fairly_uncomfortable"]
     source = sources.open_source(path, use_record)
@@ -96,8 +106,9 @@ def build_report(path, out=None, fmt: str = "md", level=None, config=None,
     table_sets = page.tables(source.study, source, level)
     info = {"model": model.origin,
             "built": datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")}
-    if check_log and source.kind == "results":
-        info["log_check"] = log_check(Path(source.path), table_sets, level)
+    if check_log is not False and source.kind == "results":
+        info["log_check"] = log_check(Path(source.path), table_sets, level,
+                                      force=check_log is True)
     info["seconds"] = time.monotonic() - started
     blocks = page.build(source, table_sets, drawn, skipped, checks, lacking, level, info)
     if fmt == "html":

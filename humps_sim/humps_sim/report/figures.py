@@ -276,18 +276,19 @@ def _pair(study, model: Model, shape: str):
     return speed, why, runs
 
 
-def consistency(runs) -> list[str]:
+def consistency(runs, speed_kmh: float) -> list[str]:
     """The core runs' RMS against the study's for the same design and speed."""
     out = []
     for design, result, row in runs:
         ours = result.metrics["rms_az_head"]
+        what = f"{design.describe()} at {speed_kmh:g} km/h"
         if row is None:
-            out.append(f"{design.describe()}: RMS a_z {ours:.4f} m/s² (the study has no run "
-                       "at this speed to compare with)")
+            out.append(f"{what}: RMS a_z {ours:.4f} m/s² (the study has no run at this speed "
+                       "to compare with)")
             continue
         theirs = row["rms_az_head"]
         same = abs(ours - theirs) <= 1e-9 * max(1.0, abs(theirs))
-        out.append(f"{design.describe()}: RMS a_z {ours:.4f} m/s², the study's run "
+        out.append(f"{what}: RMS a_z {ours:.4f} m/s², the study's run "
                    f"{theirs:.4f} m/s²" + (" (equal)" if same else
                                              " (DIFFERENT: the study used other model "
                                              "settings than --config)"))
@@ -310,7 +311,7 @@ def fig13_time(study, model: Model, out_dir: Path, shape: str, checks: dict):
     if isinstance(pair, str):
         return pair
     speed, why, runs = pair
-    checks[shape] = consistency(runs)
+    checks[shape] = consistency(runs, speed)
     fig, axes = _new(2, 1, height=5.0, sharex=True)
     span = max(_time_span(r) for _, r, _ in runs)
     for (design, result, _), style, colour, label in zip(
@@ -468,14 +469,28 @@ def iso_designs(study) -> list[tuple[str, str, list]]:
     return out
 
 
-def _annex_c(ax, top: float) -> None:
-    """Mark where each of ISO 2631-1 Annex C's comfort reactions starts (they overlap)."""
+def _annex_c(ax) -> None:
+    """Mark where each of ISO 2631-1 Annex C's comfort reactions starts (they overlap).
+
+    Labelled inside the axes at the right, where the hump responses are high
+    (a_wz grows with speed), so that the labels neither widen the figure nor
+    hide the data; on the log scale their edges are about equally spaced.
+    """
     for low, _, label in iso2631.COMFORT_REACTIONS[1:]:
-        if low >= top:
-            break
         ax.axhline(low, color="0.55", linewidth=0.7, linestyle="-", zorder=0)
-        ax.text(1.01, low, f"{label} from {low:g}", fontsize=9, va="bottom", ha="left",
-                transform=ax.get_yaxis_transform(), color="0.3")
+        ax.text(0.99, low, f"{label} from {low:g}", fontsize=9, va="bottom", ha="right",
+                transform=ax.get_yaxis_transform(), color="0.3",
+                bbox=dict(facecolor="white", edgecolor="none", alpha=0.7, pad=0.5))
+
+
+def _plain_log_axis(ax) -> None:
+    """Log scale with plain tick labels (0.5, 1, 2), not 5 x 10^-1."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def fig_iso(study, model: Model, out_dir: Path, threshold: float, level_label: str):
@@ -483,24 +498,26 @@ def fig_iso(study, model: Model, out_dir: Path, threshold: float, level_label: s
                if all(r.get("iso_awz_wk") is not None for r in d[2])]
     if not designs:
         return "no per-speed rows with ISO 2631-1 figures in the study"
-    fig, axes = _new(1, 1, height=5.4)
+    fig, axes = _new(1, 1, height=5.6)
     ax = axes[0][0]
-    top = max(r["iso_awz_wk"] for _, _, rows in designs for r in rows) * 1.08
+    values = [r["iso_awz_wk"] for _, _, rows in designs for r in rows if r["iso_awz_wk"] > 0]
     for label, shape, rows in designs:
         optimum = "optimum" in label
         ax.plot(_speeds(rows), [r["iso_awz_wk"] for r in rows], color=SHAPE_COLOURS[shape],
                 linestyle="-" if optimum else "--", marker="s" if optimum else "o",
                 markersize=3.5, label=label)
-    ax.set_ylim(0, top)
-    _annex_c(ax, top)
+    _plain_log_axis(ax)
+    low = min(min(values), iso2631.COMFORT_REACTIONS[1][0]) / 1.3
+    ax.set_ylim(low, max(max(values), iso2631.COMFORT_REACTIONS[-1][0]) * 1.3)
+    _annex_c(ax)
     ax.axhline(threshold, color="k", linewidth=1.4, linestyle="-.", label=level_label)
     ax.set_xlabel("speed v [km/h]")
     ax.set_ylabel("ISO 2631-1 weighted head RMS a_wz (Wk) [m/s²]")
     _legend_below(fig, ax, 2)
     return _save(fig, out_dir, Figure(
         "iso2631_awz_vs_speed.png", "ISO 2631-1: weighted RMS against speed",
-        "Wk-weighted head RMS a_wz against speed of each shape at the baseline (dashed) and "
-        "at its optimum (solid), with where each of ISO 2631-1 Annex C's comfort reactions "
+        "Wk-weighted head RMS a_wz (log scale) against speed of each shape at the baseline "
+        "(dashed) and at its optimum (solid), with where each of ISO 2631-1 Annex C's comfort reactions "
         "starts (grey lines, labelled at the right; below 0.315 m/s² is 'not uncomfortable') "
         "and the comfort level chosen for the passing-speed ranges (dash-dot)."))
 

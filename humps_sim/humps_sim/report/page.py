@@ -41,9 +41,10 @@ class ComfortLevel:
 
     @property
     def legend(self) -> str:
+        # Short: it shares a two-column legend with the designs.
         if self.name == "custom":
             return f"chosen level: a_wz <= {self.threshold_mps2:g} m/s²"
-        return f"chosen level: at most '{self.label}' (a_wz < {self.threshold_mps2:g} m/s²)"
+        return f"at most '{self.label}' (< {self.threshold_mps2:g})"
 
 
 def comfort_levels() -> dict:
