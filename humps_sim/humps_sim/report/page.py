@@ -208,7 +208,7 @@ def optimisation_tables(study: dict) -> list:
             pct(e.get("mean_rms_az_change_relative")), pct(e.get("mean_rms_ax_change_relative")),
             fixed(e.get("sweep_optimum_length_m"), 3) if sweep else DASH,
             num(e.get("sweep_optimum_objective")) if sweep else DASH,
-            fixed(e.get("ga_vs_sweep_length_m"), 3) if sweep and ga else DASH,
+            fixed(e.get("ga_vs_sweep_length_m"), 4) if sweep and ga else DASH,
             DASH if bound is None else ("on bound" if bound else "interior"),
             str(len(ga.get("evaluated") or [])) if ga else
             (f"{len(unlabelled)} (GA + sweep)" if unlabelled is not None else DASH),
