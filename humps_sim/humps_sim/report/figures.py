@@ -440,6 +440,7 @@ def fig_pareto(study, model: Model, out_dir: Path, shape: str):
             marker="o", label=f"Pareto front ({len(pts)})")
     ax.set_xlabel("mean head RMS a_z [m/s²]")
     ax.set_ylabel("mean head RMS a_x [m/s²]")
+    ax.set_title(f"{shape_label(shape)} hump: the two objectives")
     ax.legend()
     return _save(fig, out_dir, Figure(
         f"pareto_{shape}.png", f"Pareto front: {shape_label(shape)}",
