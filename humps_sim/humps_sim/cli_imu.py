@@ -105,7 +105,10 @@ def cmd_play(args) -> int:
     node = rclpy.create_node("humps_imu_play")
     published = 0
     try:
-        pub = node.create_publisher(Imu, args.topic, qos.IMU_SENSOR_DATA)
+        # Best effort like an IMU driver (so any subscriber a driver reaches matches), but
+        # 1000 deep rather than a driver's 5: on a loaded machine the reader's thread may
+        # run late, and a 5-deep history would be overwritten before it takes the samples.
+        pub = node.create_publisher(Imu, args.topic, qos.IMU_INPUT)
         deadline = time.monotonic() + args.wait
         while args.wait > 0 and pub.get_subscription_count() == 0:
             if time.monotonic() > deadline:
@@ -116,7 +119,7 @@ def cmd_play(args) -> int:
         if args.wait > 0:
             # The writer has matched; give the reader's side of the match time too, or
             # the first samples go to a reader that does not listen yet (best effort).
-            time.sleep(0.5)
+            time.sleep(1.0)
         start = time.monotonic()
         t0 = int(stamps[0])
         scale = 1.0 / (1e9 * args.rate)
