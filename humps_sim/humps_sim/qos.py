@@ -21,7 +21,8 @@ PIPELINE = QoSProfile(
 """Run requests, excitations, responses and metrics."""
 
 IMU_SENSOR_DATA = qos_profile_sensor_data
-"""What IMU drivers publish with (best effort, keep last 5); humps imu-play too."""
+"""What IMU drivers publish with (best effort, keep last 5); recorded as the offered QoS of
+imported logs.  ``humps imu-play`` publishes with IMU_INPUT (best effort, 1000 deep)."""
 
 IMU_INPUT = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
