@@ -218,6 +218,8 @@ class RecorderNode(Node):
         self.ready = ReadyReporter(self, condition=self._expected_matched)
         self._last_discovery = 0.0
         self._discovery = self.create_timer(STARTUP_DISCOVERY_PERIOD_S, self._discover)
+        self.flush_period_s = flush_period
+        self._next_flush = time.monotonic() + flush_period
         self._flush_timer = self.create_timer(flush_period, self._flush)
         self._discover()
         self.get_logger().info(
@@ -356,10 +358,15 @@ class RecorderNode(Node):
             self.get_logger().error(self._failed)
             return
         self.messages += 1
+        # The timer can fall behind when messages keep the executor busy on a
+        # loaded machine; a message arriving late for the flush does it.
+        if time.monotonic() >= self._next_flush:
+            self._flush()
 
     def _flush(self) -> None:
         if self._failed is not None:
             return
+        self._next_flush = time.monotonic() + self.flush_period_s
         try:
             self.writer.flush()
         except OSError as exc:
