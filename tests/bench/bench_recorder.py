@@ -140,18 +140,26 @@ def measure(node, kinds, runs_per_s: float, seconds: float, workdir: Path, env) 
                                 err.splitlines() if "durability measured" in line), "")}
 
 
-def durability(node, kinds, how: str, workdir: Path, env, runs_per_s=10.0, seconds=3.0):
+def durability(base_node, kinds, how: str, workdir: Path, env, runs_per_s=10.0, seconds=3.0):
     """Stop the recorder with ``how`` (SIGINT, SIGTERM, SIGKILL) while runs flow; what is lost?
 
     Returns the time between the stop and the last message in the (recovered)
-    file, and how many messages published before the stop are missing.
+    file, and how many messages published before the stop are missing.  Each
+    call uses a namespace of its own: a killed recorder's subscription stays
+    matched until its lease expires, and publishers in the same namespace
+    would take it for the next recorder's and start too early.
     """
     import random
+
+    from rclpy.node import Node
 
     from humps_sim import qos
     from humps_sim.recording.reader import open_log
     from humps_sim.recording.recover import recover
 
+    durability.calls = getattr(durability, "calls", 0) + 1
+    node = Node("bench_durability",
+                namespace=f"{base_node.get_namespace()}_{how.lower()}_{durability.calls}")
     namespace = node.get_namespace()
     output = workdir / f"durability_{how}.mcap"
     recorder = subprocess.Popen(
@@ -179,8 +187,7 @@ def durability(node, kinds, how: str, workdir: Path, env, runs_per_s=10.0, secon
         run_id += 1
         time.sleep(max(0.0, start + run_id / runs_per_s - time.monotonic()))
     recorder.communicate(timeout=120)
-    for p in publishers:
-        node.destroy_publisher(p)
+    node.destroy_node()
     path = output
     if how == "SIGKILL":
         path = workdir / f"durability_{how}_fixed.mcap"
