@@ -89,18 +89,17 @@ def broken(small_log, tmp_path):
     return made
 
 
-@pytest.mark.parametrize("command", sorted(COMMANDS))
-@pytest.mark.parametrize("kind,needle", [
-    ("missing", "no such file"),
-    ("truncated", "truncated or not finished"),
-    ("random", "not an MCAP file"),
-    ("empty", "not an MCAP file"),
-    ("corrupt_summary", "corrupted"),
-    ("not_ros", "not a ROS 2 log"),
-])
+BAD_KINDS = [("missing", "no such file"), ("truncated", "truncated or not finished"),
+             ("random", "not an MCAP file"), ("empty", "not an MCAP file"),
+             ("corrupt_summary", "corrupted"), ("not_ros", "not a ROS 2 log")]
+# Recovering a truncated file or one with a corrupted summary is what
+# mcap-recover is for (test_recover_of_truncated_and_corrupted_files).
+CASES = [(command, kind, needle) for command in sorted(COMMANDS) for kind, needle in BAD_KINDS
+         if not (command == "mcap-recover" and kind in ("truncated", "corrupt_summary"))]
+
+
+@pytest.mark.parametrize("command,kind,needle", CASES)
 def test_bad_file_is_one_clear_line(broken, ros_env, tmp_path, command, kind, needle):
-    if command == "mcap-recover" and kind in ("truncated", "corrupt_summary"):
-        pytest.skip("recovering these is what mcap-recover is for (tested below)")
     proc = run(COMMANDS[command](broken[kind], tmp_path), ros_env)
     assert_one_line_error(proc, needle, str(broken[kind]))
 
