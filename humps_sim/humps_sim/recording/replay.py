@@ -220,12 +220,13 @@ def replay(logs, rate: float = 1.0, loop: bool = False, topics=None,
                         bar.update(stats.log_s, stats.messages, stats.loops)
                 if stop():
                     break
-            if bar:
-                bar.update(stats.log_s, stats.messages, stats.loops, force=True)
             if not loop or stop():
                 break
             stats.loops += 1
         if bar:
+            # One final line; while looping the lines stay rate-limited (a short
+            # log loops many times a second).
+            bar.update(stats.log_s, stats.messages, stats.loops, force=True)
             bar.done()
         for p in publishers.values():
             if p.get_subscription_count() > 0:
