@@ -107,15 +107,19 @@ class ImuInput:
         self.driver = DataclassParameters(node, "driver", DriverParams)
         self.config = self._build({})
         node.add_on_set_parameters_callback(self._on_set)
-        self.topic = node.get_parameter("imu_topic").value
+        # Resolved through the comfort node, so that the process's remaps apply to it.
+        self.topic = node.resolve_topic_name(node.get_parameter("imu_topic").value)
         self._warm_up()
         self.processor = None
         self._last_arrival = None
         self._logged = set()
         self._streams = 0
-        # Not spun: _tick takes its messages (see the module docstring).
+        # Not spun: _tick takes its messages (see the module docstring).  Without the
+        # process's arguments: a launcher's __node:=comfort would otherwise rename this
+        # node too, and the graph would hold two nodes called comfort.
         self.side_node = Node(f"{node.get_name()}_imu_input", namespace=node.get_namespace(),
-                              context=node.context, start_parameter_services=False)
+                              context=node.context, start_parameter_services=False,
+                              use_global_arguments=False)
         self.subscription = self.side_node.create_subscription(
             Imu, self.topic, self._unused_callback, qos.IMU_INPUT, raw=True)
         period = node.get_parameter("imu.process_period_s").value
