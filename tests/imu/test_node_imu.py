@@ -207,7 +207,9 @@ def test_every_kind_of_bad_sample_counted_node_alive_good_parts_right(comfort, n
             stream.append(one(stamps[i] + 1, [0.0, np.inf, G]))        # infinite
     end = mcap_io.encode_imu(mcap_io.ImuData(stamps[-1:] + 1, np.zeros((1, 3)), None, None,
                                              END_OF_STREAM_FRAME_ID))[0]
-    pub = ros_client.node.create_publisher(Imu, names["imu"], qos.IMU_SENSOR_DATA)
+    # Best effort as a driver, but deep (as humps imu-play): bursts of 50 into a 5-deep
+    # history can be overwritten on a loaded machine, and this test counts every sample.
+    pub = ros_client.node.create_publisher(Imu, names["imu"], qos.IMU_INPUT)
     try:
         deadline = time.monotonic() + 20
         while pub.get_subscription_count() == 0:
