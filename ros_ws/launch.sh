@@ -2,14 +2,16 @@
 # ros_ws/launch.sh: start the humps pipeline, one process per node.
 #
 #   ros_ws/launch.sh [--config DIR] [--namespace NS] [--log-dir DIR]
-#                    [--record FILE | --no-record] [--with NODE ...] [--without NODE ...]
+#                    [--record FILE | --no-record] [--record-exclude TOPIC ...]
+#                    [--with NODE ...] [--without NODE ...]
 #
 # Starts every node of NODES below with the parameter files of --config
 # (vehicle.yaml, driver.yaml, run.yaml), under the namespace NS (default
 # /humps), each writing its log to LOG_DIR/<node>.log (default
 # results/<timestamp>/logs).  The recorder writes every topic of the
 # namespace to FILE (default: LOG_DIR/session.mcap with --log-dir, else
-# results/<timestamp>/session.mcap); --no-record leaves it out.  Waits until
+# results/<timestamp>/session.mcap); --no-record leaves it out, and
+# --record-exclude TOPIC (relative to NS) leaves out one topic.  Waits until
 # every node (the recorder too) has matched its topics, then prints one line:
 #   humps pipeline ready: namespace /humps, 6 nodes (...), ..., logs in ...
 # Stops them all on Ctrl-C or SIGTERM (exit 0), the recorder last so that
@@ -41,11 +43,12 @@ namespace="/humps"
 log_dir=""
 record=""
 no_record=0
+record_exclude=()
 ready_timeout=60
 extra=()
 without=()
 
-usage() { sed -n '2,20p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,22p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -54,6 +57,7 @@ while [ $# -gt 0 ]; do
     --log-dir) log_dir="$2"; shift 2 ;;
     --record) record="$2"; shift 2 ;;
     --no-record) no_record=1; shift ;;
+    --record-exclude) record_exclude+=("$2"); shift 2 ;;
     --ready-timeout) ready_timeout="$2"; shift 2 ;;
     --with) extra+=("$2"); shift 2 ;;
     --without) without+=("$2"); shift 2 ;;
@@ -104,7 +108,10 @@ expected=()
 for entry in "${selected[@]}"; do
   name="${entry%%:*}"
   [ "$name" = recorder ] && recording=1
-  [ -n "${PUBLISHES[$name]:-}" ] && expected+=("${PUBLISHES[$name]}")
+  topic="${PUBLISHES[$name]:-}"
+  [ -n "$topic" ] || continue
+  # An excluded topic is not waited for: the recorder never subscribes to it.
+  printf '%s\n' "${record_exclude[@]}" | grep -qx "$topic" || expected+=("$topic")
 done
 if [ "$recording" = 1 ]; then
   mkdir -p "$(dirname "$record")"
@@ -112,8 +119,11 @@ if [ "$recording" = 1 ]; then
   # Every node's ReadyReporter then also waits for the recorder's
   # subscription on each of its publishers: the log holds the first message.
   export HUMPS_RECORDER=1
+  # ... except on the topics it is told to leave out.
+  HUMPS_RECORDER_EXCLUDE="$(for t in "${record_exclude[@]}"; do printf '%s/%s,' "${namespace%/}" "$t"; done)"
+  export HUMPS_RECORDER_EXCLUDE
 else
-  unset HUMPS_RECORDER
+  unset HUMPS_RECORDER HUMPS_RECORDER_EXCLUDE
 fi
 
 declare -A pid_of=()
@@ -174,6 +184,9 @@ for entry in "${selected[@]}"; do
     args=(-p "output:=$record")
     if [ ${#expected[@]} -gt 0 ]; then
       args+=(-p "expected_topics:=[$(IFS=,; echo "${expected[*]}")]")
+    fi
+    if [ ${#record_exclude[@]} -gt 0 ]; then
+      args+=(-p "exclude_topics:=[$(IFS=,; echo "${record_exclude[*]}")]")
     fi
   else
     args=(--params-file "$config_dir/vehicle.yaml" --params-file "$config_dir/driver.yaml"

@@ -5,7 +5,8 @@
 #
 #   ros_ws/run.sh [--out DIR] [--shape SHAPE ...] [--speeds-kmh LIST]
 #                 [--config DIR] [--population N] [--generations N]
-#                 [--sweep-points N] [--seed N] [--quick] [--no-record] [--help]
+#                 [--sweep-points N] [--seed N] [--quick] [--no-record]
+#                 [--record-series] [--help]
 #
 #   --out DIR          results folder (default results/<timestamp>)
 #   --shape SHAPE      optimise this shape (repeat; default sinusoidal,
@@ -15,9 +16,15 @@
 #   --population N, --generations N, --sweep-points N, --seed N: the GA and the
 #                      reference sweep (defaults 12, 8, 16, 1)
 #   --quick            a reduced study (one shape, four speeds, small GA)
-#   --no-record        do not record the topics (default: every message of every
-#                      run to study.mcap in the results folder)
+#   --no-record        do not record the topics (default: every run's request
+#                      and metrics and the study's results to study.mcap)
+#   --record-series    record the run-sized time series too (excitation,
+#                      vehicle and driver responses: about 1.5 MB per run,
+#                      8.4 GB for the default study; --quick always does)
+#   --limit-kmh V, --band-kmh V, --limit-metric M: the speed-limit study
+#                      (defaults 30, 10, iso_awz; --limit-kmh 0 skips it)
 #
+# The report (humps report) is written to the results folder's report/.
 # Prints progress while it works and a table at the end; writes study.json,
 # per_speed.csv, optimisation.csv and evaluations.csv to the results folder,
 # the log of every run (rosbag2-compatible MCAP: humps info / analyze /
@@ -30,15 +37,20 @@ out=""
 config="$here/config"
 study_args=()
 record=1
+record_series=0
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,25p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,31p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     --config) config="$2"; shift 2 ;;
     --no-record) record=0; shift ;;
-    --quick) study_args+=(--shape half_sine --speeds-kmh 10,20,40,60 --population 6
-                          --generations 3 --sweep-points 6 --scan-kmh 14:30:2); shift ;;
-    --shape|--speeds-kmh|--population|--generations|--sweep-points|--seed|--scan-kmh)
+    --record-series) record_series=1; shift ;;
+    --quick) record_series=1
+      study_args+=(--shape half_sine --speeds-kmh 10,20,40,60 --population 6
+                          --generations 3 --sweep-points 6 --scan-kmh 14:30:2
+                          --limit-population 4 --limit-generations 2); shift ;;
+    --shape|--speeds-kmh|--population|--generations|--sweep-points|--seed|--scan-kmh|\
+    --limit-kmh|--band-kmh|--limit-metric|--limit-population|--limit-generations)
       study_args+=("$1" "$2"); shift 2 ;;
     *) echo "run.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -58,6 +70,13 @@ started=$SECONDS
 
 if [ "$record" = 1 ]; then
   record_args=(--record "$out/study.mcap")
+  if [ "$record_series" = 0 ]; then
+    # The series are 1.5 MB per run (8.4 GB for the default study); the
+    # requests, metrics and results are what the report and analyze need.
+    for topic in road_excitation vehicle_response driver_response; do
+      record_args+=(--record-exclude "$topic")
+    done
+  fi
 else
   record_args=(--no-record)
 fi

@@ -63,9 +63,15 @@ fi
 echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
 cd "$REPO"
 set +e
-python -m pytest --basetemp="$WS/log/pytest-tmp" "${targets[@]}" "${args[@]}"
+# A temp folder per session: pytest empties --basetemp when it starts, so a
+# shared one would wipe a concurrent session's files.
+basetemp="$WS/log/pytest-tmp-$$"
+python -m pytest --basetemp="$basetemp" "${targets[@]}" "${args[@]}"
 rc=$?
 set -e
+# Kept when something failed, for its logs; removed otherwise (recordings
+# make it large).
+[ "$rc" -eq 0 ] && rm -rf "$basetemp"
 if [ "$rc" -eq 5 ]; then
   echo "test.sh: pytest collected no test; treating that as a failure" >&2
   exit 1

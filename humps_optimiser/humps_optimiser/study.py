@@ -53,8 +53,22 @@ class Remote:
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
                                          speeds_mps=[v / 3.6 for v in speeds_kmh])
         future = self.evaluate_client.call_async(request)
-        if not self.session.spin_until(future.done, 600):
-            raise CommandError(f"evaluate {design.describe()}: no answer")
+        gone = [None]
+
+        def answered_or_gone():
+            # A dead optimiser never answers: notice it rather than wait.
+            if future.done():
+                return True
+            if self.evaluate_client.service_is_ready():
+                gone[0] = None
+            elif gone[0] is None:
+                gone[0] = time.monotonic()
+            elif time.monotonic() - gone[0] > 5.0:
+                raise CommandError("the optimiser went away (its node died?)")
+            return False
+
+        if not self.session.spin_until(answered_or_gone, 600):
+            raise CommandError(f"evaluate {design.describe()}: no answer in 600 s")
         response = future.result()
         if not response.success:
             raise CommandError(f"evaluate {design.describe()}: {response.error_msg}")

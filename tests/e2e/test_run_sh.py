@@ -42,8 +42,13 @@ def test_run_sh_quick_study(repo_root, ros_env, tmp_path):
                                      timeout=60).stdout)
     counts = {t["name"].rsplit("/", 1)[1]: t["count"] for t in info["topics"]}
     assert counts["run_requests"] == counts["comfort_metrics"] == summary["runs"]
-    # Nothing of the pipeline is left running.
-    left = subprocess.run(["pgrep", "-f", "__ns:=/humps_run_"], capture_output=True, text=True)
+    # Nothing of this run's pipeline is left running (its namespace is in the
+    # ready line; other pipelines on the machine are not ours to check).
+    import re
+
+    namespace = re.search(r"namespace (/humps_run_\d+)", proc.stdout).group(1)
+    left = subprocess.run(["pgrep", "-f", f"__ns:={namespace}( |$)"], capture_output=True,
+                          text=True)
     assert left.stdout.strip() == ""
 
 

@@ -115,7 +115,8 @@ class ReadyReporter:
     come later.  When the launcher also starts the recorder it sets
     HUMPS_RECORDER=1, and then every publisher of either kind must also have
     matched the recorder's subscription (one subscriber more), so that the
-    recording holds the first message too.  ``condition``, if given, is one
+    recording holds the first message too, except on the topics listed in
+    HUMPS_RECORDER_EXCLUDE (the recorder leaves those out).  ``condition``, if given, is one
     more callable that must return True (the recorder waits on it for its
     expected topics).
     """
@@ -128,15 +129,21 @@ class ReadyReporter:
         self._subscriptions = list(subscriptions)
         self._condition = condition
         self._recorder = 1 if os.environ.get("HUMPS_RECORDER") == "1" else 0
+        # Topics the launcher told the recorder to leave out (absolute names).
+        self._not_recorded = {t for t in os.environ.get("HUMPS_RECORDER_EXCLUDE", "").split(",")
+                              if t}
         directory = os.environ.get("HUMPS_READY_DIR")
         self._path = Path(directory) / node.get_name() if directory else None
         self.ready = False
         self._timer = node.create_timer(period_s, self._check)
 
+    def _recorded(self, publisher) -> int:
+        """1 if the recorder subscribes to this publisher's topic, else 0."""
+        return 0 if publisher.topic_name in self._not_recorded else self._recorder
+
     def _matched(self) -> bool:
-        extra = self._recorder
-        return (all(p.get_subscription_count() >= 1 + extra for p in self._publishers)
-                and all(p.get_subscription_count() >= extra for p in self._outputs)
+        return (all(p.get_subscription_count() >= 1 + self._recorded(p) for p in self._publishers)
+                and all(p.get_subscription_count() >= self._recorded(p) for p in self._outputs)
                 and all(s.get_publisher_count() > 0 for s in self._subscriptions)
                 and (self._condition is None or bool(self._condition())))
 

@@ -171,6 +171,9 @@ class RecorderNode(Node):
                    "record every topic under this namespace; empty: the node's own [-]")
         extra = p("extra_topics", ["/imu/data"], ParameterType.PARAMETER_STRING_ARRAY,
                   "topics recorded as well, wherever they are [-]")
+        exclude = p("exclude_topics", [""], ParameterType.PARAMETER_STRING_ARRAY,
+                    "topics not recorded (relative names resolve in the node's namespace); "
+                    "ros_ws/run.sh leaves out the run-sized series unless --record-series [-]")
         expected = p("expected_topics", [""], ParameterType.PARAMETER_STRING_ARRAY,
                      "topics that must have a matched publisher before the node reports "
                      "ready (relative names resolve in the node's namespace) [-]")
@@ -202,6 +205,7 @@ class RecorderNode(Node):
         ns = prefix or self.get_namespace()
         self.prefix = "/" + ns.strip("/") if ns.strip("/") else "/"
         self.extra_topics = {self.resolve_topic_name(t) for t in extra if t}
+        self.exclude_topics = {self.resolve_topic_name(t) for t in exclude if t}
         self.expected_topics = sorted({self.resolve_topic_name(t) for t in expected if t})
 
         self._subs: dict[str, object] = {}
@@ -225,6 +229,8 @@ class RecorderNode(Node):
         self.get_logger().info(
             f"recorder: every topic under {self.prefix}"
             + (f" and {', '.join(sorted(self.extra_topics))}" if self.extra_topics else "")
+            + (f" except {', '.join(sorted(self.exclude_topics))}" if self.exclude_topics
+               else "")
             + f" -> {self.writer.path} ({self.compression} chunks of {self.chunk_size} KiB, "
             f"written and fsync'd every {flush_period:g} s"
             + (f"; waiting for {len(self.expected_topics)} topics" if self.expected_topics
@@ -280,6 +286,8 @@ class RecorderNode(Node):
 
     # -- discovery --------------------------------------------------------------------
     def _wanted(self, topic: str) -> bool:
+        if topic in self.exclude_topics:
+            return False
         if topic in self.extra_topics:
             return True
         if is_hidden(topic):
