@@ -1,7 +1,8 @@
 """Optimiser node: EvaluateDesign service and OptimiseHump action.
 
-It requests runs from the pipeline (whole populations in flight at once)
-and never simulates itself.  Long work is the action: feedback after every
+It requests runs from the pipeline (whole populations in flight at once),
+or, with the ``cluster`` parameter set, from a Dask cluster whose workers
+run the core (``cluster_evaluator.py``); it never simulates itself.  Long work is the action: feedback after every
 generation, cancel honoured between generations.  Callbacks run on a
 multi-threaded executor in a reentrant group, so the metrics subscription
 keeps being served while a goal or a service call waits for its runs.
@@ -10,26 +11,34 @@ keeps being served while a goal or a service call waits for its runs.
 from __future__ import annotations
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
 from humps_msgs.action import OptimiseHump
-from humps_msgs.msg import PerSpeedMetrics
+from humps_msgs.msg import ComfortMetrics, PerSpeedMetrics, RunRequest
 from humps_msgs.srv import EvaluateDesign
+from humps_optimiser.cluster_evaluator import (ClusterConnection, ClusterEvaluator,
+                                               check_address)
 from humps_optimiser.objectives import (DEFAULT_SPEED_LIMIT_MPS, DEFAULT_TOLERANCE_BAND_MPS,
                                         METRICS, ObjectiveSpec, score)
 from humps_optimiser.pipeline_evaluator import PipelineEvaluator
 from humps_optimiser.search import (BASELINE_LENGTH_M, DEFAULT_GENERATIONS, DEFAULT_POPULATION,
                                     DEFAULT_SWEEP_POINTS, CachingEvaluator, EvaluationError,
                                     SearchSettings, SearchSpace, design_key, run_search)
-from humps_sim import conversions
-from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign, ParameterError, check_speed
-from humps_sim.nodes.common import ReadyReporter
+from humps_sim import conversions, qos
+from humps_sim.core.params import (PAPER_SPEEDS_KMH, DriverParams, HumpDesign, ParameterError,
+                                   RunOptions, VehicleParams, check_speed)
+from humps_sim.nodes.common import DataclassParameters, ReadyReporter
 from humps_sim.pipeline_client import PipelineClient
 
+# Where the optimiser publishes the runs it had a Dask cluster compute: not
+# on run_requests, which the road node would simulate too, but beside the
+# pipeline's topics, in the same namespace (so the recorder logs them).
+CLUSTER_RUN_REQUESTS = "cluster/run_requests"
+CLUSTER_COMFORT_METRICS = "cluster/comfort_metrics"
 
 
 class GoalError(Exception):
@@ -136,9 +145,40 @@ class OptimiserNode(Node):
             description="extra time allowed per run of a batch [s]"))
         self.declare_parameter("max_attempts", 2, ParameterDescriptor(
             description="times a late run is sent before the batch fails [1]"))
+        self.declare_parameter("cluster", "", ParameterDescriptor(
+            description='where the runs go: "" the pipeline (default); "local" a Dask '
+                        'LocalCluster of cluster_local_workers processes on this machine; or a '
+                        'Dask scheduler address tcp://HOST:8786 or tls://HOST:8786 [-]'))
+        self.declare_parameter("cluster_runs_per_task", 0, ParameterDescriptor(
+            description="runs in one Dask task; 0: one design's speeds [1]",
+            integer_range=[IntegerRange(from_value=0, to_value=100000, step=1)]))
+        self.declare_parameter("cluster_connect_timeout_s", 10.0, ParameterDescriptor(
+            description="time allowed to reach the Dask scheduler, and for a worker to join "
+                        "a cluster that has none [s]"))
+        self.declare_parameter("cluster_local_workers", 2, ParameterDescriptor(
+            description='worker processes of cluster "local" (one thread each) [1]',
+            read_only=True, integer_range=[IntegerRange(from_value=1, to_value=256, step=1)]))
+        try:
+            # A value given at start-up (-p cluster:=...) bypasses the on-set check.
+            check_address(self.get_parameter("cluster").value)
+        except ParameterError as exc:
+            self.get_logger().fatal(str(exc))
+            raise SystemExit(2) from None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        # The core's parameters, from the parameter files launch.sh gives every
+        # node: what cluster workers are sent, so their runs equal the pipeline's.
+        self.vehicle = DataclassParameters(self, "vehicle", VehicleParams)
+        self.driver = DataclassParameters(self, "driver", DriverParams)
+        self.run_defaults = DataclassParameters(self, "run", RunOptions)
+        self._cluster: ClusterConnection | None = None
         self.client = PipelineClient(self, callback_group=self.group)
+        self.cluster_requests = self.create_publisher(RunRequest, CLUSTER_RUN_REQUESTS,
+                                                      qos.PIPELINE)
+        self.cluster_metrics = self.create_publisher(ComfortMetrics, CLUSTER_COMFORT_METRICS,
+                                                     qos.PIPELINE)
         self.ready = ReadyReporter(self, publishers=[self.client.publisher],
-                                   subscriptions=[self.client.subscription])
+                                   subscriptions=[self.client.subscription],
+                                   outputs=[self.cluster_requests, self.cluster_metrics])
         self.service = self.create_service(EvaluateDesign, "evaluate_design", self._on_evaluate,
                                            callback_group=self.group)
         self.action = ActionServer(self, OptimiseHump, "optimise_hump", self._execute,
@@ -147,15 +187,77 @@ class OptimiserNode(Node):
                                    callback_group=self.group)
         self.get_logger().info(
             f"optimiser: service {self.resolve_service_name('evaluate_design')}, action "
-            f"{self.resolve_topic_name('optimise_hump')}, runs via "
-            f"{self.resolve_topic_name('run_requests')}")
+            f"{self.resolve_topic_name('optimise_hump')}, runs via {self._runs_via()}")
 
-    def _evaluator(self, speeds, on_wait=None) -> PipelineEvaluator:
+    def _runs_via(self) -> str:
+        cluster = self.get_parameter("cluster").value
+        if not cluster:
+            return self.resolve_topic_name("run_requests")
+        return (f"the Dask cluster {cluster} (published on "
+                f"{self.resolve_topic_name(CLUSTER_RUN_REQUESTS)} and "
+                f"{self.resolve_topic_name(CLUSTER_COMFORT_METRICS)})")
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        for p in parameters:
+            if p.name == "cluster":
+                try:
+                    check_address(p.value)
+                except ParameterError as exc:
+                    return SetParametersResult(successful=False, reason=str(exc))
+                except TypeError:
+                    return SetParametersResult(successful=False,
+                                               reason="cluster: expected a string")
+                self.get_logger().info(f"cluster = {p.value!r}: it applies from the next goal "
+                                       "or service call")
+            elif p.name == "cluster_connect_timeout_s" and not (p.value > 0):
+                return SetParametersResult(successful=False,
+                                           reason=f"cluster_connect_timeout_s = {p.value!r} is "
+                                                  "invalid: allowed > 0")
+        return SetParametersResult(successful=True)
+
+    def _connection(self, address: str) -> ClusterConnection:
+        # One connection per address, kept between goals (a LocalCluster is
+        # started once); a new address closes the old connection.
+        timeout = float(self.get_parameter("cluster_connect_timeout_s").value)
+        current = self._cluster
+        if current is None or current.address != address:
+            if current is not None:
+                current.close()
+            current = ClusterConnection(
+                address, connect_timeout_s=timeout,
+                local_workers=int(self.get_parameter("cluster_local_workers").value),
+                logger=self.get_logger())
+            self._cluster = current
+        current.connect_timeout_s = timeout
+        return current
+
+    def _evaluator(self, speeds, on_wait=None):
+        run_timeout = self.get_parameter("run_timeout_s").value
+        per_run = self.get_parameter("per_run_timeout_s").value
+        cluster = self.get_parameter("cluster").value
+        if cluster:
+            return ClusterEvaluator(
+                self._connection(cluster), speeds, self.vehicle.snapshot(),
+                self.driver.snapshot(), self.run_defaults.snapshot(),
+                runs_per_task=int(self.get_parameter("cluster_runs_per_task").value),
+                run_timeout_s=run_timeout, per_run_s=per_run,
+                on_request=self.cluster_requests.publish,
+                on_metrics=self.cluster_metrics.publish, on_wait=on_wait,
+                logger=self.get_logger(), stamp=lambda: self.get_clock().now().to_msg())
         return PipelineEvaluator(
-            self.client, speeds,
-            run_timeout_s=self.get_parameter("run_timeout_s").value,
-            per_run_s=self.get_parameter("per_run_timeout_s").value,
+            self.client, speeds, run_timeout_s=run_timeout, per_run_s=per_run,
             max_attempts=int(self.get_parameter("max_attempts").value), on_wait=on_wait)
+
+    def _in_flight(self, evaluator) -> int:
+        if isinstance(evaluator, ClusterEvaluator):
+            return evaluator.in_flight()
+        return self.client.in_flight()
+
+    def destroy_node(self):
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+        return super().destroy_node()
 
     # -- EvaluateDesign ------------------------------------------------------------
     def _on_evaluate(self, request, response):
@@ -225,6 +327,7 @@ class OptimiserNode(Node):
             + ", ".join(f"{v.name} in [{v.low:g}, {v.high:g}]" for v in space.variables()))
         pipeline = self._evaluator(speeds)
         evaluator = CachingEvaluator(pipeline)
+        self.get_logger().info(f"runs via {self._runs_via()}")
 
         def scorer_value(evaluation):
             return score(spec, evaluation).scalar
@@ -232,7 +335,7 @@ class OptimiserNode(Node):
         def on_progress(progress):
             feedback = OptimiseHump.Feedback(
                 generation=progress.generation, generations_total=progress.generations_total,
-                evaluations=progress.evaluations, runs_in_flight=self.client.in_flight(),
+                evaluations=progress.evaluations, runs_in_flight=self._in_flight(pipeline),
                 retries=pipeline.stats.retries)
             if progress.best is not None:
                 feedback.best_length_m = progress.best.design.length_m
