@@ -3,6 +3,7 @@
 #
 #   ros_ws/launch.sh [--config DIR] [--namespace NS] [--log-dir DIR] [--no-record]
 #                    [--record-dir DIR] [--with NODE ...] [--without NODE ...]
+#                    [--cluster ADDR]
 #
 # Starts every node of NODES below with the parameter files of --config
 # (vehicle.yaml, driver.yaml, run.yaml), under the namespace NS (default
@@ -11,6 +12,9 @@
 #   humps pipeline ready: namespace /humps, 4 nodes, logs in ...
 # Stops them all on Ctrl-C or SIGTERM (exit 0).  If any node dies, stops
 # the others and exits 1 naming the node that died.  No process is left.
+# --cluster ADDR: the optimiser sends its runs to a Dask cluster instead of
+# the pipeline (tcp://HOST:8786, tls://HOST:8786, or "local" for a
+# LocalCluster started by the optimiser; humps_optimiser/doc/cluster.md).
 set -u
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -31,8 +35,9 @@ log_dir=""
 ready_timeout=60
 extra=()
 without=()
+cluster=""
 
-usage() { sed -n '2,16p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,17p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -42,6 +47,7 @@ while [ $# -gt 0 ]; do
     --ready-timeout) ready_timeout="$2"; shift 2 ;;
     --with) extra+=("$2"); shift 2 ;;
     --without) without+=("$2"); shift 2 ;;
+    --cluster) cluster="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -120,9 +126,13 @@ for entry in "${selected[@]}"; do
     echo "launch.sh: executable '$exe' of node '$name' not found; run ros_ws/setup.sh" >&2
     stop_all; exit 2
   fi
+  node_args=()
+  if [ "$name" = optimiser ] && [ -n "$cluster" ]; then
+    node_args+=(-p "cluster:=$cluster")
+  fi
   "$exe" --ros-args -r "__ns:=$namespace" -r "__node:=$name" \
     --params-file "$config_dir/vehicle.yaml" --params-file "$config_dir/driver.yaml" \
-    --params-file "$config_dir/run.yaml" >"$log_dir/$name.log" 2>&1 &
+    --params-file "$config_dir/run.yaml" "${node_args[@]}" >"$log_dir/$name.log" 2>&1 &
   pid_of[$name]=$!
   name_of[$!]=$name
 done
@@ -152,7 +162,7 @@ while :; do
   sleep 0.1
 done
 
-echo "humps pipeline ready: namespace $namespace, ${#selected[@]} nodes ($(for e in "${selected[@]}"; do printf '%s ' "${e%%:*}"; done| sed 's/ $//')), ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, logs in $log_dir"
+echo "humps pipeline ready: namespace $namespace, ${#selected[@]} nodes ($(for e in "${selected[@]}"; do printf '%s ' "${e%%:*}"; done| sed 's/ $//')), ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, logs in $log_dir${cluster:+, optimiser runs on the Dask cluster $cluster}"
 
 # Supervise: the first node to exit ends the pipeline.
 while :; do

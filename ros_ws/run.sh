@@ -5,7 +5,7 @@
 #
 #   ros_ws/run.sh [--out DIR] [--shape SHAPE ...] [--speeds-kmh LIST]
 #                 [--config DIR] [--population N] [--generations N]
-#                 [--sweep-points N] [--seed N] [--quick] [--help]
+#                 [--sweep-points N] [--seed N] [--cluster ADDR] [--quick] [--help]
 #
 #   --out DIR          results folder (default results/<timestamp>)
 #   --shape SHAPE      optimise this shape (repeat; default sinusoidal,
@@ -14,6 +14,9 @@
 #   --config DIR       vehicle.yaml, driver.yaml, run.yaml (default ros_ws/config)
 #   --population N, --generations N, --sweep-points N, --seed N: the GA and the
 #                      reference sweep (defaults 12, 8, 16, 1)
+#   --cluster ADDR     run the optimiser's runs on a Dask cluster: a scheduler
+#                      address tcp://HOST:8786 (or tls://), or "local" for a
+#                      LocalCluster on this machine (humps_optimiser/doc/cluster.md)
 #   --quick            a reduced study (one shape, four speeds, small GA)
 #
 # Prints progress while it works and a table at the end; writes study.json,
@@ -25,12 +28,14 @@ repo="$(cd "$here/.." && pwd)"
 
 out=""
 config="$here/config"
+cluster_args=()
 study_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,21p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,24p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     --config) config="$2"; shift 2 ;;
+    --cluster) cluster_args=(--cluster "$2"); shift 2 ;;
     --quick) study_args+=(--shape half_sine --speeds-kmh 10,20,40,60 --population 6
                           --generations 3 --sweep-points 6 --scan-kmh 14:30:2); shift ;;
     --shape|--speeds-kmh|--population|--generations|--sweep-points|--seed|--scan-kmh)
@@ -52,7 +57,7 @@ namespace="/humps_run_$$"
 started=$SECONDS
 
 "$here/launch.sh" --config "$config" --namespace "$namespace" --log-dir "$out/logs" \
-  > "$out/logs.launch.txt" 2>&1 &
+  "${cluster_args[@]}" > "$out/logs.launch.txt" 2>&1 &
 launch_pid=$!
 
 cleanup() {

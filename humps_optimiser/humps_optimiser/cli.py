@@ -6,8 +6,8 @@ import json
 import sys
 import time
 
-from humps_sim.cli import (EXIT_FAILED, EXIT_OK, CommandError, add_design_arguments,
-                           design_from_args, parse_speed_list)
+from humps_sim.cli import (EXIT_FAILED, EXIT_OK, EXIT_USAGE, CommandError,
+                           add_design_arguments, design_from_args, parse_speed_list)
 from humps_sim.core.params import SHAPES
 
 EXIT_NO_SERVER = 3
@@ -197,11 +197,48 @@ def run_optimise(session: RosSession, goal, wait_s: float, progress=None, timeou
     return result_future.result().result
 
 
+def set_cluster(session: RosSession, address: str, wait_s: float) -> None:
+    """Point the optimiser node's ``cluster`` parameter at ``address`` (parameter service).
+
+    "pipeline" (or "") sends the runs back to the pipeline.  The setting
+    stays on the node for later goals, as any ROS parameter does.
+    """
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    from humps_optimiser.cluster_evaluator import check_address
+    from humps_sim.core.params import ParameterError
+
+    value = "" if address in ("pipeline", "") else address
+    try:
+        check_address(value)
+    except ParameterError as exc:
+        raise CommandError(f"--cluster: {exc}", EXIT_USAGE) from None
+    client = session.node.create_client(SetParameters, "optimiser/set_parameters")
+    name = session.node.resolve_service_name("optimiser/set_parameters")
+    if not session.spin_until(client.service_is_ready, wait_s):
+        raise CommandError(f"no optimiser answered on {name} within {wait_s:g} s (is "
+                           "ros_ws/launch.sh running with the same ROS_DOMAIN_ID and "
+                           "namespace?)", EXIT_NO_SERVER)
+    request = SetParameters.Request(parameters=[Parameter(
+        name="cluster", value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                             string_value=value))])
+    future = client.call_async(request)
+    if not session.spin_until(future.done, wait_s) or future.result() is None:
+        raise CommandError(f"the optimiser did not answer on {name} within {wait_s:g} s",
+                           EXIT_NO_SERVER)
+    outcome = future.result().results[0]
+    session.node.destroy_client(client)
+    if not outcome.successful:
+        raise CommandError(f"--cluster: the optimiser refused it: {outcome.reason}", EXIT_USAGE)
+
+
 def print_progress(feedback, stream=sys.stderr):
     print(f"  generation {feedback.generation}/{feedback.generations_total}: "
           f"{feedback.evaluations} designs, best length {feedback.best_length_m:.4f} m, "
           f"objective {feedback.best_objective_mps2:.5f} m/s^2"
-          + (f", {feedback.retries} retries" if feedback.retries else ""),
+          + (f", {feedback.runs_in_flight} runs in flight" if feedback.runs_in_flight else "")
+          + (f", {feedback.retries} runs retried" if feedback.retries else ""),
           file=stream, flush=True)
 
 
@@ -209,7 +246,11 @@ def cmd_optimise(args) -> int:
     goal = goal_from_args(args)
     session = RosSession("humps_optimise", args.namespace)
     try:
-        print(f"optimising {args.shape} ({args.algorithm}) through {args.namespace} ...",
+        if args.cluster is not None:
+            set_cluster(session, args.cluster, args.wait)
+        via = (f" on the Dask cluster {args.cluster}" if args.cluster not in (None, "pipeline", "")
+               else "")
+        print(f"optimising {args.shape} ({args.algorithm}) through {args.namespace}{via} ...",
               file=sys.stderr, flush=True)
         result = run_optimise(session, goal, args.wait, print_progress, args.timeout)
     finally:
@@ -349,6 +390,11 @@ def add_commands(sub) -> None:
     p.add_argument("--speeds-kmh", type=parse_speed_list, default=None, metavar="LIST",
                    help="speeds [km/h], '10,20' or '10:60:5' (default 10:60:5)")
     p.add_argument("--namespace", default="/humps", help="pipeline namespace (default /humps)")
+    p.add_argument("--cluster", default=None, metavar="ADDR",
+                   help="run on a Dask cluster: a scheduler address tcp://HOST:8786 (or "
+                        "tls://), or 'local' (a LocalCluster the optimiser starts); 'pipeline' "
+                        "goes back to the pipeline. Sets the optimiser node's `cluster` "
+                        "parameter, which stays set for later goals (default: leave it)")
     p.add_argument("--wait", type=float, default=30.0, metavar="S",
                    help="wait this long for the optimiser to appear [s] (default 30)")
     p.add_argument("--timeout", type=float, default=None, metavar="S",
