@@ -67,10 +67,12 @@ def check_address(value: str) -> str:
 
 @dataclass
 class ClusterStats(EvaluatorStats):
-    """Runs and retried runs (as the pipeline's), plus the same counts in tasks."""
+    """Runs and retried runs (as the pipeline's), plus the same counts in tasks and the
+    workers' compute time (the sum of the tasks' own timings, for the overhead) [s]."""
 
     tasks: int = 0
     tasks_retried: int = 0
+    compute_s: float = 0.0
 
 
 class ClusterConnection:
@@ -154,8 +156,13 @@ class ClusterConnection:
                 "`dask scheduler` running there and reachable (humps_optimiser/doc/cluster.md)?",
                 "PIPELINE_TIMEOUT") from None
         except Exception as exc:   # noqa: BLE001 - e.g. a TLS address without TLS settings
+            hint = ("; a tls:// scheduler needs the CA, certificate and key in dask's "
+                    "configuration (DASK_DISTRIBUTED__COMM__TLS__CA_FILE, "
+                    "..._TLS__CLIENT__CERT, ..._TLS__CLIENT__KEY: "
+                    "humps_optimiser/doc/cluster.md)"
+                    if self.address.startswith("tls://") and "ssl" in str(exc).lower() else "")
             raise EvaluationError(f"cannot connect to the Dask cluster at {self.address}: "
-                                  f"{type(exc).__name__}: {_first_line(exc)}",
+                                  f"{type(exc).__name__}: {_first_line(exc)}{hint}",
                                   "PIPELINE_TIMEOUT") from None
         # The scheduler announces every worker it loses, with the tasks that
         # were on it: that is how retries are counted.
@@ -467,6 +474,7 @@ class ClusterEvaluator:
                     "host?" if isinstance(exc, ImportError) else "")
             raise EvaluationError(f"{what} failed on its worker: {type(exc).__name__}: "
                                   f"{_first_line(exc)}{hint}", "RUN_FAILED") from None
+        self.stats.compute_s += chunk.compute_s
         ids = [o.run_id for o in chunk.outcomes]
         if ids != [s.run_id for s in task.runs]:
             raise EvaluationError(f"{what} came back with other runs ({len(ids)} outcomes): "

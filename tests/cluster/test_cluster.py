@@ -254,6 +254,19 @@ def test_worker_link_cut_mid_optimisation(optimiser, reference, hosts):
           f"(worker TTL 6 s + 5 s connect timeout), {result.retries} runs retried")
 
 
+def test_cluster_without_workers_says_so(optimiser, hosts):
+    hosts.ensure_running()
+    for name in ("w1", "w2"):
+        hosts.net.kill_host(name)
+    assert optimiser.set_cluster(hosts.address).successful
+    started = time.monotonic()
+    result, _ = optimiser.send(goal(), timeout=60)
+    elapsed = time.monotonic() - started
+    assert not result.success and result.error_code == OptimiseHump.Result.PIPELINE_TIMEOUT
+    assert "has no workers" in result.error_msg and "dask worker" in result.error_msg
+    assert elapsed < 25, f"took {elapsed:.1f} s"
+
+
 def test_scheduler_host_killed_fails_clearly(optimiser, hosts):
     hosts.ensure_running()
     assert optimiser.set_cluster(hosts.address).successful

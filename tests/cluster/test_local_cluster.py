@@ -1,0 +1,48 @@
+"""``launch.sh --cluster local``: the optimiser's own LocalCluster (no namespaces needed)."""
+
+import time
+
+import pytest
+
+from humps_msgs.action import OptimiseHump
+from humps_sim import conversions
+from humps_sim.core import chain
+from humps_sim.core.params import HumpDesign, load_config_dir
+
+SPEEDS_KMH = (15, 35)
+
+
+def wait_until(predicate, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}", pytrace=False)
+        time.sleep(0.02)
+
+
+def test_launch_with_a_local_cluster_equals_the_core(launch_pipeline, ros_client, repo_root):
+    from rclpy.action import ActionClient
+
+    process, namespace = launch_pipeline("--cluster", "local")
+    ready = next(line for line in process.lines if "humps pipeline ready" in line)
+    assert "optimiser runs on the Dask cluster local" in ready
+    client = ActionClient(ros_client.node, OptimiseHump, f"{namespace}/optimise_hump")
+    assert client.wait_for_server(timeout_sec=20)
+    goal = OptimiseHump.Goal(shape=conversions.SHAPE_CONSTANTS["sinusoidal"],
+                             speeds_mps=[v / 3.6 for v in SPEEDS_KMH], algorithm="sweep",
+                             sweep_points=3, seed=1)
+    sent = client.send_goal_async(goal)
+    wait_until(sent.done, 20, "goal acceptance")
+    future = sent.result().get_result_async()
+    wait_until(future.done, 180, "the result")
+    result = future.result().result
+    assert result.success, result.error_msg
+    vehicle, driver, options = load_config_dir(repo_root / "ros_ws" / "config")
+    for length, objective in zip(result.evaluated_lengths_m, result.evaluated_objectives_mps2):
+        core = chain.simulate(HumpDesign("sinusoidal", length),
+                              [v / 3.6 for v in SPEEDS_KMH], vehicle, driver, options,
+                              keep_series=False)
+        assert objective == core.objective
+    log = (process.log_dir / "optimiser.log").read_text()
+    assert "(local): 2 workers" in log
+    client.destroy()
