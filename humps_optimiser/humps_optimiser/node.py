@@ -10,6 +10,8 @@ keeps being served while a goal or a service call waits for its runs.
 
 from __future__ import annotations
 
+import threading
+
 import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -171,6 +173,7 @@ class OptimiserNode(Node):
         self.driver = DataclassParameters(self, "driver", DriverParams)
         self.run_defaults = DataclassParameters(self, "run", RunOptions)
         self._cluster: ClusterConnection | None = None
+        self._cluster_lock = threading.Lock()
         self.client = PipelineClient(self, callback_group=self.group)
         self.cluster_requests = self.create_publisher(RunRequest, CLUSTER_RUN_REQUESTS,
                                                       qos.PIPELINE)
@@ -218,18 +221,21 @@ class OptimiserNode(Node):
     def _connection(self, address: str) -> ClusterConnection:
         # One connection per address, kept between goals (a LocalCluster is
         # started once); a new address closes the old connection.
+        # (A goal still running on the old address loses its cluster: set
+        # the parameter between goals.)
         timeout = float(self.get_parameter("cluster_connect_timeout_s").value)
-        current = self._cluster
-        if current is None or current.address != address:
-            if current is not None:
-                current.close()
-            current = ClusterConnection(
-                address, connect_timeout_s=timeout,
-                local_workers=int(self.get_parameter("cluster_local_workers").value),
-                logger=self.get_logger())
-            self._cluster = current
-        current.connect_timeout_s = timeout
-        return current
+        with self._cluster_lock:
+            current = self._cluster
+            if current is None or current.address != address:
+                if current is not None:
+                    current.close()
+                current = ClusterConnection(
+                    address, connect_timeout_s=timeout,
+                    local_workers=int(self.get_parameter("cluster_local_workers").value),
+                    logger=self.get_logger())
+                self._cluster = current
+            current.connect_timeout_s = timeout
+            return current
 
     def _evaluator(self, speeds, on_wait=None):
         run_timeout = self.get_parameter("run_timeout_s").value
@@ -254,9 +260,10 @@ class OptimiserNode(Node):
         return self.client.in_flight()
 
     def destroy_node(self):
-        if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+        with self._cluster_lock:
+            if self._cluster is not None:
+                self._cluster.close()
+                self._cluster = None
         return super().destroy_node()
 
     # -- EvaluateDesign ------------------------------------------------------------

@@ -25,6 +25,9 @@ PER_SPEED_FIELDS = ("speed_mps", "rms_az_head_mps2", "rms_ax_head_mps2", "peak_a
                     "iso_vdv_z_mps175")
 
 
+TIMES = {}   # wall times, printed for the record (-s)
+
+
 def wait_until(predicate, timeout, what):
     deadline = time.monotonic() + timeout
     while not predicate():
@@ -124,8 +127,10 @@ def optimiser(launch_pipeline, ros_client, hosts):
 def reference(optimiser):
     """The goal through the pipeline: what every cluster run must equal."""
     assert optimiser.set_cluster("").successful
+    started = time.monotonic()
     result, _ = optimiser.send(goal())
     assert result.success, result.error_msg
+    TIMES["pipeline"] = time.monotonic() - started
     return result
 
 
@@ -169,9 +174,14 @@ def test_worker_task_is_ros_free():
 def test_cluster_equals_pipeline(optimiser, reference, hosts):
     assert optimiser.set_cluster(hosts.address).successful
     optimiser.clear()
+    started = time.monotonic()
     result, feedback = optimiser.send(goal())
+    elapsed = time.monotonic() - started
     assert_same_optimisation(result, reference)
     assert result.retries == 0
+    print(f"GA of {result.evaluations} designs x {len(SPEEDS_KMH)} speeds: pipeline "
+          f"{TIMES.get('pipeline', float('nan')):.1f} s, cluster of 2 workers {elapsed:.1f} s; same optimum "
+          f"L = {result.best_design.length_m:.4f} m")
     assert [f.generation for f in feedback] == [1, 2, 3]
     # Every run is on the optimiser's cluster topics (so a recorder logs it),
     # none went through the pipeline, and the published metrics are the result's.
