@@ -2,8 +2,9 @@
 
 It requests runs from the pipeline (whole populations in flight at once),
 or, with the ``cluster`` parameter set, from a Dask cluster whose workers
-run the core (``cluster_evaluator.py``); it never simulates itself.  Long work is the action: feedback after every
-generation, cancel honoured between generations.  Callbacks run on a
+run the core (``cluster_evaluator.py``); it never simulates itself.  Long
+work is the action: feedback after every generation, cancel honoured
+between generations.  Callbacks run on a
 multi-threaded executor in a reentrant group, so the metrics subscription
 keeps being served while a goal or a service call waits for its runs.
 """
