@@ -179,8 +179,9 @@ def test_cluster_equals_pipeline(optimiser, reference, hosts):
     elapsed = time.monotonic() - started
     assert_same_optimisation(result, reference)
     assert result.retries == 0
+    pipeline_s = TIMES.get("pipeline", float("nan"))
     print(f"GA of {result.evaluations} designs x {len(SPEEDS_KMH)} speeds: pipeline "
-          f"{TIMES.get('pipeline', float('nan')):.1f} s, cluster of 2 workers {elapsed:.1f} s; same optimum "
+          f"{pipeline_s:.1f} s, cluster of 2 workers {elapsed:.1f} s; same optimum "
           f"L = {result.best_design.length_m:.4f} m")
     assert [f.generation for f in feedback] == [1, 2, 3]
     # Every run is on the optimiser's cluster topics (so a recorder logs it),
