@@ -3,7 +3,7 @@
 #
 #   ros_ws/launch.sh [--config DIR] [--namespace NS] [--log-dir DIR]
 #                    [--record FILE | --no-record] [--record-exclude TOPIC ...]
-#                    [--with NODE ...] [--without NODE ...]
+#                    [--with NODE ...] [--without NODE ...] [--cluster ADDR]
 #
 # Starts every node of NODES below with the parameter files of --config
 # (vehicle.yaml, driver.yaml, run.yaml), under the namespace NS (default
@@ -17,6 +17,9 @@
 # Stops them all on Ctrl-C or SIGTERM (exit 0), the recorder last so that
 # it gets their last messages.  If any node dies, stops the others and
 # exits 1 naming the node that died.  No process is left.
+# --cluster ADDR: the optimiser sends its runs to a Dask cluster instead of
+# the pipeline (tcp://HOST:8786, tls://HOST:8786, or "local" for a
+# LocalCluster started by the optimiser; humps_optimiser/doc/cluster.md).
 set -u
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -47,6 +50,7 @@ record_exclude=()
 ready_timeout=60
 extra=()
 without=()
+cluster=""
 
 usage() { sed -n '2,22p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 
@@ -61,6 +65,7 @@ while [ $# -gt 0 ]; do
     --ready-timeout) ready_timeout="$2"; shift 2 ;;
     --with) extra+=("$2"); shift 2 ;;
     --without) without+=("$2"); shift 2 ;;
+    --cluster) cluster="$2"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -191,6 +196,9 @@ for entry in "${selected[@]}"; do
   else
     args=(--params-file "$config_dir/vehicle.yaml" --params-file "$config_dir/driver.yaml"
           --params-file "$config_dir/run.yaml")
+    if [ "$name" = optimiser ] && [ -n "$cluster" ]; then
+      args+=(-p "cluster:=$cluster")
+    fi
   fi
   "$exe" --ros-args -r "__ns:=$namespace" -r "__node:=$name" "${args[@]}" \
     >"$log_dir/$name.log" 2>&1 &
@@ -223,7 +231,7 @@ while :; do
   sleep 0.1
 done
 
-echo "humps pipeline ready: namespace $namespace, ${#selected[@]} nodes ($(for e in "${selected[@]}"; do printf '%s ' "${e%%:*}"; done| sed 's/ $//')), ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, logs in $log_dir$([ "$recording" = 1 ] && printf ', recording to %s' "$record")"
+echo "humps pipeline ready: namespace $namespace, ${#selected[@]} nodes ($(for e in "${selected[@]}"; do printf '%s ' "${e%%:*}"; done| sed 's/ $//')), ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, logs in $log_dir$([ "$recording" = 1 ] && printf ', recording to %s' "$record")${cluster:+, optimiser runs on the Dask cluster $cluster}"
 
 # Supervise: the first node to exit ends the pipeline.
 while :; do

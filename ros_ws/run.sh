@@ -6,7 +6,7 @@
 #   ros_ws/run.sh [--out DIR] [--shape SHAPE ...] [--speeds-kmh LIST]
 #                 [--config DIR] [--population N] [--generations N]
 #                 [--sweep-points N] [--seed N] [--quick] [--no-record]
-#                 [--record-series] [--help]
+#                 [--record-series] [--cluster ADDR] [--help]
 #
 #   --out DIR          results folder (default results/<timestamp>)
 #   --shape SHAPE      optimise this shape (repeat; default sinusoidal,
@@ -15,6 +15,9 @@
 #   --config DIR       vehicle.yaml, driver.yaml, run.yaml (default ros_ws/config)
 #   --population N, --generations N, --sweep-points N, --seed N: the GA and the
 #                      reference sweep (defaults 12, 8, 16, 1)
+#   --cluster ADDR     run the optimiser's runs on a Dask cluster: a scheduler
+#                      address tcp://HOST:8786 (or tls://), or "local" for a
+#                      LocalCluster on this machine (humps_optimiser/doc/cluster.md)
 #   --quick            a reduced study (one shape, four speeds, small GA)
 #   --no-record        do not record the topics (default: every run's request
 #                      and metrics and the study's results to study.mcap)
@@ -36,15 +39,17 @@ repo="$(cd "$here/.." && pwd)"
 out=""
 config="$here/config"
 study_args=()
+cluster_args=()
 record=1
 record_series=0
 while [ $# -gt 0 ]; do
   case "$1" in
-    -h|--help) sed -n '2,31p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,34p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --out) out="$2"; shift 2 ;;
     --config) config="$2"; shift 2 ;;
     --no-record) record=0; shift ;;
     --record-series) record_series=1; shift ;;
+    --cluster) cluster_args=(--cluster "$2"); shift 2 ;;
     --quick) record_series=1
       study_args+=(--shape half_sine --speeds-kmh 10,20,40,60 --population 6
                           --generations 3 --sweep-points 6 --scan-kmh 14:30:2
@@ -81,7 +86,7 @@ else
   record_args=(--no-record)
 fi
 "$here/launch.sh" --config "$config" --namespace "$namespace" --log-dir "$out/logs" \
-  "${record_args[@]}" > "$out/logs.launch.txt" 2>&1 &
+  "${record_args[@]}" "${cluster_args[@]}" > "$out/logs.launch.txt" 2>&1 &
 launch_pid=$!
 
 cleanup() {
