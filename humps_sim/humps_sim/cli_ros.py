@@ -10,6 +10,7 @@ from humps_sim.cli import (EXIT_FAILED, EXIT_OK, CommandError, add_design_argume
                            design_from_args)
 
 EXIT_NO_PIPELINE = 3
+RESEND_AFTER_S = 5.0
 
 
 def _ros_node(name: str, namespace: str):
@@ -52,10 +53,17 @@ def cmd_request(args) -> int:
                              window_start_s=args.window_start or 0.0,
                              window_end_s=args.window_end or 0.0)
         pending = client.submit(request)
+        # A run takes well under a second; matching is two-sided, and the
+        # comfort node's writer may match this new reader only after it
+        # answered (the answer is then lost), so a late run is sent again.
+        resend_after = time.monotonic() + RESEND_AFTER_S
         while not pending.done.is_set():
             if time.monotonic() > deadline:
                 raise CommandError(f"run {request.run_id} got no metrics within "
                                    f"{args.timeout:g} s", EXIT_NO_PIPELINE)
+            if time.monotonic() > resend_after:
+                pending = client.resend(pending)
+                resend_after = time.monotonic() + RESEND_AFTER_S
             executor.spin_once(timeout_sec=0.05)
         metrics = conversions.metrics_from_msg(pending.result)
     finally:
