@@ -18,6 +18,8 @@
 #   FASTRTPS_DEFAULT_PROFILES_FILE=ros_ws/config/fastdds_fast_discovery.xml
 #   ROS_LOG_DIR=ros_ws/log/ros                node logs stay in the workspace
 #                                             (only when ROS_HOME is unset too)
+#   DASK_CONFIG=ros_ws/config/dask            Dask settings for cluster workers
+#                                             started from this environment
 # ROS_DOMAIN_ID is left as you set it.
 
 if [ -z "${BASH_VERSION:-}" ]; then
@@ -69,6 +71,11 @@ done
 : "${OPENBLAS_NUM_THREADS:=1}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE RMW_IMPLEMENTATION FASTRTPS_DEFAULT_PROFILES_FILE
 export OPENBLAS_NUM_THREADS
+# Dask workers started from this environment (`dask worker`, the optimiser's
+# LocalCluster) read ros_ws/config/dask/humps.yaml: it keeps Dask's nanny from
+# setting MALLOC_TRIM_THRESHOLD_, which made the core 1.5x slower in a worker.
+: "${DASK_CONFIG:=$_humps_ws/config/dask}"
+export DASK_CONFIG
 if [ -z "${ROS_LOG_DIR:-}" ] && [ -z "${ROS_HOME:-}" ]; then
   export ROS_LOG_DIR="$_humps_ws/log/ros"
 fi

@@ -140,6 +140,14 @@ class ClusterConnection:
                 if self._cluster is None:
                     from distributed import LocalCluster
 
+                    # Dask's nanny gives workers MALLOC_TRIM_THRESHOLD_=65536,
+                    # which made the core 1.5x slower there (doc/cluster.md);
+                    # env.sh's DASK_CONFIG removes it, and so does this, unless
+                    # someone chose a value of their own.
+                    key = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
+                    if dask.config.get(key, None) == 65536:
+                        dask.config.set({key: None})
+
                     # Processes, not threads: one core each, no shared GIL,
                     # and a crash stays in its worker.
                     self._cluster = LocalCluster(
