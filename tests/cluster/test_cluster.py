@@ -171,6 +171,18 @@ def test_worker_task_is_ros_free():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
+def test_workers_keep_glibc_malloc_defaults(hosts):
+    """env.sh's DASK_CONFIG keeps the nanny's MALLOC_TRIM_THRESHOLD_ (1.5x slower runs) out."""
+    import os
+
+    from distributed import Client
+
+    hosts.ensure_running()
+    with Client(hosts.address, timeout=10) as client:
+        seen = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    assert len(seen) == 2 and set(seen.values()) == {None}, seen
+
+
 def test_cluster_equals_pipeline(optimiser, reference, hosts):
     assert optimiser.set_cluster(hosts.address).successful
     optimiser.clear()
