@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Benchmark: the node pipeline against the core in-process, in one run.
 
-Starts ros_ws/launch.sh in its own namespace, then times
+Starts ros_ws/launch.sh in its own namespace (no optimiser, no recorder:
+the recorder has its own benchmark, bench_recorder.py), then times
   - one design at 11 speeds (10-60 km/h) through the pipeline, against the
     core simulating the same 11 runs in-process (median of repeats, ratio);
   - a burst of whole designs (a GA population's worth) through the pipeline:
@@ -28,7 +29,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def start_pipeline(namespace: str):
     proc = subprocess.Popen([str(REPO / "ros_ws" / "launch.sh"), "--namespace", namespace,
-                             "--without", "optimiser"], stdout=subprocess.PIPE,
+                             "--without", "optimiser", "--no-record"], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     for line in proc.stdout:
         if "humps pipeline ready" in line:
