@@ -289,6 +289,10 @@ def cmd_evaluate_remote(args) -> int:
             raise CommandError("no optimiser answered on "
                                f"{session.node.resolve_service_name('evaluate_design')} within "
                                f"{args.wait:g} s", EXIT_NO_SERVER)
+        # Let the server's reply writer match this new client first: a reply
+        # sent before that is lost.
+        settle = time.monotonic() + 0.5
+        session.spin_until(lambda: time.monotonic() > settle, 1.0)
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
                                          speeds_mps=[v / 3.6 for v in (args.speeds_kmh or [])],
                                          timeout_s=args.timeout)

@@ -42,6 +42,10 @@ class Remote:
         self.evaluate_client = session.node.create_client(EvaluateDesign, "evaluate_design")
         if not session.spin_until(self.evaluate_client.service_is_ready, wait_s):
             raise CommandError("no optimiser node answered (is the pipeline running?)", 3)
+        # The server's reply writer matches this client's reader a moment
+        # after the service shows up; a reply sent before that is lost.
+        settle = time.monotonic() + 0.5
+        session.spin_until(lambda: time.monotonic() > settle, 1.0)
 
     def evaluate(self, shape, length_m, speeds_kmh, height_m=0.1, ramp_ratio=0.2) -> dict:
         from humps_msgs.srv import EvaluateDesign
@@ -52,13 +56,18 @@ class Remote:
         design = HumpDesign(shape, length_m, height_m, ramp_ratio)
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
                                          speeds_mps=[v / 3.6 for v in speeds_kmh])
-        future = self.evaluate_client.call_async(request)
+        calls = [self.evaluate_client.call_async(request)]
         gone = [None]
+        resend = [time.monotonic() + 60.0]
 
         def answered_or_gone():
             # A dead optimiser never answers: notice it rather than wait.
-            if future.done():
+            if any(f.done() for f in calls):
                 return True
+            if time.monotonic() > resend[0]:
+                # A lost reply (see above) would otherwise wait for ever.
+                calls.append(self.evaluate_client.call_async(request))
+                resend[0] = time.monotonic() + 60.0
             if self.evaluate_client.service_is_ready():
                 gone[0] = None
             elif gone[0] is None:
@@ -69,7 +78,7 @@ class Remote:
 
         if not self.session.spin_until(answered_or_gone, 600):
             raise CommandError(f"evaluate {design.describe()}: no answer in 600 s")
-        response = future.result()
+        response = next(f for f in calls if f.done()).result()
         if not response.success:
             raise CommandError(f"evaluate {design.describe()}: {response.error_msg}")
         return {

@@ -46,8 +46,14 @@ def main():
         for i, req in enumerate(requests):
             future = client.call_async(req)
             deadline = time.monotonic() + timeout
+            resend = time.monotonic() + 5.0
             while not future.done() and time.monotonic() < deadline:
                 rclpy.spin_once(node, timeout_sec=0.1)
+                # A reply to a client whose reader the server has not matched
+                # yet is lost (a known DDS service race under load): ask again.
+                if not future.done() and time.monotonic() > resend:
+                    future = client.call_async(req)
+                    resend = time.monotonic() + 5.0
             if not future.done():
                 print(f'TIMEOUT waiting for response {i}', flush=True)
                 return 1
