@@ -17,6 +17,7 @@ Run the suite with ``ros_ws/test.sh``: it builds the workspace, sources
 
 No fixture imports rclpy: tests of the ROS-free core must stay ROS-free.
 """
+import itertools
 import os
 import random
 import re
@@ -176,9 +177,10 @@ def ros_process(ros_env):
 
 # --- the running pipeline ----------------------------------------------------
 
-def _launch(ros_env, namespace, *extra, log_dir=None, timeout=90.0):
+def _launch(ros_env, namespace, *extra, log_dir=None, timeout=150.0):
     """Start ros_ws/launch.sh under ``namespace`` and wait for its ready line."""
-    args = [str(REPO_ROOT / 'ros_ws' / 'launch.sh'), '--namespace', namespace, *extra]
+    args = [str(REPO_ROOT / 'ros_ws' / 'launch.sh'), '--namespace', namespace,
+            '--ready-timeout', str(int(timeout) - 5), *extra]
     if log_dir is not None:
         args += ['--log-dir', str(log_dir)]
     process = RosProcess(args, ros_env, f'launch.sh {namespace}')
@@ -186,17 +188,23 @@ def _launch(ros_env, namespace, *extra, log_dir=None, timeout=90.0):
     return process
 
 
-@pytest.fixture(scope='session')
+# Numbers pipelines across modules, so no two ever share a namespace.
+_PIPELINE_NUMBERS = itertools.count()
+
+
+@pytest.fixture(scope='module')
 def launch_pipeline(ros_env, tmp_path_factory):
     """Factory: ``launch_pipeline(*extra_args) -> (RosProcess, namespace)``.
 
     Each call starts a fresh pipeline in its own namespace, so tests that
-    kill nodes do not disturb the others; all are stopped at session end.
+    kill nodes do not disturb the others; all are stopped at the end of the
+    module (not the session: a whole suite's pipelines alive at once load two
+    cores enough to delay discovery past the launcher's ready timeout).
     """
     started = []
 
     def start(*extra):
-        namespace = f'/humps_test_{os.getpid()}_{len(started)}'
+        namespace = f'/humps_test_{os.getpid()}_{next(_PIPELINE_NUMBERS)}'
         log_dir = tmp_path_factory.mktemp('launch')
         process = _launch(ros_env, namespace, *extra, log_dir=log_dir)
         process.log_dir = log_dir
