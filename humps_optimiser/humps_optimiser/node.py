@@ -148,6 +148,9 @@ class OptimiserNode(Node):
             description="extra time allowed per run of a batch [s]"))
         self.declare_parameter("max_attempts", 2, ParameterDescriptor(
             description="times a late run is sent before the batch fails [1]"))
+        self.declare_parameter("connect_timeout_s", 10.0, ParameterDescriptor(
+            description="time allowed for the pipeline's nodes to be discovered before a "
+                        "request fails as 'no pipeline is connected' [s]"))
         self.declare_parameter("cluster", "", ParameterDescriptor(
             description='where the runs go: "" the pipeline (default); "local" a Dask '
                         'LocalCluster of cluster_local_workers processes on this machine; or a '
@@ -253,7 +256,8 @@ class OptimiserNode(Node):
                 logger=self.get_logger(), stamp=lambda: self.get_clock().now().to_msg())
         return PipelineEvaluator(
             self.client, speeds, run_timeout_s=run_timeout, per_run_s=per_run,
-            max_attempts=int(self.get_parameter("max_attempts").value), on_wait=on_wait)
+            max_attempts=int(self.get_parameter("max_attempts").value), on_wait=on_wait,
+            connect_timeout_s=float(self.get_parameter("connect_timeout_s").value))
 
     def _in_flight(self, evaluator) -> int:
         if isinstance(evaluator, ClusterEvaluator):

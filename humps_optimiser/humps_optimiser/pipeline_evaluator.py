@@ -32,7 +32,7 @@ class PipelineEvaluator:
 
     def __init__(self, client: PipelineClient, speeds_mps, run_timeout_s: float = 20.0,
                  per_run_s: float = 0.2, max_attempts: int = 2, on_wait=None,
-                 request_template: RunRequest | None = None):
+                 request_template: RunRequest | None = None, connect_timeout_s: float = 10.0):
         self.client = client
         self.speeds = [float(v) for v in speeds_mps]
         self.run_timeout_s = run_timeout_s
@@ -40,6 +40,10 @@ class PipelineEvaluator:
         # allowed grows with the batch (measured: about 20 ms per run here).
         self.per_run_s = per_run_s
         self.max_attempts = max_attempts
+        # A node that has just started (or a goal sent right after launch)
+        # has not discovered the pipeline yet: DDS discovery takes from
+        # milliseconds to seconds under load, so wait for it before failing.
+        self.connect_timeout_s = connect_timeout_s
         self.on_wait = on_wait or (lambda: None)
         self.template = request_template or RunRequest()
         self.stats = EvaluatorStats()
@@ -53,9 +57,7 @@ class PipelineEvaluator:
 
     def evaluate(self, designs) -> list[Evaluation]:
         designs = list(designs)
-        if not self.client.connected():
-            raise EvaluationError("no pipeline is connected (road node or comfort node missing)",
-                                  "PIPELINE_TIMEOUT")
+        self._wait_connected()
         runs = [[self.client.submit(self._request(d, v)) for v in self.speeds] for d in designs]
         flat = [r for row in runs for r in row]
         self.stats.runs += len(flat)
@@ -78,6 +80,17 @@ class PipelineEvaluator:
             runs = [[resent.get(id(r), r) for r in row] for row in runs]
             flat = [r for row in runs for r in row]
         return [self._evaluation(d, row) for d, row in zip(designs, runs)]
+
+    def _wait_connected(self) -> None:
+        deadline = time.monotonic() + self.connect_timeout_s
+        while not self.client.connected():
+            if time.monotonic() >= deadline:
+                raise EvaluationError(
+                    f"no pipeline is connected after {self.connect_timeout_s:g} s (road node or "
+                    "comfort node missing, or in another namespace or ROS_DOMAIN_ID)",
+                    "PIPELINE_TIMEOUT")
+            self.on_wait()
+            time.sleep(0.05)
 
     def _wait(self, runs, budget_s: float) -> bool:
         deadline = time.monotonic() + budget_s

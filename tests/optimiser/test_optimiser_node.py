@@ -146,9 +146,12 @@ def test_invalid_goal_rejected_with_reason_and_server_keeps_serving(action, fiel
 def test_killed_pipeline_node_fails_the_optimisation_clearly(launch_pipeline, ros_client,
                                                             ros_env):
     process, namespace = launch_pipeline("--without", "optimiser")
+    # The batch budget (6 s + 0.1 s x 36 runs, twice) must outlast a first
+    # generation on a loaded 2-core machine yet stay inside the 30 s the user
+    # is promised; the disconnect check normally ends the goal well before.
     optimiser = subprocess.Popen(
-        ["optimiser_node", "--ros-args", "-r", f"__ns:={namespace}", "-p", "run_timeout_s:=3.0",
-         "-p", "per_run_timeout_s:=0.05"], env=ros_env, stdout=subprocess.PIPE,
+        ["optimiser_node", "--ros-args", "-r", f"__ns:={namespace}", "-p", "run_timeout_s:=6.0",
+         "-p", "per_run_timeout_s:=0.1"], env=ros_env, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
     try:
         caller = ActionCaller(ros_client.node, namespace)
@@ -157,7 +160,11 @@ def test_killed_pipeline_node_fails_the_optimisation_clearly(launch_pipeline, ro
                                              feedback_callback=lambda m: feedback.append(m))
         wait_until(sent.done, 20, "acceptance")
         result = sent.result().get_result_async()
-        wait_until(lambda: len(feedback) >= 1, 60, "a first generation")
+        wait_until(lambda: feedback or result.done(), 120, "a first generation")
+        if not feedback:
+            outcome = result.result().result
+            pytest.fail(f"the goal ended before its first generation: {outcome.error_msg}",
+                        pytrace=False)
         out = subprocess.run(["pgrep", "-f", f"halfcar_node.*__ns:={namespace}( |$)"],
                              capture_output=True, text=True).stdout.split()
         os.kill(int(out[0]), signal.SIGKILL)

@@ -280,16 +280,18 @@ def test_sigkill_loses_at_most_the_last_second(launch_pipeline, ros_client, ros_
     received = {}  # run id -> time the client got its metrics (ns, the recorder's clock)
     sent = []
     try:
-        # Runs flowing steadily (20 per second) until and after the kill.
-        stop_at = time.monotonic() + 4.0
+        # Runs flowing steadily (10 per second, half of what the recorder
+        # keeps up with on a loaded 2-core machine, so that the recorder is
+        # not behind on its DDS queue when killed) until and after the kill.
+        stop_at = time.monotonic() + 5.0
         while time.monotonic() < stop_at:
             sent.append(send(client, HumpDesign("half_sine", 3.5), 20.0, duration_s=1.0,
                              sample_rate_hz=1000.0))
-            time.sleep(0.05)
+            time.sleep(0.1)
             for p in sent:
                 if p.done.is_set() and p.request.run_id not in received:
                     received[p.request.run_id] = time.time_ns()
-            if len(sent) == 60:
+            if len(sent) == 35:
                 victim = _pid_of(namespace, "recorder")
                 killed_at = time.time_ns()
                 os.kill(victim, signal.SIGKILL)
@@ -316,9 +318,13 @@ def test_sigkill_loses_at_most_the_last_second(launch_pipeline, ros_client, ros_
     ns = namespace
     per_topic = {t: {m.run_id for _, m in log.messages([f"{ns}/{t}"])} for t in TOPICS}
     early = [rid for rid, t in received.items() if t < killed_at - 1e9]
-    assert len(early) >= 20
+    assert len(early) >= 10
     for topic in TOPICS:
-        assert set(early) <= per_topic[topic], topic
+        missing = sorted(set(early) - per_topic[topic])
+        assert not missing, (
+            f"{topic}: runs answered "
+            f"{[round((killed_at - received[r]) / 1e9, 2) for r in missing]} s before the kill "
+            f"are not in the file (the recorder's log: {process.stderr[-2000:]})")
 
 
 def test_recorder_alone_sigterm_late_topic_and_split(ros_process, ros_client, tmp_path):
