@@ -63,6 +63,39 @@ def test_driver_is_linear(seat_dof):
 
 
 @pytest.mark.parametrize("seat_dof", [False, True])
+@pytest.mark.parametrize("head_gravity", [False, True])
+@pytest.mark.parametrize("speed_kmh", [10, 60])
+def test_chain_head_path_equals_the_full_driver_response(seat_dof, head_gravity, speed_kmh):
+    """The chain's fused head-only kernel gives what the full 10-DOF response gives.
+
+    Both are the same exact discretisation; they differ only in the order of
+    the floating-point sums, so they agree to rounding (1e-11 of the peak,
+    five orders below the accuracy tolerance against the reference).
+    """
+    excitation = chain.road_excitation(HumpDesign("trapezoidal", 3.5), speed_kmh / 3.6,
+                                       RunOptions(), VEHICLE.wheelbase_m)
+    m = chain.vehicle_response(VEHICLE, excitation)
+    points = driver_model.seat_point_motion(VEHICLE, m.body_heave_m, m.body_heave_velocity_mps,
+                                            m.body_pitch_rad, m.body_pitch_rate_radps)
+    full = driver_model.respond(DRIVER, points, m.sample_period_s, seat_dof, head_gravity)
+    head = driver_model.head_accelerations(DRIVER, VEHICLE, m.body_heave_m,
+                                           m.body_heave_velocity_mps, m.body_pitch_rad,
+                                           m.body_pitch_rate_radps, m.sample_period_s, seat_dof,
+                                           head_gravity)
+    pairs = [(head.vertical, full.head_vertical_acceleration),
+             (head.horizontal, full.head_horizontal_acceleration),
+             (head.absolute_horizontal, full.head_absolute_horizontal_acceleration)]
+    if seat_dof:
+        pairs.append((head.seat_vertical, full.seat_vertical_acceleration))
+    else:
+        assert head.seat_vertical is None
+    for fast, reference in pairs:
+        scale = np.max(np.abs(reference))
+        assert scale > 0
+        np.testing.assert_allclose(fast, reference, rtol=0, atol=1e-11 * scale)
+
+
+@pytest.mark.parametrize("seat_dof", [False, True])
 @pytest.mark.parametrize("direction", ["vertical", "horizontal"])
 def test_rigid_translation_gives_no_force(seat_dof, direction):
     m = driver_model.assemble(DRIVER, seat_dof)

@@ -97,8 +97,9 @@ def road_excitation(design: HumpDesign, speed_mps: float, options: RunOptions,
     half = 0.5 * options.sample_period_s
     n_half = 2 * options.samples - 1
     t = np.arange(n_half) * half
-    z_f, v_f, z_r, v_r = road.wheel_inputs(design, speed, t, wheelbase_m)
-    return RoadExcitation(design, speed, wheelbase_m, half, np.vstack([z_f, v_f, z_r, v_r]))
+    inputs = np.empty((4, n_half))
+    inputs[0], inputs[1], inputs[2], inputs[3] = road.wheel_inputs(design, speed, t, wheelbase_m)
+    return RoadExcitation(design, speed, wheelbase_m, half, inputs)
 
 
 def vehicle_response(vehicle: VehicleParams, excitation: RoadExcitation,
@@ -107,9 +108,9 @@ def vehicle_response(vehicle: VehicleParams, excitation: RoadExcitation,
     h = 2.0 * excitation.sample_period_s
     response = halfcar.integrate(vehicle, excitation.inputs, h, unilateral_tyre)
     s, a, f = response.states, response.accelerations, response.tyre_forces_n
-    return VehicleMotion(h, s[:, 0].copy(), s[:, 1].copy(), a[:, 0].copy(), s[:, 2].copy(),
-                         s[:, 3].copy(), a[:, 1].copy(), f[:, 0].copy(), f[:, 1].copy(),
-                         response.success, response.message)
+    # Contiguous column views (halfcar.integrate lays the arrays out so), no copies.
+    return VehicleMotion(h, s[:, 0], s[:, 1], a[:, 0], s[:, 2], s[:, 3], a[:, 1], f[:, 0],
+                         f[:, 1], response.success, response.message)
 
 
 def body_vertical_acceleration(lever_m: float, motion: VehicleMotion) -> np.ndarray:
@@ -128,17 +129,14 @@ def driver_response(vehicle: VehicleParams, driver: DriverParams, motion: Vehicl
         empty = np.zeros(0)
         return DriverSeries(motion.sample_period_s, empty, empty, empty, empty, empty,
                             motion.min_tyre_force_n, motion.lift_off, False, motion.message)
-    points = driver_model.seat_point_motion(vehicle, motion.body_heave_m,
-                                            motion.body_heave_velocity_mps,
-                                            motion.body_pitch_rad, motion.body_pitch_rate_radps)
-    response = driver_model.respond(driver, points, motion.sample_period_s, seat_dof,
-                                    head_gravity, vehicle.gravity_mps2)
+    head = driver_model.head_accelerations(
+        driver, vehicle, motion.body_heave_m, motion.body_heave_velocity_mps,
+        motion.body_pitch_rad, motion.body_pitch_rate_radps, motion.sample_period_s, seat_dof,
+        head_gravity, vehicle.gravity_mps2)
     body = body_vertical_acceleration(vehicle.pelvis_point_behind_cg_m, motion)
-    seat = response.seat_vertical_acceleration
-    series = DriverSeries(motion.sample_period_s, response.head_vertical_acceleration,
-                          response.head_horizontal_acceleration,
-                          response.head_absolute_horizontal_acceleration,
-                          body if seat is None else seat, body,
+    seat = head.seat_vertical
+    series = DriverSeries(motion.sample_period_s, head.vertical, head.horizontal,
+                          head.absolute_horizontal, body if seat is None else seat, body,
                           motion.min_tyre_force_n, motion.lift_off)
     if not all(np.all(np.isfinite(x)) for x in (series.head_vertical, series.head_horizontal)):
         return DriverSeries(series.sample_period_s, series.head_vertical, series.head_horizontal,

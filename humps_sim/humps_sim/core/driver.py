@@ -344,3 +344,141 @@ def respond(driver: DriverParams, motion: SeatPointMotion, sample_period_s: floa
         qddot[block.dofs] = (block.state_to_acceleration @ states
                              + block.input_to_acceleration @ block_inputs)
     return DriverResponse(q.T, qdot.T, qddot.T, disc.matrices.dof_names, driver.head_lever_m)
+
+
+# Which contact-point input an index of w = [u, u'] is: the point (thigh,
+# pelvis, back) is index % 3, the kind index // 3 (Z, Q, Z', Q').
+@njit(cache=True, inline="always")
+def _contact_input(index, levers, zb, vb, s, c, om):
+    lever = levers[index % 3]
+    kind = index // 3
+    if kind == 0:
+        return zb + lever * s
+    if kind == 1:
+        return lever * (1.0 - c)
+    if kind == 2:
+        return vb + lever * om * c
+    return lever * om * s
+
+
+@njit(cache=True, nogil=True)
+def _block_output_kernel(phi_t, gamma_now_t, gamma_next_t, out_state_t, out_input_t, input_ids,
+                         levers, zb, vb, th, om, out):
+    """One block's output accelerations, from rest, in a single pass.
+
+    Per sample k: out[:, k] = S s_k + I w_k, then s_{k+1} = Phi s_k +
+    G1 w_k + G2 w_{k+1}; the contact-point inputs w are formed from the
+    body motion on the fly, so no (n, 12) input or (n, 2 m) state array is
+    ever stored.  The matrices come transposed (``*_t``) so that the inner
+    loops run over independent rows: a sum along a row would be one long
+    dependent chain of additions, latency-bound.
+    """
+    ns = phi_t.shape[0]
+    nw = input_ids.shape[0]
+    no = out.shape[0]
+    n = zb.shape[0]
+    state = np.zeros(ns)
+    nxt = np.zeros(ns)
+    acc = np.zeros(no)
+    w_now = np.zeros(nw)
+    w_next = np.zeros(nw)
+    if n == 0:
+        return
+    s0, c0 = np.sin(th[0]), np.cos(th[0])
+    for j in range(nw):
+        w_now[j] = _contact_input(input_ids[j], levers, zb[0], vb[0], s0, c0, om[0])
+    for k in range(n):
+        for o in range(no):
+            acc[o] = 0.0
+        for j in range(ns):
+            sj = state[j]
+            for o in range(no):
+                acc[o] += out_state_t[j, o] * sj
+        for j in range(nw):
+            wj = w_now[j]
+            for o in range(no):
+                acc[o] += out_input_t[j, o] * wj
+        for o in range(no):
+            out[o, k] = acc[o]
+        if k + 1 == n:
+            break
+        s1, c1 = np.sin(th[k + 1]), np.cos(th[k + 1])
+        for j in range(nw):
+            w_next[j] = _contact_input(input_ids[j], levers, zb[k + 1], vb[k + 1], s1, c1,
+                                       om[k + 1])
+        for i in range(ns):
+            nxt[i] = 0.0
+        for j in range(ns):
+            sj = state[j]
+            for i in range(ns):
+                nxt[i] += phi_t[j, i] * sj
+        for j in range(nw):
+            a = w_now[j]
+            b = w_next[j]
+            for i in range(ns):
+                nxt[i] += gamma_now_t[j, i] * a + gamma_next_t[j, i] * b
+        for i in range(ns):
+            state[i] = nxt[i]
+        for j in range(nw):
+            w_now[j] = w_next[j]
+
+
+@dataclass(frozen=True)
+class HeadAccelerations:
+    """What the comfort metrics need from the driver (m/s^2), at the output samples."""
+
+    vertical: np.ndarray               # z5''
+    horizontal: np.ndarray             # lh phi'' (the paper's a_x)
+    absolute_horizontal: np.ndarray    # x4'' + lh phi''
+    seat_vertical: np.ndarray | None   # z_s'' with the seat DOF, else None
+
+
+def head_accelerations(driver: DriverParams, vehicle: VehicleParams, body_heave,
+                       body_heave_rate, body_pitch, body_pitch_rate, sample_period_s: float,
+                       seat_dof: bool = False, head_gravity: bool = False,
+                       gravity_mps2: float = 9.81) -> HeadAccelerations:
+    """The head's (and seat's) accelerations from the body motion, from rest.
+
+    The same discretisation as ``respond``, but only the blocks that hold
+    z5, phi, x4 (and z_s) are integrated, only their output accelerations
+    are formed, and the contact-point motion is computed inside the
+    compiled loop: the thigh-only and the upper-body horizontal blocks do
+    not reach the head's outputs, so the chain does not pay for them.
+    ``respond`` still gives the full q, q', q''.
+    """
+    disc = discretise(driver, float(sample_period_s), bool(seat_dof), bool(head_gravity),
+                      float(gravity_mps2))
+    zb, vb, th, om = (np.ascontiguousarray(x, dtype=float)
+                      for x in (body_heave, body_heave_rate, body_pitch, body_pitch_rate))
+    levers = np.array([vehicle.thigh_point_behind_cg_m, vehicle.pelvis_point_behind_cg_m,
+                       vehicle.back_point_behind_cg_m])
+    wanted = [_Z5, _PHI, _X4] + ([_ZS] if seat_dof else [])
+    found = {}
+    for block, (out_state, out_input, input_ids, rows) in _output_blocks(disc, tuple(wanted)):
+        out = np.empty((len(rows), zb.shape[0]))
+        _block_output_kernel(_transposed(block.phi), _transposed(block.gamma_now),
+                             _transposed(block.gamma_next), _transposed(out_state),
+                             _transposed(out_input), input_ids, levers, zb, vb, th, om, out)
+        found.update(zip(rows, out))
+    lh = driver.head_lever_m
+    horizontal = lh * found[_PHI]
+    return HeadAccelerations(found[_Z5], horizontal, found[_X4] + horizontal,
+                             found.get(_ZS))
+
+
+def _transposed(matrix: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(matrix.T)
+
+
+def _output_blocks(disc: _Discretisation, wanted: tuple):
+    """The blocks holding ``wanted`` DOFs, with their output rows (small slices, per call)."""
+    selected = []
+    for block in disc.blocks:
+        rows = [int(d) for d in block.dofs if d in wanted]
+        if not rows:
+            continue
+        local = [int(np.flatnonzero(block.dofs == d)[0]) for d in rows]
+        selected.append((block, (np.ascontiguousarray(block.state_to_acceleration[local]),
+                                 np.ascontiguousarray(block.input_to_acceleration[local]),
+                                 np.ascontiguousarray(block.inputs, dtype=np.int64), rows)))
+    return selected

@@ -30,7 +30,10 @@ _P_KF1, _P_KR1, _P_KF2, _P_KR2 = 6, 7, 8, 9          # 100^(n-1) k, effective
 _P_NF1, _P_NR1, _P_NF2, _P_NR2 = 10, 11, 12, 13
 _P_CF1, _P_CR1, _P_CF2U, _P_CF2D, _P_CR2U, _P_CR2D = 14, 15, 16, 17, 18, 19
 _P_SF1, _P_SR1, _P_SF2, _P_SR2, _P_G = 20, 21, 22, 23, 24
-_P_SIZE = 25
+# Reciprocal masses and inertia: a division is several times the latency of
+# a multiplication, and the RK4 stages are one dependent chain.
+_P_INV_MB, _P_INV_MF, _P_INV_MR, _P_INV_IB = 25, 26, 27, 28
+_P_SIZE = 29
 
 
 @dataclass(frozen=True)
@@ -113,6 +116,10 @@ def pack_parameters(vehicle: VehicleParams) -> np.ndarray:
     p[_P_SF2] = static.front_spring_m
     p[_P_SR2] = static.rear_spring_m
     p[_P_G] = vehicle.gravity_mps2
+    p[_P_INV_MB] = 1.0 / vehicle.body_mass_kg
+    p[_P_INV_MF] = 1.0 / vehicle.front_unsprung_mass_kg
+    p[_P_INV_MR] = 1.0 / vehicle.rear_unsprung_mass_kg
+    p[_P_INV_IB] = 1.0 / vehicle.body_pitch_inertia_kgm2
     return p
 
 
@@ -164,13 +171,13 @@ def _derivative(x, zf_road, vf_road, zr_road, vr_road, p, unilateral, dx, tyre):
     tension_r2 = _power_spring(p[_P_KR2], p[_P_NR2], e_r2) + c_r2 * rate_r2
     g = p[_P_G]
     dx[0] = vb
-    dx[1] = -(tension_f2 + tension_r2) / p[_P_MB] - g
+    dx[1] = -(tension_f2 + tension_r2) * p[_P_INV_MB] - g
     dx[2] = om
-    dx[3] = c * (tension_f2 * lf - tension_r2 * lr) / p[_P_IB]
+    dx[3] = c * (tension_f2 * lf - tension_r2 * lr) * p[_P_INV_IB]
     dx[4] = vf
-    dx[5] = (tension_f2 + contact_f) / p[_P_MF] - g
+    dx[5] = (tension_f2 + contact_f) * p[_P_INV_MF] - g
     dx[6] = vr
-    dx[7] = (tension_r2 + contact_r) / p[_P_MR] - g
+    dx[7] = (tension_r2 + contact_r) * p[_P_INV_MR] - g
     tyre[0] = contact_f
     tyre[1] = contact_r
 
@@ -274,9 +281,12 @@ def integrate(vehicle: VehicleParams, road_half: np.ndarray, sample_period_s: fl
         raise ValueError("road_half must have shape (4, 2 n - 1), sampled at h / 2")
     n_out = (road_half.shape[1] + 1) // 2
     p = pack_parameters(vehicle) if packed is None else packed
-    states = np.zeros((n_out, 8))
-    accelerations = np.zeros((n_out, 4))
-    tyre_forces = np.zeros((n_out, 2))
+    # Allocated one row per quantity and handed over transposed: the kernel
+    # writes (n, 8) as documented, and every column the chain takes out
+    # (states[:, 0], ...) is then a contiguous array, not a strided view.
+    states = np.zeros((8, n_out)).T
+    accelerations = np.zeros((4, n_out)).T
+    tyre_forces = np.zeros((2, n_out)).T
     ok = _rk4_kernel(road_half, float(sample_period_s), p, bool(unilateral_tyre),
                      states, accelerations, tyre_forces)
     message = "ok" if ok else "half-car integration diverged (non-finite state)"

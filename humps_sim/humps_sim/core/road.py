@@ -21,38 +21,46 @@ def profile(design: HumpDesign, speed_mps, t):
     """
     t = np.asarray(t, dtype=float)
     v = np.asarray(speed_mps, dtype=float)
+    if v.ndim == 0:
+        # One speed (every run): the formulas are evaluated on the samples on
+        # the hump only, typically a tenth to a half of a run.
+        z = np.zeros(t.shape)
+        zdot = np.zeros(t.shape)
+        inside = (t >= 0.0) & (t <= design.length_m / float(v))
+        z[inside], zdot[inside] = _on_hump(design, float(v), t[inside])
+        return z, zdot
+    t, v = np.broadcast_arrays(t, v)
+    inside = (t >= 0.0) & (t <= design.length_m / v)
+    # Clip so that the formulas are evaluated only on the hump.
+    z, zdot = _on_hump(design, v, np.clip(t, 0.0, design.length_m / v))
+    return np.where(inside, z, 0.0), np.where(inside, zdot, 0.0)
+
+
+def _on_hump(design: HumpDesign, v, tau):
+    """Height and vertical velocity at times ``tau`` within [0, L / v]."""
     length, height = design.length_m, design.height_m
     duration = length / v
-    inside = (t >= 0.0) & (t <= duration)
-    # Clip so that the formulas below are evaluated only on the hump.
-    tau = np.clip(t, 0.0, duration)
     shape = design.shape
     if shape == "half_sine":
         phase = np.pi * tau / duration
-        z = height * np.sin(phase)
-        zdot = height * np.pi / duration * np.cos(phase)
-    elif shape == "sinusoidal":
+        return height * np.sin(phase), height * np.pi / duration * np.cos(phase)
+    if shape == "sinusoidal":
         phase = 2.0 * np.pi * tau / duration
-        z = 0.5 * height * (1.0 - np.cos(phase))
-        zdot = height * np.pi / duration * np.sin(phase)
-    elif shape == "trapezoidal":
+        return 0.5 * height * (1.0 - np.cos(phase)), height * np.pi / duration * np.sin(phase)
+    if shape == "trapezoidal":
         ramp = design.ramp_ratio * duration
         rate = height / ramp
         rising = tau < ramp
         falling = tau > duration - ramp
         z = np.where(rising, rate * tau, np.where(falling, rate * (duration - tau), height))
         zdot = np.where(rising, rate, np.where(falling, -rate, 0.0))
-    elif shape == "circular":
+        return z, zdot
+    if shape == "circular":
         radius = circular_radius(design)
         x = v * tau - 0.5 * length          # horizontal position from the top
         root = np.sqrt(np.maximum(radius * radius - x * x, 0.0))
-        z = root - (radius - height)
-        zdot = -v * x / root
-    else:  # pragma: no cover - HumpDesign validates the shape
-        raise AssertionError(shape)
-    z = np.where(inside, z, 0.0)
-    zdot = np.where(inside, zdot, 0.0)
-    return z, zdot
+        return root - (radius - height), -v * x / root
+    raise AssertionError(shape)  # pragma: no cover - HumpDesign validates the shape
 
 
 def circular_radius(design: HumpDesign) -> float:
