@@ -45,12 +45,7 @@ def result_to_json(result, shape: str) -> dict:
     from humps_sim import conversions
 
     def per_speed(rows):
-        return [{"speed_kmh": r.speed_mps * 3.6, "speed_mps": r.speed_mps,
-                 "rms_az_head": r.rms_az_head_mps2, "rms_ax_head": r.rms_ax_head_mps2,
-                 "peak_az_head": r.peak_az_head_mps2, "rms_az_body": r.rms_az_body_mps2,
-                 "min_tyre_force_n": r.min_tyre_force_n, "lift_off": r.lift_off,
-                 "iso_awz_wk": r.iso_awz_wk_mps2, "iso_vdv_z": r.iso_vdv_z_mps175,
-                 "run_id": r.run_id} for r in rows]
+        return [conversions.per_speed_to_dict(r) for r in rows]
 
     def mean(rows, key):
         values = [row[key] for row in rows]
@@ -302,10 +297,7 @@ def cmd_evaluate_remote(args) -> int:
         response = future.result()
     finally:
         session.close()
-    rows = [{"speed_kmh": r.speed_mps * 3.6, "rms_az_head": r.rms_az_head_mps2,
-             "rms_ax_head": r.rms_ax_head_mps2, "peak_az_head": r.peak_az_head_mps2,
-             "rms_az_body": r.rms_az_body_mps2, "min_tyre_force_n": r.min_tyre_force_n,
-             "lift_off": r.lift_off, "run_id": r.run_id} for r in response.per_speed]
+    rows = [conversions.per_speed_to_dict(r) for r in response.per_speed]
     data = {"design": {"shape": design.shape, "length_m": design.length_m,
                        "height_m": design.height_m, "ramp_ratio": design.ramp_ratio},
             "success": response.success, "error_code": response.error_code,

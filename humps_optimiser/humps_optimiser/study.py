@@ -86,12 +86,7 @@ class Remote:
             "objective": response.objective_mps2,
             "mean_rms_az_head": response.mean_rms_az_mps2,
             "mean_rms_ax_head": response.mean_rms_ax_mps2,
-            "per_speed": [{"speed_kmh": r.speed_mps * 3.6, "rms_az_head": r.rms_az_head_mps2,
-                           "rms_ax_head": r.rms_ax_head_mps2, "peak_az_head": r.peak_az_head_mps2,
-                           "rms_az_body": r.rms_az_body_mps2,
-                           "min_tyre_force_n": r.min_tyre_force_n, "lift_off": r.lift_off,
-                           "iso_awz_wk": r.iso_awz_wk_mps2, "iso_vdv_z": r.iso_vdv_z_mps175,
-                           "run_id": r.run_id} for r in response.per_speed],
+            "per_speed": [conversions.per_speed_to_dict(r) for r in response.per_speed],
         }
 
     def optimise(self, shape, algorithm, speeds_kmh, population, generations, sweep_points,

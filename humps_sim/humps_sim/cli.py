@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import importlib
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -43,6 +45,39 @@ class CommandError(Exception):
     def __init__(self, message: str, code: int = EXIT_FAILED):
         super().__init__(message)
         self.code = code
+
+
+def one_line_errors(known_errors, subject: str):
+    """Decorator for a command: whatever goes wrong is one line, never a traceback.
+
+    ``known_errors()`` returns {exception type: exit code} (a function, so the
+    command's modules are imported only when it runs); OS errors exit 1 with
+    the file's name; a closed stdout (``humps info LOG | head``) ends quietly,
+    as cat does; anything else is reported as a bug, naming ``subject`` (what
+    to send with the report).
+    """
+    def wrap(function):
+        @functools.wraps(function)
+        def run(args):
+            try:
+                return function(args)
+            except (KeyboardInterrupt, CommandError, ParameterError):
+                raise
+            except BrokenPipeError:
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                return EXIT_FAILED
+            except Exception as exc:  # noqa: BLE001 - the promise is one line, whatever happens
+                for kind, code in known_errors().items():
+                    if isinstance(exc, kind):
+                        raise CommandError(str(exc), code) from None
+                if isinstance(exc, OSError):
+                    raise CommandError(
+                        f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "),
+                        EXIT_FAILED) from None
+                raise CommandError(f"unexpected {type(exc).__name__}: {exc} (a bug; please "
+                                   f"report it with {subject})", EXIT_FAILED) from None
+        return run
+    return wrap
 
 
 def default_config_dir() -> Path | None:
@@ -87,14 +122,27 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default 0.2, the paper's)")
 
 
-def add_run_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", metavar="DIR", default=None,
-                        help="directory with vehicle.yaml, driver.yaml and run.yaml "
-                             "(default: ros_ws/config of this checkout, else the paper's values)")
+def add_run_arguments(parser: argparse.ArgumentParser, pipeline_defaults: bool = False) -> None:
+    """The run options; with ``pipeline_defaults`` a run sent to the nodes.
+
+    The pipeline's nodes hold the configuration and the model options of
+    their own (their parameter files), so a request has no --config and no
+    --head-gravity, and an option left out takes the nodes' value.
+    """
+    def default(local: str, pipeline: str) -> str:
+        return f"(default: the pipeline's {pipeline})" if pipeline_defaults else local
+
+    if not pipeline_defaults:
+        parser.add_argument("--config", metavar="DIR", default=None,
+                            help="directory with vehicle.yaml, driver.yaml and run.yaml "
+                                 "(default: ros_ws/config of this checkout, else the paper's "
+                                 "values)")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="simulated time [s] (default 8, the paper's)")
+                        help="simulated time [s] "
+                             + default("(default 8, the paper's)", "run.duration_s"))
     parser.add_argument("--sample-rate", type=float, default=None, metavar="HZ",
-                        help="output sample rate [Hz] (default 2000: the paper's 0.5 ms)")
+                        help="output sample rate [Hz] "
+                             + default("(default 2000: the paper's 0.5 ms)", "run.sample_rate_hz"))
     parser.add_argument("--window-start", type=float, default=None, metavar="S",
                         help="start of the metrics window [s] (default 0)")
     parser.add_argument("--window-end", type=float, default=None, metavar="S",
@@ -103,8 +151,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="tyres cannot pull on the road (default: bilateral, as the paper)")
     parser.add_argument("--seat-dof", action="store_true", default=None,
                         help="add the seat mass between body and driver (assumed k_s, c_s)")
-    parser.add_argument("--head-gravity", action="store_true", default=None,
-                        help="add the head's pendulum term m5 g lh (Eq. 41)")
+    if not pipeline_defaults:
+        parser.add_argument("--head-gravity", action="store_true", default=None,
+                            help="add the head's pendulum term m5 g lh (Eq. 41)")
 
 
 def design_from_args(args) -> HumpDesign:

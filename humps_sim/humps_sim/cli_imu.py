@@ -22,35 +22,19 @@ import math
 import sys
 import time
 
-from humps_sim.cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE, CommandError
+from humps_sim.cli import EXIT_FAILED, EXIT_OK, EXIT_USAGE, CommandError, one_line_errors
 
 EXIT_NO_SUBSCRIBER = 3
 
 
-def _guard(function):
-    """Input errors become one line (exit 2), unreadable logs too (exit 1)."""
-    def run(args):
-        from humps_sim.core.params import ParameterError
-        from humps_sim.imu.csv_import import CsvError
-        from humps_sim.imu.mcap_io import ImuLogError
+def _known_errors():
+    from humps_sim.imu.csv_import import CsvError
+    from humps_sim.imu.mcap_io import ImuLogError
 
-        try:
-            return function(args)
-        except CsvError as exc:
-            raise CommandError(str(exc), EXIT_USAGE) from None
-        except ImuLogError as exc:
-            raise CommandError(str(exc), EXIT_FAILED) from None
-        except ParameterError:
-            raise
-        except (KeyboardInterrupt, CommandError):
-            raise
-        except OSError as exc:
-            raise CommandError(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "),
-                               EXIT_FAILED) from None
-        except Exception as exc:  # noqa: BLE001 - the promise is one line, whatever happens
-            raise CommandError(f"unexpected {type(exc).__name__}: {exc} (a bug; please report "
-                               "it with the input)", EXIT_FAILED) from None
-    return run
+    return {CsvError: EXIT_USAGE, ImuLogError: EXIT_FAILED}
+
+
+_guard = one_line_errors(_known_errors, "the input")
 
 
 def _csv_options(args) -> dict:

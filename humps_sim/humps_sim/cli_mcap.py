@@ -16,35 +16,18 @@ import json
 import sys
 import time
 
-from humps_sim.cli import EXIT_FAILED, EXIT_OK, CommandError
+from humps_sim.cli import EXIT_FAILED, EXIT_OK, one_line_errors
 
 EXIT_DIFFERS = 1
 
 
-def _guard(function):
-    """Run a command; a bad log becomes one line, never a traceback."""
-    def run(args):
-        from humps_sim.recording.reader import LogError
+def _known_errors():
+    from humps_sim.recording.reader import LogError
 
-        try:
-            return function(args)
-        except LogError as exc:
-            raise CommandError(str(exc), EXIT_FAILED) from None
-        except (KeyboardInterrupt, CommandError):
-            raise
-        except BrokenPipeError:
-            # `humps info LOG | head`: the reader left; stop quietly, as cat does.
-            import os
+    return {LogError: EXIT_FAILED}
 
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-            return EXIT_FAILED
-        except OSError as exc:
-            raise CommandError(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "),
-                               EXIT_FAILED) from None
-        except Exception as exc:  # noqa: BLE001 - the promise is one line, whatever happens
-            raise CommandError(f"unexpected {type(exc).__name__}: {exc} (a bug; please report "
-                               "it with the log)", EXIT_FAILED) from None
-    return run
+
+_guard = one_line_errors(_known_errors, "the log")
 
 
 def _time(ns: int) -> str:

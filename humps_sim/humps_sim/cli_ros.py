@@ -7,7 +7,7 @@ import sys
 import time
 
 from humps_sim.cli import (EXIT_FAILED, EXIT_OK, CommandError, add_design_arguments,
-                           design_from_args)
+                           add_run_arguments, design_from_args)
 
 EXIT_NO_PIPELINE = 3
 RESEND_AFTER_S = 5.0
@@ -96,16 +96,7 @@ def add_commands(sub) -> None:
     p.add_argument("--namespace", default="/humps", help="pipeline namespace (default /humps)")
     p.add_argument("--timeout", type=float, default=30.0, metavar="S",
                    help="give up if no metrics arrive within this time [s] (default 30)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="simulated time [s] (default: the pipeline's run.duration_s)")
-    p.add_argument("--sample-rate", type=float, default=None, metavar="HZ",
-                   help="output sample rate [Hz] (default: the pipeline's run.sample_rate_hz)")
-    p.add_argument("--window-start", type=float, default=None, metavar="S",
-                   help="start of the metrics window [s] (default 0)")
-    p.add_argument("--window-end", type=float, default=None, metavar="S",
-                   help="end of the metrics window [s] (default: end of the run)")
-    p.add_argument("--unilateral-tyre", action="store_true", help="tyres cannot pull on the road")
-    p.add_argument("--seat-dof", action="store_true", help="add the seat mass (assumed k_s, c_s)")
+    add_run_arguments(p, pipeline_defaults=True)
     p.add_argument("--json", action="store_true",
                    help="print one JSON object (the per-speed fields of humps evaluate)")
     p.set_defaults(func=cmd_request)

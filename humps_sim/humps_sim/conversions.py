@@ -261,6 +261,23 @@ def failure_metrics(request: RunRequest, reason: str) -> ComfortMetrics:
                           error_msg=reason)
 
 
+def per_speed_to_dict(msg) -> dict:
+    """The JSON row of one PerSpeedMetrics (EvaluateDesign, OptimiseHump results)."""
+    return {
+        "speed_kmh": msg.speed_mps * 3.6,
+        "speed_mps": msg.speed_mps,
+        "rms_az_head": msg.rms_az_head_mps2,
+        "rms_ax_head": msg.rms_ax_head_mps2,
+        "peak_az_head": msg.peak_az_head_mps2,
+        "rms_az_body": msg.rms_az_body_mps2,
+        "min_tyre_force_n": msg.min_tyre_force_n,
+        "lift_off": msg.lift_off,
+        "iso_awz_wk": msg.iso_awz_wk_mps2,
+        "iso_vdv_z": msg.iso_vdv_z_mps175,
+        "run_id": msg.run_id,
+    }
+
+
 def metrics_from_msg(msg: ComfortMetrics) -> dict:
     """The per-speed dict of ``humps evaluate --json`` from a metrics message."""
     return {
