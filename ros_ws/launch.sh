@@ -6,7 +6,8 @@
 #                    [--with NODE ...] [--without NODE ...] [--cluster ADDR]
 #
 # Starts every node of NODES below with the parameter files of --config
-# (vehicle.yaml, driver.yaml, run.yaml), under the namespace NS (default
+# (vehicle.yaml, driver.yaml, run.yaml; the comfort node also imu.yaml when
+# present), under the namespace NS (default
 # /humps), each writing its log to LOG_DIR/<node>.log (default
 # results/<timestamp>/logs).  The recorder writes every topic of the
 # namespace to FILE (default: LOG_DIR/session.mcap with --log-dir, else
@@ -196,6 +197,9 @@ for entry in "${selected[@]}"; do
   else
     args=(--params-file "$config_dir/vehicle.yaml" --params-file "$config_dir/driver.yaml"
           --params-file "$config_dir/run.yaml")
+    if [ "$name" = comfort ] && [ -f "$config_dir/imu.yaml" ]; then
+      args+=(--params-file "$config_dir/imu.yaml")
+    fi
     if [ "$name" = optimiser ] && [ -n "$cluster" ]; then
       args+=(-p "cluster:=$cluster")
     fi

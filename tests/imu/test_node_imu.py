@@ -268,3 +268,27 @@ def test_every_kind_of_bad_sample_counted_node_alive_good_parts_right(comfort, n
             0, 0, 0, 0)
     finally:
         ros_client.node.destroy_publisher(pub)
+
+
+def test_imu_yaml_holds_the_nodes_defaults(repo_root):
+    """ros_ws/config/imu.yaml is what a user edits: it must name every IMU parameter the
+    comfort node declares, at the value the node would use without it."""
+    import yaml
+
+    from humps_sim.imu.stream import StreamConfig
+    from humps_sim.nodes import imu_input
+
+    text = (repo_root / "ros_ws" / "config" / "imu.yaml").read_text()
+    params = yaml.safe_load(text)["/**/comfort"]["ros__parameters"]
+    assert params["imu_topic"] == imu_input.qos.IMU_TOPIC
+    imu = params["imu"]
+    defaults = StreamConfig()
+    expected = {name.split(".", 1)[1]: getattr(defaults, field)
+                for name, (field, _, _) in imu_input._STREAM_PARAMETERS.items()}
+    expected["rotation_rpy_deg"] = list(expected["rotation_rpy_deg"])
+    expected.update(end_timeout_s=imu_input.DEFAULT_END_TIMEOUT_S,
+                    process_period_s=imu_input.DEFAULT_PROCESS_PERIOD_S)
+    assert imu == expected
+    # A typo in the file would silently do nothing: every key is one the node declares.
+    assert set(imu) == set(expected)
+

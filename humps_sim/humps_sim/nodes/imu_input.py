@@ -42,6 +42,9 @@ from humps_sim.nodes.common import DataclassParameters
 _END = END_OF_STREAM_FRAME_ID.encode()
 _END_LENGTH = (len(_END) + 1).to_bytes(4, "little")
 
+DEFAULT_END_TIMEOUT_S = 2.0
+DEFAULT_PROCESS_PERIOD_S = 0.05
+
 # parameter name -> (StreamConfig field, description with unit, range or None)
 _STREAM_PARAMETERS = {
     "imu.sample_rate_hz": ("sample_rate_hz", "rate of the uniform grid the samples are "
@@ -78,14 +81,17 @@ class ImuInput:
             type=ParameterType.PARAMETER_STRING, read_only=True,
             description="sensor_msgs/Imu topic to measure (absolute, outside the pipeline's "
                         "namespace) [-]"))
-        node.declare_parameter("imu.end_timeout_s", 2.0, ParameterDescriptor(
+        node.declare_parameter("imu.end_timeout_s", DEFAULT_END_TIMEOUT_S, ParameterDescriptor(
             type=ParameterType.PARAMETER_DOUBLE,
             description="a stream ends when no sample came for this long [s]",
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=3600.0)]))
-        node.declare_parameter("imu.process_period_s", 0.05, ParameterDescriptor(
-            type=ParameterType.PARAMETER_DOUBLE, read_only=True,
-            description="how often the received samples are processed as one batch [s]",
-            floating_point_range=[FloatingPointRange(from_value=0.005, to_value=10.0)]))
+        node.declare_parameter("imu.process_period_s", DEFAULT_PROCESS_PERIOD_S,
+                               ParameterDescriptor(
+                                   type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+                                   description="how often the received samples are processed "
+                                               "as one batch [s]",
+                                   floating_point_range=[FloatingPointRange(from_value=0.005,
+                                                                            to_value=10.0)]))
         defaults = StreamConfig()
         for name, (field, text, bounds) in _STREAM_PARAMETERS.items():
             value = getattr(defaults, field)
