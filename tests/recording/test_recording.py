@@ -34,8 +34,11 @@ def client_in(ros_client, namespace):
     node = Node(f"recording_client_{os.getpid()}_{namespace.strip('/')}", namespace=namespace)
     ros_client.executor.add_node(node)
     client = PipelineClient(node)
-    # connected() waits for every subscriber of run_requests, the recorder's too.
-    wait_until(client.connected, 30, "the pipeline (and the recorder) to match the client")
+    # connected() waits for every subscriber of run_requests that discovery has shown so far;
+    # under load the road node's can show up before the recorder's, so wait for both (the
+    # recorder cannot record what a publisher sent before the two matched, as with rosbag2).
+    wait_until(lambda: client.connected() and client.publisher.get_subscription_count() >= 2,
+               30, "the road node and the recorder to match the client")
     return node, client
 
 
