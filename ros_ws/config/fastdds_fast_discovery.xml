@@ -34,4 +34,20 @@
       </builtin>
     </rtps>
   </participant>
+  <!--
+    Reliable writers announce what they hold every 100 ms instead of every
+    3 s.  A run-sized message (1 MB) travels as about 16 fragments; when one
+    is dropped (a receive queue full on a busy 2-core machine), the reader
+    can ask for it again only after the writer's next heartbeat, so with the
+    default period a run waited 0-3 s (seen in run.sh's log: bursts of 11
+    runs that took 3 s instead of 0.1 s).
+  -->
+  <data_writer profile_name="humps_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>
