@@ -146,6 +146,7 @@ def run_optimise(session: RosSession, goal, wait_s: float, progress=None, timeou
     from rclpy.action import ActionClient
 
     from humps_msgs.action import OptimiseHump
+    from humps_optimiser.goal_client import GoalNotAccepted, send_goal
 
     client = ActionClient(session.node, OptimiseHump, "optimise_hump")
     if not session.spin_until(client.server_is_ready, wait_s):
@@ -153,12 +154,12 @@ def run_optimise(session: RosSession, goal, wait_s: float, progress=None, timeou
                            f"{session.node.resolve_topic_name('optimise_hump')} within {wait_s:g} s "
                            "(is ros_ws/launch.sh running with the same ROS_DOMAIN_ID and "
                            "namespace?)", EXIT_NO_SERVER)
-    sent = client.send_goal_async(
-        goal, feedback_callback=(lambda m: progress(m.feedback)) if progress else None)
-    session.spin_until(sent.done, wait_s)
-    handle = sent.result()
-    if handle is None or not handle.accepted:
-        raise CommandError("the optimiser rejected the goal")
+    try:
+        handle = send_goal(client, goal, session.spin_until,
+                           feedback_callback=(lambda m: progress(m.feedback)) if progress else None,
+                           wait_s=max(wait_s, 10.0))
+    except GoalNotAccepted as exc:
+        raise CommandError(f"optimise_hump: {exc}") from None
     result_future = handle.get_result_async()
     deadline = time.monotonic() + (timeout_s or 1e9)
     gone_since = [None]

@@ -17,6 +17,7 @@ import pytest
 
 from humps_msgs.action import OptimiseHump
 from humps_msgs.msg import ComfortMetrics, RunRequest
+from humps_optimiser.goal_client import send_goal
 from humps_sim import conversions
 
 SPEEDS_KMH = (10, 25, 40, 60)
@@ -26,6 +27,13 @@ PER_SPEED_FIELDS = ("speed_mps", "rms_az_head_mps2", "rms_ax_head_mps2", "peak_a
 
 
 TIMES = {}   # wall times, printed for the record (-s)
+
+
+def _wait_for(predicate, timeout):
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return predicate()
 
 
 def wait_until(predicate, timeout, what):
@@ -98,11 +106,8 @@ class Optimiser:
     def send(self, g, timeout=300, during=None):
         """Send a goal; ``during(feedback)`` runs in a thread while it works."""
         feedback = []
-        sent = self.action.send_goal_async(g, feedback_callback=lambda m: feedback.append(
-            m.feedback))
-        wait_until(sent.done, 20, "goal acceptance")
-        handle = sent.result()
-        assert handle.accepted
+        handle = send_goal(self.action, g, _wait_for, wait_s=60,
+                           feedback_callback=lambda m: feedback.append(m.feedback))
         result = handle.get_result_async()
         worker = None
         if during is not None:

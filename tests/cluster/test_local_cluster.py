@@ -5,6 +5,7 @@ import time
 import pytest
 
 from humps_msgs.action import OptimiseHump
+from humps_optimiser.goal_client import send_goal
 from humps_sim import conversions
 from humps_sim.core import chain
 from humps_sim.core.params import HumpDesign, load_config_dir
@@ -20,6 +21,13 @@ def wait_until(predicate, timeout, what):
         time.sleep(0.02)
 
 
+def _wait_for(predicate, timeout):
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return predicate()
+
+
 def test_launch_with_a_local_cluster_equals_the_core(launch_pipeline, ros_client, repo_root):
     from rclpy.action import ActionClient
 
@@ -27,13 +35,11 @@ def test_launch_with_a_local_cluster_equals_the_core(launch_pipeline, ros_client
     ready = next(line for line in process.lines if "humps pipeline ready" in line)
     assert "optimiser runs on the Dask cluster local" in ready
     client = ActionClient(ros_client.node, OptimiseHump, f"{namespace}/optimise_hump")
-    assert client.wait_for_server(timeout_sec=20)
+    assert client.wait_for_server(timeout_sec=60)
     goal = OptimiseHump.Goal(shape=conversions.SHAPE_CONSTANTS["sinusoidal"],
                              speeds_mps=[v / 3.6 for v in SPEEDS_KMH], algorithm="sweep",
                              sweep_points=3, seed=1)
-    sent = client.send_goal_async(goal)
-    wait_until(sent.done, 20, "goal acceptance")
-    future = sent.result().get_result_async()
+    future = send_goal(client, goal, _wait_for, wait_s=60).get_result_async()
     wait_until(future.done, 180, "the result")
     result = future.result().result
     assert result.success, result.error_msg

@@ -11,11 +11,22 @@ import pytest
 
 from humps_msgs.action import OptimiseHump
 from humps_msgs.srv import EvaluateDesign
+from humps_optimiser.goal_client import send_goal
 from humps_sim import conversions
 from humps_sim.core import chain
 from humps_sim.core.params import HumpDesign
 
 SPEEDS_KMH = (10, 25, 40, 60)
+
+
+def wait_for(predicate, timeout):
+    """True once ``predicate()`` (the test client's executor spins in the background)."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
 
 
 def wait_until(predicate, timeout, what):
@@ -36,15 +47,16 @@ class ActionCaller:
         from rclpy.action import ActionClient
 
         self.client = ActionClient(node, OptimiseHump, f"{namespace}/optimise_hump")
-        assert self.client.wait_for_server(timeout_sec=20)
+        assert self.client.wait_for_server(timeout_sec=60)
+
+    def accept(self, goal, feedback):
+        """The accepted goal's handle (sent again if a reply is lost, see goal_client)."""
+        return send_goal(self.client, goal, wait_for, wait_s=60,
+                         feedback_callback=lambda m: feedback.append(m.feedback))
 
     def send(self, goal, timeout=300, cancel_after_feedback=None):
         feedback = []
-        sent = self.client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
-            m.feedback))
-        wait_until(sent.done, 20, "goal acceptance")
-        handle = sent.result()
-        assert handle.accepted
+        handle = self.accept(goal, feedback)
         result = handle.get_result_async()
         if cancel_after_feedback is not None:
             wait_until(lambda: len(feedback) >= cancel_after_feedback or result.done(), timeout,
@@ -156,10 +168,7 @@ def test_killed_pipeline_node_fails_the_optimisation_clearly(launch_pipeline, ro
     try:
         caller = ActionCaller(ros_client.node, namespace)
         feedback = []
-        sent = caller.client.send_goal_async(goal(generations=50, population=8),
-                                             feedback_callback=lambda m: feedback.append(m))
-        wait_until(sent.done, 20, "acceptance")
-        result = sent.result().get_result_async()
+        result = caller.accept(goal(generations=50, population=8), feedback).get_result_async()
         wait_until(lambda: feedback or result.done(), 120, "a first generation")
         if not feedback:
             outcome = result.result().result
