@@ -146,7 +146,7 @@ def run_optimise(session: RosSession, goal, wait_s: float, progress=None, timeou
     from rclpy.action import ActionClient
 
     from humps_msgs.action import OptimiseHump
-    from humps_optimiser.goal_client import GoalNotAccepted, send_goal
+    from humps_sim.reliable_calls import GoalNotAccepted, send_goal
 
     client = ActionClient(session.node, OptimiseHump, "optimise_hump")
     if not session.spin_until(client.server_is_ready, wait_s):
@@ -203,6 +203,7 @@ def set_cluster(session: RosSession, address: str, wait_s: float) -> None:
     from rcl_interfaces.srv import SetParameters
 
     from humps_optimiser.cluster_evaluator import check_address
+    from humps_sim.reliable_calls import call_service
     from humps_sim.core.params import ParameterError
 
     value = "" if address in ("pipeline", "") else address
@@ -219,11 +220,11 @@ def set_cluster(session: RosSession, address: str, wait_s: float) -> None:
     request = SetParameters.Request(parameters=[Parameter(
         name="cluster", value=ParameterValue(type=ParameterType.PARAMETER_STRING,
                                              string_value=value))])
-    future = client.call_async(request)
-    if not session.spin_until(future.done, wait_s) or future.result() is None:
+    response = call_service(client, request, session.spin_until, max(wait_s, 10.0))
+    if response is None:
         raise CommandError(f"the optimiser did not answer on {name} within {wait_s:g} s",
                            EXIT_NO_SERVER)
-    outcome = future.result().results[0]
+    outcome = response.results[0]
     session.node.destroy_client(client)
     if not outcome.successful:
         raise CommandError(f"--cluster: the optimiser refused it: {outcome.reason}", EXIT_USAGE)
@@ -274,6 +275,7 @@ def cmd_optimise(args) -> int:
 
 def cmd_evaluate_remote(args) -> int:
     from humps_msgs.srv import EvaluateDesign
+    from humps_sim.reliable_calls import call_service
 
     from humps_sim import conversions
 
@@ -285,17 +287,15 @@ def cmd_evaluate_remote(args) -> int:
             raise CommandError("no optimiser answered on "
                                f"{session.node.resolve_service_name('evaluate_design')} within "
                                f"{args.wait:g} s", EXIT_NO_SERVER)
-        # Let the server's reply writer match this new client first: a reply
-        # sent before that is lost.
-        settle = time.monotonic() + 0.5
-        session.spin_until(lambda: time.monotonic() > settle, 1.0)
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
                                          speeds_mps=[v / 3.6 for v in (args.speeds_kmh or [])],
                                          timeout_s=args.timeout)
-        future = client.call_async(request)
-        if not session.spin_until(future.done, args.timeout + 60):
+        # A lost reply is asked for again (reliable_calls); an evaluation is
+        # idempotent, and 30 s is far beyond a normal answer.
+        response = call_service(client, request, session.spin_until, args.timeout + 60,
+                                resend_after_s=30.0)
+        if response is None:
             raise CommandError("the optimiser did not answer in time")
-        response = future.result()
     finally:
         session.close()
     rows = [conversions.per_speed_to_dict(r) for r in response.per_speed]

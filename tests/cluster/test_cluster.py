@@ -17,8 +17,8 @@ import pytest
 
 from humps_msgs.action import OptimiseHump
 from humps_msgs.msg import ComfortMetrics, RunRequest
-from humps_optimiser.goal_client import send_goal
 from humps_sim import conversions
+from humps_sim.reliable_calls import call_service, send_goal
 
 SPEEDS_KMH = (10, 25, 40, 60)
 PER_SPEED_FIELDS = ("speed_mps", "rms_az_head_mps2", "rms_ax_head_mps2", "peak_az_head_mps2",
@@ -95,10 +95,10 @@ class Optimiser:
             typed = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
         else:
             typed = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-        future = self.params.call_async(SetParameters.Request(parameters=[Parameter(
-            name=name, value=typed)]))
-        wait_until(future.done, 20, "the parameter service")
-        return future.result().results[0]
+        response = call_service(self.params, SetParameters.Request(parameters=[Parameter(
+            name=name, value=typed)]), _wait_for, 30)
+        assert response is not None, "the parameter service did not answer in 30 s"
+        return response.results[0]
 
     def set_cluster(self, value):
         return self.set_param("cluster", value)

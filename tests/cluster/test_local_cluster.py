@@ -5,10 +5,10 @@ import time
 import pytest
 
 from humps_msgs.action import OptimiseHump
-from humps_optimiser.goal_client import send_goal
 from humps_sim import conversions
 from humps_sim.core import chain
 from humps_sim.core.params import HumpDesign, load_config_dir
+from humps_sim.reliable_calls import send_goal
 
 SPEEDS_KMH = (15, 35)
 

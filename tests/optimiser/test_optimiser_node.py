@@ -11,10 +11,10 @@ import pytest
 
 from humps_msgs.action import OptimiseHump
 from humps_msgs.srv import EvaluateDesign
-from humps_optimiser.goal_client import send_goal
 from humps_sim import conversions
 from humps_sim.core import chain
 from humps_sim.core.params import HumpDesign
+from humps_sim.reliable_calls import call_service, send_goal
 
 SPEEDS_KMH = (10, 25, 40, 60)
 
@@ -50,7 +50,7 @@ class ActionCaller:
         assert self.client.wait_for_server(timeout_sec=60)
 
     def accept(self, goal, feedback):
-        """The accepted goal's handle (sent again if a reply is lost, see goal_client)."""
+        """The accepted goal's handle (sent again if a reply is lost, see reliable_calls)."""
         return send_goal(self.client, goal, wait_for, wait_s=60,
                          feedback_callback=lambda m: feedback.append(m.feedback))
 
@@ -83,20 +83,19 @@ def test_evaluate_design_service_equals_core(pipeline, ros_client):
     client = ros_client.node.create_client(EvaluateDesign, f"{pipeline[1]}/evaluate_design")
     assert client.wait_for_service(timeout_sec=20)
     design = HumpDesign("trapezoidal", 4.2)
-    future = client.call_async(EvaluateDesign.Request(
-        design=conversions.design_to_msg(design), speeds_mps=[v / 3.6 for v in SPEEDS_KMH]))
-    wait_until(future.done, 60, "the service")
-    response = future.result()
+    response = call_service(client, EvaluateDesign.Request(
+        design=conversions.design_to_msg(design), speeds_mps=[v / 3.6 for v in SPEEDS_KMH]),
+        wait_for, 60, resend_after_s=20)
+    assert response is not None, "no answer from the service in 60 s"
     assert response.success, response.error_msg
     core = chain.simulate(design, [v / 3.6 for v in SPEEDS_KMH])
     assert response.objective_mps2 == pytest.approx(core.objective, rel=1e-15)
     for row, run in zip(response.per_speed, core.runs):
         assert row.rms_az_head_mps2 == run.metrics["rms_az_head"]
         assert row.rms_ax_head_mps2 == run.metrics["rms_ax_head"]
-    bad = client.call_async(EvaluateDesign.Request(
-        design=conversions.design_to_msg(design), speeds_mps=[5.0, -1.0]))
-    wait_until(bad.done, 20, "the service")
-    assert not bad.result().success and "speeds_mps[1]" in bad.result().error_msg
+    bad = call_service(client, EvaluateDesign.Request(
+        design=conversions.design_to_msg(design), speeds_mps=[5.0, -1.0]), wait_for, 20)
+    assert not bad.success and "speeds_mps[1]" in bad.error_msg
     ros_client.node.destroy_client(client)
 
 

@@ -13,7 +13,15 @@ from humps_sim import conversions
 from humps_sim.core import chain
 from humps_sim.core.params import HumpDesign, VehicleParams
 from humps_sim.pipeline_client import PipelineClient
+from humps_sim.reliable_calls import call_service
 
+
+
+def _wait_for(predicate, timeout):
+    deadline = time.monotonic() + timeout
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return predicate()
 
 
 def wait_until(predicate, timeout, what):
@@ -140,9 +148,9 @@ def test_parameter_change_applies_to_next_run_and_bad_value_refused(pipeline, ro
         req = SetParameters.Request(parameters=[Parameter(
             name="vehicle.body_mass_kg",
             value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))])
-        future = service.call_async(req)
-        wait_until(future.done, 10, "set_parameters")
-        return future.result().results[0]
+        response = call_service(service, req, _wait_for, 30)
+        assert response is not None, "set_parameters did not answer in 30 s"
+        return response.results[0]
 
     refused = set_mass(-5.0)
     assert not refused.successful and "body_mass_kg" in refused.reason

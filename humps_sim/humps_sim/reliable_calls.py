@@ -1,4 +1,4 @@
-"""Send an action goal so that a lost reply neither hangs nor misleads the client.
+"""Service calls and action goals that a lost reply neither hangs nor misleads.
 
 A DDS service reply (and an action's goal response is one) is lost when the
 server's reply writer has not yet matched the client's new reader: the
@@ -19,6 +19,23 @@ from __future__ import annotations
 
 import time
 import uuid
+
+
+def call_service(client, request, spin_until, timeout_s: float, resend_after_s: float = 5.0):
+    """The response of an idempotent service (sent again while unanswered), or None.
+
+    Only for services where answering a request twice does no harm
+    (EvaluateDesign, SetParameters): a resend is a second request.
+    """
+    deadline = time.monotonic() + timeout_s
+    calls = []
+    while time.monotonic() < deadline or not calls:
+        calls.append(client.call_async(request))
+        remaining = deadline - time.monotonic()
+        if spin_until(lambda: any(f.done() for f in calls),
+                      max(0.0, min(resend_after_s, remaining))):
+            return next(f.result() for f in calls if f.done())
+    return None
 
 
 class GoalNotAccepted(Exception):

@@ -1,11 +1,11 @@
-"""goal_client.send_goal against a scripted action client (the DDS race is not reproducible
-on demand, so the client below the unit is a fake; the real one runs in test_optimiser_node)."""
+"""reliable_calls against scripted clients (the DDS race is not reproducible
+on demand, so the client below the unit is a fake; the real ones run in the pipeline and optimiser tests)."""
 
 import pytest
 from action_msgs.msg import GoalStatus
 from rclpy.task import Future
 
-from humps_optimiser.goal_client import GoalNotAccepted, send_goal
+from humps_sim.reliable_calls import GoalNotAccepted, call_service, send_goal
 
 
 class Answer:
@@ -79,3 +79,31 @@ def test_no_answer_at_all_gives_up_after_wait_s():
     client = ScriptedClient([None] * 1000)
     with pytest.raises(GoalNotAccepted, match="did not answer"):
         send_goal(client, object(), no_wait, wait_s=0.0)
+
+
+class ScriptedService:
+    """call_async answers per the script: a value, or None (the reply is lost)."""
+
+    def __init__(self, script):
+        self.script = list(script)
+        self.calls = 0
+
+    def call_async(self, request):
+        self.calls += 1
+        future = Future()
+        answer = self.script.pop(0)
+        if answer is not None:
+            future.set_result(answer)
+        return future
+
+
+def test_service_call_asked_again_after_a_lost_reply():
+    service = ScriptedService([None, None, "response"])
+    assert call_service(service, object(), no_wait, timeout_s=10) == "response"
+    assert service.calls == 3
+
+
+def test_service_call_without_any_answer_returns_none():
+    service = ScriptedService([None] * 10)
+    assert call_service(service, object(), no_wait, timeout_s=0.0) is None
+    assert service.calls == 1
