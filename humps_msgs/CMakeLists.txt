@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriverResponse.msg"
   "msg/ComfortMetrics.msg"
   "msg/PerSpeedMetrics.msg"
+  "msg/RecorderProgress.msg"
   "srv/EvaluateDesign.srv"
   "action/OptimiseHump.action"
   DEPENDENCIES builtin_interfaces std_msgs

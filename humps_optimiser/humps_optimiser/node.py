@@ -151,6 +151,10 @@ class OptimiserNode(Node):
         self.declare_parameter("connect_timeout_s", 10.0, ParameterDescriptor(
             description="time allowed for the pipeline's nodes to be discovered before a "
                         "request fails as 'no pipeline is connected' [s]"))
+        self.declare_parameter("recorder_wait_s", 60.0, ParameterDescriptor(
+            description="before each batch, wait up to this long for a running recorder to "
+                        "take the previous batch's answers (so that it never falls a history "
+                        "depth behind and loses messages); 0: do not wait [s]"))
         self.declare_parameter("cluster", "", ParameterDescriptor(
             description='where the runs go: "" the pipeline (default); "local" a Dask '
                         'LocalCluster of cluster_local_workers processes on this machine; or a '
@@ -257,7 +261,8 @@ class OptimiserNode(Node):
         return PipelineEvaluator(
             self.client, speeds, run_timeout_s=run_timeout, per_run_s=per_run,
             max_attempts=int(self.get_parameter("max_attempts").value), on_wait=on_wait,
-            connect_timeout_s=float(self.get_parameter("connect_timeout_s").value))
+            connect_timeout_s=float(self.get_parameter("connect_timeout_s").value),
+            recorder_wait_s=float(self.get_parameter("recorder_wait_s").value))
 
     def _in_flight(self, evaluator) -> int:
         if isinstance(evaluator, ClusterEvaluator):
@@ -423,7 +428,13 @@ class OptimiserNode(Node):
             f"{space.shape}: best {best.design.describe()} objective {best.objective:.5f} m/s^2 "
             f"(baseline {baseline_eval.objective:.5f}), {evaluator.evaluations} designs, "
             f"{pipeline.stats.runs} runs, {pipeline.stats.retries} retries"
-            + (f"; {result.bound_note}" if result.on_bound else ""))
+            + (f"; {result.bound_note}" if result.on_bound else "")
+            + (f"; {waited:.1f} s waiting for the recorder to catch up"
+               if (waited := getattr(pipeline.stats, "recorder_waits_s", 0.0)) >= 0.05 else ""))
+        if getattr(pipeline.stats, "recorder_timeouts", 0):
+            self.get_logger().warning(
+                f"{pipeline.stats.recorder_timeouts} batches went out although the recorder had "
+                f"not caught up within {pipeline.recorder_wait_s:g} s: the log may miss runs")
         return result
 
 

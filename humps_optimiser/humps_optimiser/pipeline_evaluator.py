@@ -25,6 +25,8 @@ from humps_sim.pipeline_client import PipelineClient
 class EvaluatorStats:
     runs: int = 0
     retries: int = 0
+    recorder_waits_s: float = 0.0     # time spent letting the recorder catch up
+    recorder_timeouts: int = 0        # batches sent although the recorder had not caught up
 
 
 class PipelineEvaluator:
@@ -32,7 +34,8 @@ class PipelineEvaluator:
 
     def __init__(self, client: PipelineClient, speeds_mps, run_timeout_s: float = 20.0,
                  per_run_s: float = 0.2, max_attempts: int = 2, on_wait=None,
-                 request_template: RunRequest | None = None, connect_timeout_s: float = 10.0):
+                 request_template: RunRequest | None = None, connect_timeout_s: float = 10.0,
+                 recorder_wait_s: float = 60.0):
         self.client = client
         self.speeds = [float(v) for v in speeds_mps]
         self.run_timeout_s = run_timeout_s
@@ -44,6 +47,9 @@ class PipelineEvaluator:
         # has not discovered the pipeline yet: DDS discovery takes from
         # milliseconds to seconds under load, so wait for it before failing.
         self.connect_timeout_s = connect_timeout_s
+        # A recorder that falls a whole history depth behind loses messages:
+        # a batch goes out only once it has taken the previous batch's answers.
+        self.recorder_wait_s = recorder_wait_s
         self.on_wait = on_wait or (lambda: None)
         self.template = request_template or RunRequest()
         self.stats = EvaluatorStats()
@@ -58,6 +64,11 @@ class PipelineEvaluator:
     def evaluate(self, designs) -> list[Evaluation]:
         designs = list(designs)
         self._wait_connected()
+        if self.recorder_wait_s > 0:
+            started = time.monotonic()
+            if not self.client.wait_for_recorder(self.recorder_wait_s, self.on_wait):
+                self.stats.recorder_timeouts += 1
+            self.stats.recorder_waits_s += time.monotonic() - started
         runs = [[self.client.submit(self._request(d, v)) for v in self.speeds] for d in designs]
         flat = [r for row in runs for r in row]
         self.stats.runs += len(flat)

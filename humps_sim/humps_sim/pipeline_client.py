@@ -11,7 +11,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from humps_msgs.msg import ComfortMetrics, RunRequest
+from humps_msgs.msg import ComfortMetrics, RecorderProgress, RunRequest
 
 from humps_sim import qos
 
@@ -52,13 +52,18 @@ class PipelineClient:
         self.subscription = node.create_subscription(
             ComfortMetrics, qos.COMFORT_METRICS, self._on_metrics, qos.PIPELINE,
             callback_group=callback_group)
+        self.progress = node.create_subscription(
+            RecorderProgress, qos.RECORDER_PROGRESS, self._on_progress,
+            qos.RECORDER_PROGRESS_QOS, callback_group=callback_group)
         self._next_id = new_run_id_source()
         self._pending: dict[int, PendingRun] = {}
         self._lock = threading.Lock()
-        # Notified on every answer, so waiters sleep instead of polling.
+        # Notified on every answer and progress report, so waiters sleep instead of polling.
         self.answered = threading.Condition(self._lock)
         self.duplicates = 0
         self.unknown = 0
+        self._last_answer_stamp_ns = 0     # header.stamp of the latest answer to our runs
+        self._recorder_stamp_ns = 0        # ... of the latest metrics the recorder has taken
 
     def connected(self) -> bool:
         """Both ends matched: the road node hears us, the comfort node talks to us.
@@ -113,8 +118,43 @@ class PipelineClient:
             return
         pending.result = msg
         pending.done.set()
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         with self._lock:
+            self._last_answer_stamp_ns = max(self._last_answer_stamp_ns, stamp)
             self.answered.notify_all()
+
+    def _on_progress(self, msg: RecorderProgress) -> None:
+        stamp = msg.last_metrics_stamp.sec * 1_000_000_000 + msg.last_metrics_stamp.nanosec
+        with self._lock:
+            self._recorder_stamp_ns = max(self._recorder_stamp_ns, stamp)
+            self.answered.notify_all()
+
+    def recorder_behind(self) -> bool:
+        """True while a recorder has not yet taken the latest answer to our runs."""
+        if self.progress.get_publisher_count() == 0:
+            return False   # no recorder (or one that does not record the metrics)
+        with self._lock:
+            return self._recorder_stamp_ns < self._last_answer_stamp_ns
+
+    def wait_for_recorder(self, timeout_s: float, on_wait=None) -> bool:
+        """Wait until the recorder has taken every answer to our runs so far.
+
+        A requester that calls this before each batch stays at most one batch
+        ahead of the recorder, so the recorder's finite subscription history
+        never overflows (RecorderProgress explains why).  True at once when
+        no recorder is running; False after ``timeout_s`` (the recorder is
+        stuck or gone).
+        """
+        deadline = time.monotonic() + timeout_s
+        while self.recorder_behind():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            with self._lock:
+                self.answered.wait(min(left, 0.1))
+            if on_wait is not None:
+                on_wait()
+        return True
 
     def wait(self, runs, timeout_s: float) -> bool:
         """Wait until every run in ``runs`` is answered or ``timeout_s`` passes."""

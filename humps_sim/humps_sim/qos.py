@@ -44,3 +44,14 @@ ROAD_EXCITATION = "road_excitation"
 VEHICLE_RESPONSE = "vehicle_response"
 DRIVER_RESPONSE = "driver_response"
 COMFORT_METRICS = "comfort_metrics"
+RECORDER_PROGRESS = "recorder_progress"
+
+RECORDER_PROGRESS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""The recorder's progress: only the latest matters, and a client that joins
+later gets it at once."""
+

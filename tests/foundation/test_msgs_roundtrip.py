@@ -55,6 +55,9 @@ FIELDS = {
         peak_az_head_mps2='double', rms_az_body_mps2='double', min_tyre_force_n='double',
         lift_off='boolean', run_id='uint64', iso_awz_wk_mps2='double',
         iso_vdv_z_mps175='double'),
+    'msg/RecorderProgress': dict(
+        stamp='builtin_interfaces/Time', last_metrics_stamp='builtin_interfaces/Time',
+        metrics_taken='uint64', messages_taken='uint64'),
     'srv/EvaluateDesign.Request': dict(design=DESIGN, speeds_mps=F64S, timeout_s='double'),
     'srv/EvaluateDesign.Response': dict(
         success='boolean', error_code='uint16', error_msg='string', per_speed=PER_SPEED,

@@ -357,3 +357,54 @@ def test_recorder_alone_sigterm_late_topic_and_split(ros_process, ros_client, tm
     assert ids == list(range(25))
     for f in files:
         assert open_log(f).rosbag2["relative_file_paths"] == [f.name]
+
+
+def test_requester_waits_for_a_recorder_that_falls_behind(ros_process, ros_client, tmp_path):
+    """RecorderProgress: a client knows when the recorder has taken its answers, so it
+    can hold its next batch back instead of outrunning the recorder's history.
+
+    The test plays the comfort node (it answers the client's runs itself) and
+    freezes the recorder with SIGSTOP to make it fall behind on demand."""
+    from rclpy.node import Node
+
+    namespace = f"/rec_progress_{os.getpid()}"
+    output = tmp_path / "progress.mcap"
+    recorder = ros_process("recorder_node", "--ros-args", "-r", f"__ns:={namespace}",
+                           "-p", f"output:={output}", name="recorder_node")
+    node = Node(f"progress_client_{os.getpid()}", namespace=namespace)
+    ros_client.executor.add_node(node)
+    client = PipelineClient(node)
+    comfort = node.create_publisher(ComfortMetrics, qos.COMFORT_METRICS, qos.PIPELINE)
+
+    def answer(pending):
+        msg = ComfortMetrics(run_id=pending.request.run_id, success=True)
+        msg.header.stamp = node.get_clock().now().to_msg()
+        comfort.publish(msg)
+        wait_until(pending.done.is_set, 10, "the client to get its answer")
+
+    try:
+        # Two subscribers of comfort_metrics: the client and the recorder.
+        wait_until(lambda: comfort.get_subscription_count() >= 2, 30,
+                   "the recorder and the client to match the metrics publisher")
+        answer(client.submit(RunRequest()))
+        wait_until(lambda: client.progress.get_publisher_count() > 0, 30,
+                   "the recorder's progress publisher")
+        assert client.wait_for_recorder(20.0), "the recorder never reported the first answer"
+        os.kill(recorder.proc.pid, signal.SIGSTOP)
+        try:
+            answer(client.submit(RunRequest()))
+            assert client.recorder_behind()
+            assert not client.wait_for_recorder(1.0), "a frozen recorder cannot have caught up"
+        finally:
+            os.kill(recorder.proc.pid, signal.SIGCONT)
+        assert client.wait_for_recorder(20.0), "the recorder caught up after SIGCONT"
+        recorder.proc.send_signal(signal.SIGINT)
+        assert recorder.wait(timeout=30) == 0, recorder.output()
+    finally:
+        ros_client.executor.remove_node(node)
+        node.destroy_node()
+    log = open_log(output)
+    topics = {t for t in log.topics}
+    assert f"{namespace}/comfort_metrics" in topics
+    assert f"{namespace}/{qos.RECORDER_PROGRESS}" not in topics, "its own progress is not data"
+    assert len(list(log.messages([f"{namespace}/comfort_metrics"]))) == 2

@@ -31,6 +31,7 @@ from __future__ import annotations
 import functools
 import os
 import signal
+import struct
 import sys
 import threading
 import time
@@ -43,6 +44,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from humps_sim import qos as pipeline_qos
 from humps_sim.nodes.common import ReadyReporter
 from humps_sim.recording import schemas
 from humps_sim.recording.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, LogWriter, qos_yaml
@@ -51,6 +53,7 @@ DISCOVERY_PERIOD_S = 0.5
 STARTUP_DISCOVERY_PERIOD_S = 0.1  # until ready: the launcher is waiting on us
 DRAIN_IDLE_S = 0.3
 DRAIN_MAX_S = 5.0
+PROGRESS_PERIOD_S = 0.05  # RecorderProgress at most this often: a requester waits on it per batch
 
 
 class RecorderError(Exception):
@@ -205,7 +208,12 @@ class RecorderNode(Node):
         ns = prefix or self.get_namespace()
         self.prefix = "/" + ns.strip("/") if ns.strip("/") else "/"
         self.extra_topics = {self.resolve_topic_name(t) for t in extra if t}
-        self.exclude_topics = {self.resolve_topic_name(t) for t in exclude if t}
+        base = self.prefix.rstrip("/")
+        self.metrics_topic = f"{base}/{pipeline_qos.COMFORT_METRICS}"
+        self.progress_topic = f"{base}/{pipeline_qos.RECORDER_PROGRESS}"
+        # Its own progress is not data (and recording it would change it).
+        self.exclude_topics = ({self.resolve_topic_name(t) for t in exclude if t}
+                               | {self.progress_topic})
         self.expected_topics = sorted({self.resolve_topic_name(t) for t in expected if t})
 
         self._subs: dict[str, object] = {}
@@ -216,6 +224,10 @@ class RecorderNode(Node):
         self.file_index = 0
         self.files: list[Path] = []
         self.messages = 0
+        self.metrics_taken = 0
+        self.last_metrics_stamp = (0, 0)
+        self._progress = None        # created with the metrics subscription
+        self._progress_sent = None
         self._durability = Durability()
         self.writer = self._open_writer()
 
@@ -328,6 +340,8 @@ class RecorderNode(Node):
             self._qos[topic] = qos
             self._subs[topic] = self.create_subscription(
                 msg_type, topic, functools.partial(self._on_message, topic), qos, raw=True)
+            if topic == self.metrics_topic and self._progress is None:
+                self._start_progress()
             self.get_logger().info(
                 f"recording {topic} ({type_name}, "
                 f"{'reliable' if qos.reliability == ReliabilityPolicy.RELIABLE else 'best effort'})")
@@ -366,10 +380,43 @@ class RecorderNode(Node):
             self.get_logger().error(self._failed)
             return
         self.messages += 1
+        if topic == self.metrics_topic:
+            self._took_metrics(data)
         # The timer can fall behind when messages keep the executor busy on a
         # loaded machine; a message arriving late for the flush does it.
         if time.monotonic() >= self._next_flush:
             self._flush()
+
+    # -- progress (flow control for requesters) --------------------------------------
+    def _start_progress(self) -> None:
+        """Publish how far we are, so that requesters do not outrun us (RecorderProgress)."""
+        from humps_msgs.msg import RecorderProgress
+
+        self._progress_type = RecorderProgress
+        self._progress = self.create_publisher(RecorderProgress, self.progress_topic,
+                                               pipeline_qos.RECORDER_PROGRESS_QOS)
+        self.create_timer(PROGRESS_PERIOD_S, self._publish_progress)
+        self._publish_progress()
+
+    def _took_metrics(self, data: bytes) -> None:
+        # ComfortMetrics starts with its std_msgs/Header, so header.stamp is the
+        # first 8 bytes after the 4-byte CDR encapsulation (byte 1: 1 = little endian).
+        self.metrics_taken += 1
+        if len(data) >= 12:
+            order = "<" if data[1] == 1 else ">"
+            self.last_metrics_stamp = struct.unpack_from(order + "iI", data, 4)
+
+    def _publish_progress(self) -> None:
+        state = (self.messages, self.metrics_taken)
+        if state == self._progress_sent:
+            return
+        msg = self._progress_type()
+        msg.stamp = self.get_clock().now().to_msg()
+        msg.last_metrics_stamp.sec, msg.last_metrics_stamp.nanosec = self.last_metrics_stamp
+        msg.metrics_taken = self.metrics_taken
+        msg.messages_taken = self.messages
+        self._progress.publish(msg)
+        self._progress_sent = state
 
     def _flush(self) -> None:
         if self._failed is not None:
