@@ -24,4 +24,4 @@
       position_behind_cg_m: 0.0
       highpass_hz: 0.05
       end_timeout_s: 2.0
-      process_period_s: 0.05
+      process_period_s: 0.1

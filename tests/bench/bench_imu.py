@@ -6,7 +6,9 @@ stream, and the offline analysis of one hour of 200 Hz IMU data.
    synthetic 1 kHz vehicle IMU (vertical vibration with gravity, pitch rate)
    in real time with ``humps imu-play``, and reads the node's CPU time from
    /proc while the stream runs (user + system, all threads), as a share of
-   one core.  Goal: under 10 %.
+   one core, in the steady state (from FAST_CHECK_FOR_S + 2 s after the
+   start, once a standalone node has stopped polling the graph for its
+   pipeline links at 20 Hz).  Goal: under 10 %.
 2. Writes one hour of 200 Hz IMU data to an MCAP log (``imu-import``'s writer;
    not timed) and times ``humps analyze LOG.mcap --json`` as a user runs it
    (wall clock, Python start-up included).  Goal: under 10 s.
@@ -55,16 +57,21 @@ def synthetic_imu(seconds: float, rate_hz: float, seed: int = 7):
 
 def node_cpu(seconds: float, env: dict, workdir: Path) -> dict:
     from humps_sim.imu.mcap_io import write_imu_mcap
+    from humps_sim.nodes.common import FAST_CHECK_FOR_S
 
     log = workdir / "stream_1khz.mcap"
     write_imu_mcap(log, synthetic_imu(seconds, 1000.0))
     node = subprocess.Popen(["comfort_node"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:
+        started = time.monotonic()
         for line in node.stdout:
             if "comfort node:" in line:
                 break
-        time.sleep(1.0)
+        # A comfort node alone (no pipeline) polls the graph for its pipeline
+        # links 20 times a second for its first FAST_CHECK_FOR_S, then once a
+        # second: measure the steady state, as a node serving an IMU runs.
+        time.sleep(max(1.0, FAST_CHECK_FOR_S + 2.0 - (time.monotonic() - started)))
         idle0, t_idle = cpu_seconds(node.pid), time.monotonic()
         time.sleep(3.0)
         idle = (cpu_seconds(node.pid) - idle0) / (time.monotonic() - t_idle)

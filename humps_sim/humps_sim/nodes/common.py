@@ -7,6 +7,7 @@ import dataclasses
 import os
 import sys
 import threading
+import time
 from pathlib import Path
 
 import rclpy
@@ -20,6 +21,11 @@ from humps_sim.core.params import ParameterError
 _UNITS = (("_kgm2", "kg m^2"), ("_kg", "kg"), ("_npm", "N/m"), ("_nspm", "N s/m"),
           ("_mps2", "m/s^2"), ("_mps", "m/s"), ("_hz", "Hz"), ("_m", "m"), ("_s", "s"))
 # Paper-symbol fields of the driver: k.. stiffness, c.. damping, m1..m5 masses.
+# ReadyReporter polls the graph this often at first, then, once a launcher
+# would have given up, at the slow period.
+FAST_CHECK_FOR_S = 10.0
+SLOW_CHECK_PERIOD_S = 1.0
+
 _SYMBOL_UNITS = {"kr": "N m/rad", "cr": "N m s/rad"}
 
 
@@ -135,6 +141,7 @@ class ReadyReporter:
         directory = os.environ.get("HUMPS_READY_DIR")
         self._path = Path(directory) / node.get_name() if directory else None
         self.ready = False
+        self._started = time.monotonic()
         self._timer = node.create_timer(period_s, self._check)
 
     def _recorded(self, publisher) -> int:
@@ -148,16 +155,25 @@ class ReadyReporter:
                 and (self._condition is None or bool(self._condition())))
 
     def _check(self):
-        if self._matched():
-            self.ready = True
-            self._timer.cancel()
-            self._node.destroy_timer(self._timer)
-            if self._path is not None:
-                self._path.write_text(f"{os.getpid()}\n")
-            with_recorder = self._recorder and (self._publishers or self._outputs)
-            self._node.get_logger().info(
-                "ready: pipeline links matched" + (" (the recorder's too)" if with_recorder
-                                                   else ""))
+        if not self._matched():
+            if (self._timer.timer_period_ns < SLOW_CHECK_PERIOD_S * 1e9
+                    and time.monotonic() - self._started > FAST_CHECK_FOR_S):
+                # Not started by launch.sh with its peers (a comfort node alone
+                # for IMU data, say): polling the graph 20 times a second for
+                # ever cost it 4 % of a core.  A launcher still waiting after
+                # this long loses nothing to a check a second.
+                self._node.destroy_timer(self._timer)
+                self._timer = self._node.create_timer(SLOW_CHECK_PERIOD_S, self._check)
+            return
+        self.ready = True
+        self._timer.cancel()
+        self._node.destroy_timer(self._timer)
+        if self._path is not None:
+            self._path.write_text(f"{os.getpid()}\n")
+        with_recorder = self._recorder and (self._publishers or self._outputs)
+        self._node.get_logger().info(
+            "ready: pipeline links matched" + (" (the recorder's too)" if with_recorder
+                                               else ""))
 
 
 def run_node(node_class, args=None) -> int:
