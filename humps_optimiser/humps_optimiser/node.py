@@ -424,13 +424,14 @@ class OptimiserNode(Node):
         else:
             result.success = True
             goal_handle.succeed()
+        waited = getattr(pipeline.stats, "recorder_waits_s", 0.0)   # pipeline runs only
         self.get_logger().info(
             f"{space.shape}: best {best.design.describe()} objective {best.objective:.5f} m/s^2 "
             f"(baseline {baseline_eval.objective:.5f}), {evaluator.evaluations} designs, "
             f"{pipeline.stats.runs} runs, {pipeline.stats.retries} retries"
             + (f"; {result.bound_note}" if result.on_bound else "")
-            + (f"; {waited:.1f} s waiting for the recorder to catch up"
-               if (waited := getattr(pipeline.stats, "recorder_waits_s", 0.0)) >= 0.05 else ""))
+            + (f"; {waited:.1f} s waiting for the recorder to catch up" if waited >= 0.05
+               else ""))
         if getattr(pipeline.stats, "recorder_timeouts", 0):
             self.get_logger().warning(
                 f"{pipeline.stats.recorder_timeouts} batches went out although the recorder had "

@@ -42,43 +42,40 @@ class Remote:
         self.evaluate_client = session.node.create_client(EvaluateDesign, "evaluate_design")
         if not session.spin_until(self.evaluate_client.service_is_ready, wait_s):
             raise CommandError("no optimiser node answered (is the pipeline running?)", 3)
-        # The server's reply writer matches this client's reader a moment
-        # after the service shows up; a reply sent before that is lost.
-        settle = time.monotonic() + 0.5
-        session.spin_until(lambda: time.monotonic() > settle, 1.0)
 
     def evaluate(self, shape, length_m, speeds_kmh, height_m=0.1, ramp_ratio=0.2) -> dict:
         from humps_msgs.srv import EvaluateDesign
 
         from humps_sim import conversions
         from humps_sim.core.params import HumpDesign
+        from humps_sim.reliable_calls import call_service
 
         design = HumpDesign(shape, length_m, height_m, ramp_ratio)
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
                                          speeds_mps=[v / 3.6 for v in speeds_kmh])
-        calls = [self.evaluate_client.call_async(request)]
         gone = [None]
-        resend = [time.monotonic() + 60.0]
 
-        def answered_or_gone():
+        def spin_until_or_gone(predicate, timeout_s):
             # A dead optimiser never answers: notice it rather than wait.
-            if any(f.done() for f in calls):
-                return True
-            if time.monotonic() > resend[0]:
-                # A lost reply (see above) would otherwise wait for ever.
-                calls.append(self.evaluate_client.call_async(request))
-                resend[0] = time.monotonic() + 60.0
-            if self.evaluate_client.service_is_ready():
-                gone[0] = None
-            elif gone[0] is None:
-                gone[0] = time.monotonic()
-            elif time.monotonic() - gone[0] > 5.0:
-                raise CommandError("the optimiser went away (its node died?)")
-            return False
+            def done_or_gone():
+                if predicate():
+                    return True
+                if self.evaluate_client.service_is_ready():
+                    gone[0] = None
+                elif gone[0] is None:
+                    gone[0] = time.monotonic()
+                elif time.monotonic() - gone[0] > 5.0:
+                    raise CommandError("the optimiser went away (its node died?)")
+                return False
+            return self.session.spin_until(done_or_gone, timeout_s)
 
-        if not self.session.spin_until(answered_or_gone, 600):
+        # A lost reply (a just-started server drops its first ones) is asked
+        # for again after 10 s, 50 times an evaluation's usual time; an
+        # evaluation is idempotent, so a slow one answered twice does no harm.
+        response = call_service(self.evaluate_client, request, spin_until_or_gone, 600,
+                                resend_after_s=10.0)
+        if response is None:
             raise CommandError(f"evaluate {design.describe()}: no answer in 600 s")
-        response = next(f for f in calls if f.done()).result()
         if not response.success:
             raise CommandError(f"evaluate {design.describe()}: {response.error_msg}")
         return {

@@ -261,40 +261,29 @@ def failure_metrics(request: RunRequest, reason: str) -> ComfortMetrics:
                           error_msg=reason)
 
 
+# JSON key -> message field, for the fields PerSpeedMetrics and ComfortMetrics share.
+_SPEED_ROW_FIELDS = (
+    ("speed_mps", "speed_mps"), ("rms_az_head", "rms_az_head_mps2"),
+    ("rms_ax_head", "rms_ax_head_mps2"), ("peak_az_head", "peak_az_head_mps2"),
+    ("rms_az_body", "rms_az_body_mps2"), ("min_tyre_force_n", "min_tyre_force_n"),
+    ("lift_off", "lift_off"), ("run_id", "run_id"),
+)
+
+
+def _speed_row(msg, *extra) -> dict:
+    row = {"speed_kmh": msg.speed_mps * 3.6}
+    row.update((key, getattr(msg, field)) for key, field in _SPEED_ROW_FIELDS + extra)
+    return row
+
+
 def per_speed_to_dict(msg) -> dict:
     """The JSON row of one PerSpeedMetrics (EvaluateDesign, OptimiseHump results)."""
-    return {
-        "speed_kmh": msg.speed_mps * 3.6,
-        "speed_mps": msg.speed_mps,
-        "rms_az_head": msg.rms_az_head_mps2,
-        "rms_ax_head": msg.rms_ax_head_mps2,
-        "peak_az_head": msg.peak_az_head_mps2,
-        "rms_az_body": msg.rms_az_body_mps2,
-        "min_tyre_force_n": msg.min_tyre_force_n,
-        "lift_off": msg.lift_off,
-        "iso_awz_wk": msg.iso_awz_wk_mps2,
-        "iso_vdv_z": msg.iso_vdv_z_mps175,
-        "run_id": msg.run_id,
-    }
+    return _speed_row(msg, ("iso_awz_wk", "iso_awz_wk_mps2"), ("iso_vdv_z", "iso_vdv_z_mps175"))
 
 
 def metrics_from_msg(msg: ComfortMetrics) -> dict:
     """The per-speed dict of ``humps evaluate --json`` from a metrics message."""
-    return {
-        "speed_kmh": msg.speed_mps * 3.6,
-        "speed_mps": msg.speed_mps,
-        "rms_az_head": msg.rms_az_head_mps2,
-        "rms_ax_head": msg.rms_ax_head_mps2,
-        "peak_az_head": msg.peak_az_head_mps2,
-        "peak_ax_head": msg.peak_ax_head_mps2,
-        "rms_az_seat": msg.rms_az_seat_mps2,
-        "rms_az_body": msg.rms_az_body_mps2,
-        "min_tyre_force_n": msg.min_tyre_force_n,
-        "lift_off": msg.lift_off,
-        "window_start_s": msg.window_start_s,
-        "window_end_s": msg.window_end_s,
-        "samples": msg.samples,
-        "run_id": msg.run_id,
-        "success": msg.success,
-        "message": msg.error_msg,
-    }
+    return _speed_row(msg, ("peak_ax_head", "peak_ax_head_mps2"),
+                      ("rms_az_seat", "rms_az_seat_mps2"), ("window_start_s", "window_start_s"),
+                      ("window_end_s", "window_end_s"), ("samples", "samples"),
+                      ("success", "success"), ("message", "error_msg"))

@@ -14,6 +14,7 @@ import threading
 import time
 
 import pytest
+from waiting import wait_for
 
 from humps_msgs.action import OptimiseHump
 from humps_msgs.msg import ComfortMetrics, RunRequest
@@ -27,13 +28,6 @@ PER_SPEED_FIELDS = ("speed_mps", "rms_az_head_mps2", "rms_ax_head_mps2", "peak_a
 
 
 TIMES = {}   # wall times, printed for the record (-s)
-
-
-def _wait_for(predicate, timeout):
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        time.sleep(0.02)
-    return predicate()
 
 
 def wait_until(predicate, timeout, what):
@@ -96,7 +90,7 @@ class Optimiser:
         else:
             typed = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
         response = call_service(self.params, SetParameters.Request(parameters=[Parameter(
-            name=name, value=typed)]), _wait_for, 30)
+            name=name, value=typed)]), wait_for, 30)
         assert response is not None, "the parameter service did not answer in 30 s"
         return response.results[0]
 
@@ -106,7 +100,7 @@ class Optimiser:
     def send(self, g, timeout=300, during=None):
         """Send a goal; ``during(feedback)`` runs in a thread while it works."""
         feedback = []
-        handle = send_goal(self.action, g, _wait_for, wait_s=60,
+        handle = send_goal(self.action, g, wait_for, wait_s=60,
                            feedback_callback=lambda m: feedback.append(m.feedback))
         result = handle.get_result_async()
         worker = None

@@ -3,6 +3,7 @@
 import time
 
 import pytest
+from waiting import wait_for
 
 from humps_msgs.action import OptimiseHump
 from humps_sim import conversions
@@ -21,13 +22,6 @@ def wait_until(predicate, timeout, what):
         time.sleep(0.02)
 
 
-def _wait_for(predicate, timeout):
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        time.sleep(0.02)
-    return predicate()
-
-
 def test_launch_with_a_local_cluster_equals_the_core(launch_pipeline, ros_client, repo_root):
     from rclpy.action import ActionClient
 
@@ -39,7 +33,7 @@ def test_launch_with_a_local_cluster_equals_the_core(launch_pipeline, ros_client
     goal = OptimiseHump.Goal(shape=conversions.SHAPE_CONSTANTS["sinusoidal"],
                              speeds_mps=[v / 3.6 for v in SPEEDS_KMH], algorithm="sweep",
                              sweep_points=3, seed=1)
-    future = send_goal(client, goal, _wait_for, wait_s=60).get_result_async()
+    future = send_goal(client, goal, wait_for, wait_s=60).get_result_async()
     wait_until(future.done, 180, "the result")
     result = future.result().result
     assert result.success, result.error_msg

@@ -288,7 +288,6 @@ def test_imu_yaml_holds_the_nodes_defaults(repo_root):
     expected["rotation_rpy_deg"] = list(expected["rotation_rpy_deg"])
     expected.update(end_timeout_s=imu_input.DEFAULT_END_TIMEOUT_S,
                     process_period_s=imu_input.DEFAULT_PROCESS_PERIOD_S)
+    # Equal dicts: also no key the node does not declare (a typo would silently do nothing).
     assert imu == expected
-    # A typo in the file would silently do nothing: every key is one the node declares.
-    assert set(imu) == set(expected)
 

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from waiting import wait_for
 
 from humps_msgs.action import OptimiseHump
 from humps_msgs.srv import EvaluateDesign
@@ -17,16 +18,6 @@ from humps_sim.core.params import HumpDesign
 from humps_sim.reliable_calls import call_service, send_goal
 
 SPEEDS_KMH = (10, 25, 40, 60)
-
-
-def wait_for(predicate, timeout):
-    """True once ``predicate()`` (the test client's executor spins in the background)."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
 
 
 def wait_until(predicate, timeout, what):

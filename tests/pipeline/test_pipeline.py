@@ -7,6 +7,7 @@ import subprocess
 import time
 
 import pytest
+from waiting import wait_for
 
 from humps_msgs.msg import RunRequest
 from humps_sim import conversions
@@ -15,13 +16,6 @@ from humps_sim.core.params import HumpDesign, VehicleParams
 from humps_sim.pipeline_client import PipelineClient
 from humps_sim.reliable_calls import call_service
 
-
-
-def _wait_for(predicate, timeout):
-    deadline = time.monotonic() + timeout
-    while not predicate() and time.monotonic() < deadline:
-        time.sleep(0.02)
-    return predicate()
 
 
 def wait_until(predicate, timeout, what):
@@ -148,7 +142,7 @@ def test_parameter_change_applies_to_next_run_and_bad_value_refused(pipeline, ro
         req = SetParameters.Request(parameters=[Parameter(
             name="vehicle.body_mass_kg",
             value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))])
-        response = call_service(service, req, _wait_for, 30)
+        response = call_service(service, req, wait_for, 30)
         assert response is not None, "set_parameters did not answer in 30 s"
         return response.results[0]
 

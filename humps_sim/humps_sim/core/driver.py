@@ -349,77 +349,73 @@ def respond(driver: DriverParams, motion: SeatPointMotion, sample_period_s: floa
 # Which contact-point input an index of w = [u, u'] is: the point (thigh,
 # pelvis, back) is index % 3, the kind index // 3 (Z, Q, Z', Q').
 @njit(cache=True, inline="always")
-def _contact_input(index, levers, zb, vb, s, c, om):
-    lever = levers[index % 3]
-    kind = index // 3
-    if kind == 0:
-        return zb + lever * s
-    if kind == 1:
-        return lever * (1.0 - c)
-    if kind == 2:
-        return vb + lever * om * c
-    return lever * om * s
+def _contact_inputs(input_ids, levers, zb, vb, s, c, om, w):
+    """w <- the block's contact-point inputs from the body motion at one sample."""
+    for j in range(input_ids.shape[0]):
+        lever = levers[input_ids[j] % 3]
+        kind = input_ids[j] // 3
+        if kind == 0:
+            w[j] = zb + lever * s
+        elif kind == 1:
+            w[j] = lever * (1.0 - c)
+        elif kind == 2:
+            w[j] = vb + lever * om * c
+        else:
+            w[j] = lever * om * s
+
+
+@njit(cache=True, inline="always")
+def _add_product(matrix_t, vector, out):
+    """out += matrix @ vector, given matrix transposed.
+
+    The inner loop runs over independent rows: a sum along a row would be
+    one long dependent chain of additions, latency-bound.
+    """
+    for j in range(vector.shape[0]):
+        v = vector[j]
+        for i in range(out.shape[0]):
+            out[i] += matrix_t[j, i] * v
 
 
 @njit(cache=True, nogil=True)
 def _block_output_kernel(phi_t, gamma_now_t, gamma_next_t, out_state_t, out_input_t, input_ids,
-                         levers, zb, vb, th, om, out):
+                         levers, zb, vb, sin_th, cos_th, om, out):
     """One block's output accelerations, from rest, in a single pass.
 
     Per sample k: out[:, k] = S s_k + I w_k, then s_{k+1} = Phi s_k +
     G1 w_k + G2 w_{k+1}; the contact-point inputs w are formed from the
     body motion on the fly, so no (n, 12) input or (n, 2 m) state array is
-    ever stored.  The matrices come transposed (``*_t``) so that the inner
-    loops run over independent rows: a sum along a row would be one long
-    dependent chain of additions, latency-bound.
+    ever stored.  The matrices come transposed (``*_t``, see _add_product).
     """
-    ns = phi_t.shape[0]
-    nw = input_ids.shape[0]
-    no = out.shape[0]
     n = zb.shape[0]
-    state = np.zeros(ns)
-    nxt = np.zeros(ns)
-    acc = np.zeros(no)
-    w_now = np.zeros(nw)
-    w_next = np.zeros(nw)
+    state = np.zeros(phi_t.shape[0])
+    nxt = np.zeros(phi_t.shape[0])
+    acc = np.zeros(out.shape[0])
+    w_now = np.zeros(input_ids.shape[0])
+    w_next = np.zeros(input_ids.shape[0])
     if n == 0:
         return
-    s0, c0 = np.sin(th[0]), np.cos(th[0])
-    for j in range(nw):
-        w_now[j] = _contact_input(input_ids[j], levers, zb[0], vb[0], s0, c0, om[0])
+    _contact_inputs(input_ids, levers, zb[0], vb[0], sin_th[0], cos_th[0], om[0], w_now)
     for k in range(n):
-        for o in range(no):
+        for o in range(acc.shape[0]):
             acc[o] = 0.0
-        for j in range(ns):
-            sj = state[j]
-            for o in range(no):
-                acc[o] += out_state_t[j, o] * sj
-        for j in range(nw):
-            wj = w_now[j]
-            for o in range(no):
-                acc[o] += out_input_t[j, o] * wj
-        for o in range(no):
+        _add_product(out_state_t, state, acc)
+        _add_product(out_input_t, w_now, acc)
+        for o in range(acc.shape[0]):
             out[o, k] = acc[o]
         if k + 1 == n:
             break
-        s1, c1 = np.sin(th[k + 1]), np.cos(th[k + 1])
-        for j in range(nw):
-            w_next[j] = _contact_input(input_ids[j], levers, zb[k + 1], vb[k + 1], s1, c1,
-                                       om[k + 1])
-        for i in range(ns):
+        _contact_inputs(input_ids, levers, zb[k + 1], vb[k + 1], sin_th[k + 1], cos_th[k + 1],
+                        om[k + 1], w_next)
+        for i in range(nxt.shape[0]):
             nxt[i] = 0.0
-        for j in range(ns):
-            sj = state[j]
-            for i in range(ns):
-                nxt[i] += phi_t[j, i] * sj
-        for j in range(nw):
-            a = w_now[j]
-            b = w_next[j]
-            for i in range(ns):
-                nxt[i] += gamma_now_t[j, i] * a + gamma_next_t[j, i] * b
-        for i in range(ns):
+        _add_product(phi_t, state, nxt)
+        _add_product(gamma_now_t, w_now, nxt)
+        _add_product(gamma_next_t, w_next, nxt)
+        # Explicit loops: numba's slice assignments cost more than the copy here.
+        for i in range(nxt.shape[0]):
             state[i] = nxt[i]
-        for j in range(nw):
+        for j in range(w_now.shape[0]):
             w_now[j] = w_next[j]
 
 
@@ -450,15 +446,15 @@ def head_accelerations(driver: DriverParams, vehicle: VehicleParams, body_heave,
                       float(gravity_mps2))
     zb, vb, th, om = (np.ascontiguousarray(x, dtype=float)
                       for x in (body_heave, body_heave_rate, body_pitch, body_pitch_rate))
+    # Once for every block (vectorised), not per block inside the loop.
+    sin_th, cos_th = np.sin(th), np.cos(th)
     levers = np.array([vehicle.thigh_point_behind_cg_m, vehicle.pelvis_point_behind_cg_m,
                        vehicle.back_point_behind_cg_m])
     wanted = [_Z5, _PHI, _X4] + ([_ZS] if seat_dof else [])
     found = {}
-    for block, (out_state, out_input, input_ids, rows) in _output_blocks(disc, tuple(wanted)):
+    for matrices, input_ids, rows in _output_blocks(disc, tuple(wanted)):
         out = np.empty((len(rows), zb.shape[0]))
-        _block_output_kernel(_transposed(block.phi), _transposed(block.gamma_now),
-                             _transposed(block.gamma_next), _transposed(out_state),
-                             _transposed(out_input), input_ids, levers, zb, vb, th, om, out)
+        _block_output_kernel(*matrices, input_ids, levers, zb, vb, sin_th, cos_th, om, out)
         found.update(zip(rows, out))
     lh = driver.head_lever_m
     horizontal = lh * found[_PHI]
@@ -466,19 +462,20 @@ def head_accelerations(driver: DriverParams, vehicle: VehicleParams, body_heave,
                              found.get(_ZS))
 
 
-def _transposed(matrix: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(matrix.T)
-
-
 def _output_blocks(disc: _Discretisation, wanted: tuple):
-    """The blocks holding ``wanted`` DOFs, with their output rows (small slices, per call)."""
+    """Per block holding ``wanted`` DOFs: its matrices transposed for the kernel
+    (Phi, G1, G2, and the output rows of S and I), its input ids, its output DOFs."""
+    def transposed(matrix):
+        return np.ascontiguousarray(matrix.T)
+
     selected = []
     for block in disc.blocks:
         rows = [int(d) for d in block.dofs if d in wanted]
         if not rows:
             continue
         local = [int(np.flatnonzero(block.dofs == d)[0]) for d in rows]
-        selected.append((block, (np.ascontiguousarray(block.state_to_acceleration[local]),
-                                 np.ascontiguousarray(block.input_to_acceleration[local]),
-                                 np.ascontiguousarray(block.inputs, dtype=np.int64), rows)))
+        matrices = tuple(transposed(m) for m in (
+            block.phi, block.gamma_now, block.gamma_next,
+            block.state_to_acceleration[local], block.input_to_acceleration[local]))
+        selected.append((matrices, np.ascontiguousarray(block.inputs, dtype=np.int64), rows))
     return selected

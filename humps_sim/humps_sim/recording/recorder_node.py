@@ -44,6 +44,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from humps_msgs.msg import RecorderProgress
+
 from humps_sim import qos as pipeline_qos
 from humps_sim.nodes.common import ReadyReporter
 from humps_sim.recording import schemas
@@ -390,9 +392,6 @@ class RecorderNode(Node):
     # -- progress (flow control for requesters) --------------------------------------
     def _start_progress(self) -> None:
         """Publish how far we are, so that requesters do not outrun us (RecorderProgress)."""
-        from humps_msgs.msg import RecorderProgress
-
-        self._progress_type = RecorderProgress
         self._progress = self.create_publisher(RecorderProgress, self.progress_topic,
                                                pipeline_qos.RECORDER_PROGRESS_QOS)
         self.create_timer(PROGRESS_PERIOD_S, self._publish_progress)
@@ -410,7 +409,7 @@ class RecorderNode(Node):
         state = (self.messages, self.metrics_taken)
         if state == self._progress_sent:
             return
-        msg = self._progress_type()
+        msg = RecorderProgress()
         msg.stamp = self.get_clock().now().to_msg()
         msg.last_metrics_stamp.sec, msg.last_metrics_stamp.nanosec = self.last_metrics_stamp
         msg.metrics_taken = self.metrics_taken

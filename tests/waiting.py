@@ -1,0 +1,14 @@
+"""Waiting in tests whose ROS client spins on a background executor (tests/conftest.py)."""
+
+import time
+
+
+def wait_for(predicate, timeout_s: float) -> bool:
+    """True once ``predicate()``, False after ``timeout_s``: the ``spin_until`` of
+    humps_sim.reliable_calls for a node that another thread spins."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
