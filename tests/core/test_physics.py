@@ -63,16 +63,29 @@ def test_driver_is_linear(seat_dof):
     np.testing.assert_allclose(summed.qddot, base.qddot + second.qddot, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("form", ["modal", "direct"])
 @pytest.mark.parametrize("seat_dof", [False, True])
 @pytest.mark.parametrize("head_gravity", [False, True])
 @pytest.mark.parametrize("speed_kmh", [10, 60])
-def test_chain_head_path_equals_the_full_driver_response(seat_dof, head_gravity, speed_kmh):
-    """The chain's fused head-only kernel gives what the full 10-DOF response gives.
+def test_chain_head_path_equals_the_full_driver_response(seat_dof, head_gravity, speed_kmh, form,
+                                                         monkeypatch):
+    """The chain's fused head-only kernels give what the full 10-DOF response gives.
 
-    Both are the same exact discretisation; they differ only in the order of
-    the floating-point sums, so they agree to rounding (1e-11 of the peak,
-    five orders below the accuracy tolerance against the reference).
+    All are the same exact discretisation; the modal form (the default: the
+    paper's driver diagonalises with eigenvector condition numbers of about
+    5e2) and the direct form (its fallback for ill-conditioned blocks,
+    forced here) differ from the full response only by rounding, so they
+    agree to 1e-11 of the peak, five orders below the accuracy tolerance
+    against the reference.
     """
+    monkeypatch.setattr(driver_model, "_MODAL", {})
+    if form == "direct":
+        monkeypatch.setattr(driver_model, "MODAL_CONDITION_LIMIT", 0.0)
+    disc = driver_model.discretise(DRIVER, 0.0005, seat_dof, head_gravity, 9.81)
+    levers = (VEHICLE.thigh_point_behind_cg_m, VEHICLE.pelvis_point_behind_cg_m,
+              VEHICLE.back_point_behind_cg_m)
+    wanted = (8, 9, 7) + ((10,) if seat_dof else ())
+    assert (driver_model._modal_outputs(disc, wanted, levers) is None) == (form == "direct")
     excitation = chain.road_excitation(HumpDesign("trapezoidal", 3.5), speed_kmh / 3.6,
                                        RunOptions(), VEHICLE.wheelbase_m)
     m = chain.vehicle_response(VEHICLE, excitation)

@@ -356,12 +356,19 @@ def head_accelerations(driver: DriverParams, vehicle: VehicleParams, body_heave,
     levers = np.array([vehicle.thigh_point_behind_cg_m, vehicle.pelvis_point_behind_cg_m,
                        vehicle.back_point_behind_cg_m])
     wanted = (_Z5, _PHI, _X4) + ((_ZS,) if seat_dof else ())
-    (a, ids_a, rows_a), (b, ids_b, rows_b) = _output_blocks(disc, wanted)
-    out_a = np.empty((len(rows_a), zb.shape[0]))
-    out_b = np.empty((len(rows_b), zb.shape[0]))
-    kernels.head_outputs(*a, ids_a, *b, ids_b, levers, zb, vb, th, om, out_a, out_b)
-    found = dict(zip(rows_a, out_a))
-    found.update(zip(rows_b, out_b))
+    modal = _modal_outputs(disc, wanted, tuple(float(x) for x in levers))
+    if modal is not None:
+        arrays, rows = modal
+        out = np.empty((len(rows), zb.shape[0]))
+        kernels.modal_head_outputs(*arrays, zb, vb, th, om, out)
+        found = dict(zip(rows, out))
+    else:
+        (a, ids_a, rows_a), (b, ids_b, rows_b) = _output_blocks(disc, wanted)
+        out_a = np.empty((len(rows_a), zb.shape[0]))
+        out_b = np.empty((len(rows_b), zb.shape[0]))
+        kernels.head_outputs(*a, ids_a, *b, ids_b, levers, zb, vb, th, om, out_a, out_b)
+        found = dict(zip(rows_a, out_a))
+        found.update(zip(rows_b, out_b))
     lh = driver.head_lever_m
     horizontal = lh * found[_PHI]
     return HeadAccelerations(found[_Z5], horizontal, found[_X4] + horizontal,
@@ -406,3 +413,91 @@ def _head_blocks(disc: _Discretisation, wanted: tuple):
     if len(selected) != 2:
         raise AssertionError("the head's DOFs are expected in two blocks")  # pragma: no cover
     return selected
+
+
+# Above this condition number of a block's eigenvector matrix the modal form
+# would lose more than about 1e-8 of the outputs to rounding (eps * cond), so
+# the direct form is used instead.  The paper's driver has 2e2 and 5e2.
+MODAL_CONDITION_LIMIT = 1e8
+
+
+def contact_basis(input_ids: np.ndarray, levers) -> np.ndarray:
+    """(inputs, 6): each contact-point input of w = [u, u'] in the basis
+    y = [z_b, z_b', sin th, 1 - cos th, th' cos th, th' sin th] (kernels._basis).
+
+    Z = z_b + l sin th, Q = l (1 - cos th), Z' = z_b' + l th' cos th,
+    Q' = l th' sin th (``seat_point_motion``); the point is id % 3, the kind id // 3.
+    """
+    basis = np.zeros((len(input_ids), kernels.N_BASIS))
+    for j, ident in enumerate(int(i) for i in input_ids):
+        lever, kind = levers[ident % 3], ident // 3
+        if kind == 0:
+            basis[j, 0], basis[j, 2] = 1.0, lever
+        elif kind == 1:
+            basis[j, 3] = lever
+        elif kind == 2:
+            basis[j, 1], basis[j, 4] = 1.0, lever
+        else:
+            basis[j, 5] = lever
+    return basis
+
+
+_MODAL: dict = {}
+
+
+def _modal_outputs(disc: _Discretisation, wanted: tuple, levers: tuple):
+    """``_modal_form``, kept per discretisation, outputs and levers (None: use the direct form)."""
+    key = (id(disc), wanted, levers)
+    hit = _MODAL.get(key)
+    if hit is None or hit[0] is not disc:
+        if len(_MODAL) > 64:
+            _MODAL.clear()
+        hit = _MODAL[key] = (disc, _modal_form(disc, wanted, levers))
+    return hit[1]
+
+
+def _modal_form(disc: _Discretisation, wanted: tuple, levers: tuple):
+    """The head blocks of ``_head_blocks`` diagonalised, for ``kernels.modal_head_outputs``.
+
+    Per block, Phi = V diag(lam) V^-1 and xi = V^-1 x: the inputs become
+    B = V^-1 H L, the start G = V^-1 G2 L, the outputs C = S V and the
+    feedthrough D L, with L the block's ``contact_basis``.  Of each conjugate
+    pair only the mode with positive imaginary part is kept and its output
+    weight doubled (the pair's sum is twice its real part).  The blocks'
+    modes are stacked into one list; an output row has zero weight on the
+    other block's modes.  Returns None when a block is too ill-conditioned
+    to diagonalise (``MODAL_CONDITION_LIMIT``).
+    """
+    selected = _head_blocks(disc, wanted)
+    n_out = sum(len(rows) for _, _, rows in selected)
+    lams, inputs, starts, outputs, feedthrough, rows_all = [], [], [], [], [], []
+    row = 0
+    for (phi_t, forcing_t, state_t, input_t, g2_t), ids, rows in selected:
+        phi, forcing, state_out, input_out, g2 = (m.T for m in (phi_t, forcing_t, state_t,
+                                                                 input_t, g2_t))
+        lam, vectors = np.linalg.eig(phi)
+        if not np.all(np.isfinite(lam)) or np.linalg.cond(vectors) > MODAL_CONDITION_LIMIT:
+            return None
+        basis = contact_basis(ids, levers)
+        inverse = np.linalg.inv(vectors)
+        keep = lam.imag >= 0.0
+        weight = np.where(lam.imag > 0.0, 2.0, 1.0)[keep]
+        lams.append(lam[keep])
+        inputs.append((inverse @ forcing @ basis)[keep])
+        starts.append((inverse @ g2 @ basis)[keep])
+        block_out = np.zeros((n_out, int(keep.sum())), dtype=complex)
+        block_out[row:row + len(rows)] = (state_out @ vectors)[:, keep] * weight
+        outputs.append(block_out)
+        block_feed = np.zeros((n_out, kernels.N_BASIS))
+        block_feed[row:row + len(rows)] = input_out @ basis
+        feedthrough.append(block_feed)
+        rows_all += rows
+        row += len(rows)
+    lam = np.concatenate(lams)
+    b = np.concatenate(inputs).T
+    g = np.concatenate(starts).T
+    c = np.concatenate(outputs, axis=1)
+    d = np.sum(feedthrough, axis=0)
+    arrays = tuple(np.ascontiguousarray(x, dtype=float) for x in (
+        lam.real, lam.imag, b.real, b.imag, c.real, c.imag, d, g.real, g.imag))
+    return arrays, rows_all

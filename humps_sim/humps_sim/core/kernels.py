@@ -14,6 +14,8 @@ Kernels (all ``nogil``: callers run independent runs on threads):
 - ``head_outputs``: the seated driver's head (and seat) accelerations from the
   body motion, the exact first-order-hold recursion of the two blocks that
   reach the head, in one pass (``driver.head_accelerations``);
+- ``modal_head_outputs``: the same in modal form (diagonal recursion), what
+  ``driver.head_accelerations`` uses when the blocks diagonalise well;
 - ``recursion``: x <- Phi x + f over a run, the one state recursion shared by
   ``driver.respond`` and ``imu_head.HeadStream``;
 - ``run_metrics``: every per-run sum the comfort metrics need (r.m.s. sums,
@@ -300,6 +302,81 @@ def head_outputs(a_phi_t, a_forcing_t, a_state_t, a_input_t, a_g2_t, a_ids,
                       s, c, om[k], a_state, a_nxt, a_w, a_acc, out_a, k)
         _block_sample(b_phi_t, b_forcing_t, b_state_t, b_input_t, b_ids, levers, zb[k], vb[k],
                       s, c, om[k], b_state, b_nxt, b_w, b_acc, out_b, k)
+
+
+# Reassociation and contraction (FMA) only: no assumption that values are
+# finite, so a diverged run still shows as NaN or inf in the outputs.
+_FAST = {"reassoc", "contract", "nsz"}
+
+# The body-motion basis of every contact-point input (driver.contact_basis):
+# y = [z_b, z_b', sin th, 1 - cos th, th' cos th, th' sin th].
+N_BASIS = 6
+
+
+@njit(cache=True, inline="always")
+def _basis(zb, vb, s, c, om, y):
+    y[0] = zb
+    y[1] = vb
+    y[2] = s
+    y[3] = 1.0 - c
+    y[4] = om * c
+    y[5] = om * s
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def modal_head_outputs(lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough, start_re,
+                       start_im, zb, vb, th, om, out):
+    """The head's output accelerations in modal form, from rest, in one pass.
+
+    The blocks reaching the head, each in the shifted first-order-hold state
+    of ``head_outputs``, diagonalised (x = V xi): one complex multiply per
+    mode per step instead of a dense state product.  Only one mode of each
+    complex-conjugate pair is kept (its output weight doubled, the real part
+    taken), real modes have zero imaginary parts.  The inputs enter through
+    the six-term body-motion basis y, so the contact points cost no branch:
+
+        out[:, k] = Re(C xi_k) + D y_k,   xi_{k+1} = lam xi_k + B y_k,
+        xi_0 = -G y_0.
+
+    ``in_*`` is B^T (basis, modes), ``out_*`` C (outputs, modes),
+    ``feedthrough`` D (outputs, basis), ``start_*`` G^T (basis, modes).
+    """
+    n = zb.shape[0]
+    modes = lam_re.shape[0]
+    xr = np.zeros(modes)
+    xi = np.zeros(modes)
+    nr = np.zeros(modes)
+    ni = np.zeros(modes)
+    y = np.zeros(N_BASIS)
+    if n == 0:
+        return
+    s, c = sincos(th[0])
+    _basis(zb[0], vb[0], s, c, om[0], y)
+    for j in range(N_BASIS):
+        for m in range(modes):
+            xr[m] -= start_re[j, m] * y[j]
+            xi[m] -= start_im[j, m] * y[j]
+    for k in range(n):
+        s, c = sincos(th[k])
+        _basis(zb[k], vb[k], s, c, om[k], y)
+        for r in range(out.shape[0]):
+            acc = 0.0
+            for m in range(modes):
+                acc += out_re[r, m] * xr[m] - out_im[r, m] * xi[m]
+            for j in range(N_BASIS):
+                acc += feedthrough[r, j] * y[j]
+            out[r, k] = acc
+        for m in range(modes):
+            nr[m] = lam_re[m] * xr[m] - lam_im[m] * xi[m]
+            ni[m] = lam_re[m] * xi[m] + lam_im[m] * xr[m]
+        for j in range(N_BASIS):
+            yj = y[j]
+            for m in range(modes):
+                nr[m] += in_re[j, m] * yj
+                ni[m] += in_im[j, m] * yj
+        for m in range(modes):
+            xr[m] = nr[m]
+            xi[m] = ni[m]
 
 
 @njit(cache=True, nogil=True)
