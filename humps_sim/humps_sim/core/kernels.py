@@ -28,6 +28,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+# Reassociation and contraction (FMA) only: no assumption that values are
+# finite, so a diverged run still shows as NaN or inf in the outputs.
+_FAST = {"reassoc", "contract", "nsz"}
+
+
 # --- sin and cos ------------------------------------------------------------------------------
 # fdlibm's kernels (__kernel_sin, __kernel_cos) after a two-constant Cody-Waite
 # reduction by pi/2: within 1 ulp of libm for the pitch angles of a car (and
@@ -91,7 +96,7 @@ def _power_spring(k_eff, n, e):
     return k_eff * p if e >= 0.0 else -k_eff * p
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FAST)
 def halfcar_derivative(x, zf_road, vf_road, zr_road, vr_road, p, unilateral, dx, tyre):
     """dx <- f(x, road); tyre <- contact forces (N, compression positive)."""
     zb, vb, th, om, zf, vf, zr, vr = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
@@ -139,7 +144,7 @@ def halfcar_derivative_once(x, zf_road, vf_road, zr_road, vr_road, p, unilateral
     halfcar_derivative(x, zf_road, vf_road, zr_road, vr_road, p, unilateral, dx, tyre)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FAST)
 def rk4_halfcar(road_half, h, p, unilateral, states, accelerations, tyre_forces):
     """RK4 over the grid; road_half[:, j] is the road at t = j h / 2.
 
@@ -304,10 +309,6 @@ def head_outputs(a_phi_t, a_forcing_t, a_state_t, a_input_t, a_g2_t, a_ids,
                       s, c, om[k], b_state, b_nxt, b_w, b_acc, out_b, k)
 
 
-# Reassociation and contraction (FMA) only: no assumption that values are
-# finite, so a diverged run still shows as NaN or inf in the outputs.
-_FAST = {"reassoc", "contract", "nsz"}
-
 # The body-motion basis of every contact-point input (driver.contact_basis):
 # y = [z_b, z_b', sin th, 1 - cos th, th' cos th, th' sin th].
 N_BASIS = 6
@@ -397,7 +398,7 @@ M_WS_SUM2, M_WS_SUM4, M_WS_PEAK, M_WS_RUN = 12, 13, 14, 15
 M_SIZE = 16
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _steady_state(sos, x, state):
     """Biquad states for an input that has been ``x`` forever (dsp.steady_state)."""
     for s in range(sos.shape[0]):
@@ -409,7 +410,7 @@ def _steady_state(sos, x, state):
         x = y
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=_FAST)
 def _biquads(sos, v, state):
     """One sample through the cascade, transposed direct form II (iso2631's kernel)."""
     for s in range(sos.shape[0]):
@@ -420,7 +421,7 @@ def _biquads(sos, v, state):
     return v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FAST)
 def run_metrics(az, ax, ax_abs, seat, body, start, stop, sos_z, gain_z, sos_x, gain_x, window,
                 result):
     """All per-run sums of the comfort metrics, in one pass.
