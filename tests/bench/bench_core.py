@@ -11,8 +11,10 @@ the load average is printed with the figures), the core's ratio against both
 baselines (best of 1 and 2 threads), everyone's agreement with the
 reference, the time per run of a whole GA population (20 designs x 11
 speeds) on 1 and 2 threads, the cost of a first call in a fresh process
-(numba's on-disk cache) against ``import numpy, numba`` alone, and peak
-memory.
+(a whole ``humps evaluate --json``, numba's on-disk cache) against a bare
+``python -c 'import numpy, numba'``, and peak memory.  The core and the
+scipy baseline are timed in interleaved rounds, so a change of load during
+the run falls on both.
 
     python tests/bench/bench_core.py [--repeats 7] [--ref-repeats 3] [--scipy-repeats 3]
 """
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -40,6 +43,13 @@ from humps_sim.core import chain  # noqa: E402
 from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign  # noqa: E402
 
 
+def wall_time(command) -> float:
+    """Wall time of a whole fresh process (s)."""
+    start = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
 def timed(function, repeats):
     times = []
     result = None
@@ -56,7 +66,8 @@ def main():
     parser.add_argument("--ref-repeats", type=int, default=3,
                         help="repeats of the reference (about 50 s each)")
     parser.add_argument("--scipy-repeats", type=int, default=3,
-                        help="repeats of the vectorised scipy baseline (about 5 s each)")
+                        help="rounds, each one scipy baseline (about 5-12 s) between "
+                             "--repeats timings of the core on 1 and on 2 threads")
     parser.add_argument("--population", type=int, default=20, help="designs in the population")
     args = parser.parse_args()
 
@@ -65,12 +76,22 @@ def main():
     chain.simulate(design, speeds)  # load the compiled kernels once
 
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores)   {time.strftime('%H:%M')}")
-    core_median, core_times, core = timed(
-        lambda: chain.simulate(design, speeds, keep_series=False), args.repeats)
-    core2_median, core2_times, core2 = timed(
-        lambda: chain.simulate_batch([design], speeds, workers=2)[0], args.repeats)
+    # Rounds interleave the core and the scipy baseline, so that a change of
+    # the machine's load during the run (2 shared cores) falls on both.
+    core_times, core2_times, sci_times = [], [], []
+    for _ in range(args.scipy_repeats):
+        _, times, core = timed(lambda: chain.simulate(design, speeds, keep_series=False),
+                               args.repeats)
+        core_times += times
+        _, times, core2 = timed(
+            lambda: chain.simulate_batch([design], speeds, workers=2)[0], args.repeats)
+        core2_times += times
+        _, times, sci = timed(lambda: scipy_batch(design, speeds), 1)
+        sci_times += times
+    core_median = statistics.median(core_times)
+    core2_median = statistics.median(core2_times)
+    sci_median = statistics.median(sci_times)
     best_core = min(core_median, core2_median)
-    sci_median, sci_times, sci = timed(lambda: scipy_batch(design, speeds), args.scipy_repeats)
     ref_median, ref_times, ref = timed(
         lambda: [reference_run(design, v) for v in speeds], args.ref_repeats)
 
@@ -108,22 +129,31 @@ def main():
               f"median {median:.2f} s, {median / runs * 1e3:.2f} ms/run   "
               f"(load {os.getloadavg()[0]:.2f})")
 
-    probe = ("import time; t = time.perf_counter();"
-             "from humps_sim.core import chain; from humps_sim.core.params import HumpDesign;"
-             "chain.simulate(HumpDesign('half_sine', 3.5), [5.0]);"
-             "print(time.perf_counter() - t)")
-    bare = ("import time; t = time.perf_counter(); import numpy, numba;"
-            "print(time.perf_counter() - t)")
-
-    def fresh(code):
-        return float(subprocess.run([sys.executable, "-c", code], capture_output=True,
-                                    text=True, check=True).stdout)
-
-    first = [fresh(probe) for _ in range(5)]
-    imports = [fresh(bare) for _ in range(5)]
-    print(f"first call in a fresh process (import + cached kernels + one run): median "
-          f"{statistics.median(first):.2f} s; import numpy, numba alone: median "
-          f"{statistics.median(imports):.2f} s")
+    # The first call as a user makes it: a fresh `humps evaluate --json` at
+    # the paper's 11 speeds, the whole process (interpreter, imports, the
+    # cached kernels loaded, the runs), against a bare `import numpy, numba`.
+    humps = shutil.which("humps")
+    if humps is None:
+        print("first call: `humps` is not on PATH (source ros_ws/env.sh); not measured")
+    else:
+        evaluate = [humps, "evaluate", "--shape", "half_sine", "--length", "3.5", "--json"]
+        bare = [sys.executable, "-c", "import numpy, numba"]
+        # numba's first call of any function, cached or not, initialises its
+        # CPU target (importing scipy.linalg and cffi when installed): a cost
+        # every numba program pays once, measured apart.
+        one_call = [sys.executable, str(HERE / "numba_first_call.py")]
+        subprocess.run(one_call, check=True)  # its cache written
+        first, imports, numba_call = [], [], []
+        for _ in range(7):
+            first.append(wall_time(evaluate))
+            imports.append(wall_time(bare))
+            numba_call.append(wall_time(one_call))
+        med_first, med_import, med_call = (statistics.median(x)
+                                           for x in (first, imports, numba_call))
+        print(f"first call, fresh `humps evaluate --json` (11 speeds), whole process: median "
+              f"{med_first:.2f} s; `python -c 'import numpy, numba'`: median {med_import:.2f} s "
+              f"(ratio {med_first / med_import:.2f}, goal <= 1.5); import numpy, numba and one "
+              f"cached njit call: median {med_call:.2f} s (ratio {med_first / med_call:.2f})")
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory (max RSS of this process): {peak_mib:.0f} MiB")
     print(f"load average at end: {os.getloadavg()[0]:.2f}   {time.strftime('%H:%M')}")

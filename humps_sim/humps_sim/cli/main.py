@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from importlib.metadata import entry_points
 
 from humps_sim.cli.common import EXIT_USAGE, CommandError
 from humps_sim.core.params import ParameterError
@@ -31,8 +30,32 @@ LISTING_ORDER = ("humps_sim.cli.sim", "humps_sim.cli.vehicles", "humps_sim.cli.r
                  "humps_optimiser.cli.optimise", "humps_optimiser.cli.study")
 
 
+# humps_sim's own commands and the module registering each, so that
+# `humps <command>` imports that module only: a fresh `humps evaluate` does
+# not pay for the report's plotting stack, rclpy or importlib.metadata's scan
+# of the venv (together about 0.3 s of a 1 s first call).  A test keeps this
+# table equal to what the modules register.  Commands of other packages (the
+# optimiser's) are found through the entry points.
+OWN_COMMANDS = {
+    "simulate": "humps_sim.cli.sim", "evaluate": "humps_sim.cli.sim",
+    "presets": "humps_sim.cli.sim",
+    "vehicles": "humps_sim.cli.vehicles", "road": "humps_sim.cli.vehicles",
+    "request": "humps_sim.cli.request",
+    "info": "humps_sim.cli.mcap", "analyze": "humps_sim.cli.mcap",
+    "replay": "humps_sim.cli.mcap", "mcap-recover": "humps_sim.cli.mcap",
+    "imu-import": "humps_sim.cli.imu", "imu-play": "humps_sim.cli.imu",
+    "imu-analyze": "humps_sim.cli.imu",
+    "calibrate": "humps_sim.cli.calibrate",
+    "report": "humps_sim.cli.report",
+    "topics": "humps_sim.cli.topics",
+    "param": "humps_sim.cli.param",
+}
+
+
 def command_modules() -> list[str]:
     """Modules registered under ``humps.commands``, in listing order, each once."""
+    from importlib.metadata import entry_points
+
     modules = {ep.value.split(":")[0] for ep in entry_points(group=COMMAND_GROUP)}
 
     def rank(name):
@@ -49,14 +72,17 @@ class OneLineErrorParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or only of the module registering ``command``
+    when it is one of ``OWN_COMMANDS``."""
     parser = OneLineErrorParser(
         prog="humps",
         description="Speed-hump driver comfort: simulate designs, talk to the ROS 2 pipeline, "
                     "optimise hump geometry. SI units unless an option says otherwise.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for module_name in command_modules():
+    own = OWN_COMMANDS.get(command) if command else None
+    for module_name in [own] if own else command_modules():
         importlib.import_module(module_name).add_commands(sub)
     return parser
 
@@ -71,8 +97,9 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, raise_terminated)
     command = "(starting)"
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
+        words = sys.argv[1:] if argv is None else list(argv)
+        parser = build_parser(words[0] if words else None)
+        args = parser.parse_args(words)
         command = args.command
         return int(args.func(args) or 0)
     except ParameterError as exc:
