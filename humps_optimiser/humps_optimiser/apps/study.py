@@ -24,6 +24,7 @@ from humps_sim.apps.study_results import (
     LIMIT_SHAPES,
     design_ranges,
     differences,
+    limit_goal_misses,
     local_maxima,
     relative_maximum,
 )
@@ -483,5 +484,10 @@ def print_summary(study: dict, stream=sys.stdout) -> None:
               f"{worst:10.3f} {(f'{frm:.1f}' if frm is not None else 'never'):>12} "
               f"{(f'{ratio:.2f}' if ratio is not None else '-'):>11}  "
               + (", ".join(f"{a:.1f}-{b:.1f}" for a, b in d["comfortable_kmh"]) or "none"))
+            misses = limit_goal_misses(d, st)
+            if misses:
+                # As the fleet summary's "GOALS NOT MET": a design that misses the goal must
+                # not read as a result ("uncomfortable from never").
+                p(f"{'':<22} GOAL MISSED: {'; '.join(misses)}")
     if "fleet_study" in study:
         print_fleet_summary(study["fleet_study"], stream)

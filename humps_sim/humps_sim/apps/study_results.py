@@ -107,6 +107,42 @@ def design_ranges(per_speed, metric, comfort, discomfort, limit_kmh) -> dict:
     }
 
 
+def limit_goal_misses(design: dict, settings: dict) -> list[str] | None:
+    """What a design of the speed-limit study misses of the study's goal; [] if it meets it.
+
+    The goal is the one the study optimises for (the optimiser's 'goal'
+    objective with one vehicle, humps_optimiser.core.objectives.terms):
+    comfortable (metric <= comfort threshold) at every evaluated speed at or
+    below the limit, and uncomfortable (metric >= discomfort threshold) at
+    every evaluated speed from limit + band.  It is judged on the evaluated
+    speeds, as the optimiser judges it, so the report and the study's text
+    agree with the search; ``uncomfortable_from_kmh`` interpolates between
+    speeds and can hide a miss at one speed.  It is computed here from the
+    stored per-speed rows (not stored itself) so that results written before
+    this check are flagged too.  None: the design holds no per-speed rows.
+    """
+    rows = design.get("per_speed") or []
+    if not rows:
+        return None
+    key = METRIC_KEYS[settings["metric"]]
+    limit = settings["speed_limit_kmh"]
+    harsh_from = limit + (settings.get("tolerance_band_kmh") or 0.0)
+    comfort, discomfort = settings["comfort_threshold"], settings["discomfort_threshold"]
+    # Same tolerance on the speeds as the optimiser's terms (1e-9 in m/s).
+    below = [(r["speed_kmh"], r[key]) for r in rows if r["speed_kmh"] <= limit + 1e-6]
+    above = [(r["speed_kmh"], r[key]) for r in rows if r["speed_kmh"] >= harsh_from - 1e-6]
+    out = []
+    worst = max(below, key=lambda sv: sv[1], default=None)
+    if worst is not None and worst[1] > comfort:
+        out.append(f"not comfortable at or below {limit:g} km/h ({worst[1]:.3g} > {comfort:g} "
+                   f"at {worst[0]:g} km/h)")
+    mildest = min(above, key=lambda sv: sv[1], default=None)
+    if mildest is not None and mildest[1] < discomfort:
+        out.append(f"not uncomfortable from {harsh_from:g} km/h ({mildest[1]:.3g} < "
+                   f"{discomfort:g} at {mildest[0]:g} km/h)")
+    return out
+
+
 
 # -- the results folder ---------------------------------------------------------------------
 
@@ -163,13 +199,16 @@ def write_results(study: dict, out: Path) -> list[Path]:
             writer = csv.writer(handle)
             writer.writerow(["name", "kind", "shape", "length_m", "height_m", "ramp_ratio",
                              "worst_at_or_below_limit", "uncomfortable_from_kmh",
-                             "comfortable_kmh", "ratio_above_below"])
+                             "comfortable_kmh", "ratio_above_below", "goal_met", "goal_missed"])
+            settings = study["speed_limit_study"]["settings"]
             for d in study["speed_limit_study"]["designs"]:
+                misses = limit_goal_misses(d, settings)
                 writer.writerow([d["name"], d["kind"], d["shape"], d["length_m"], d["height_m"],
                                  d["ramp_ratio"], d["worst_at_or_below_limit"],
                                  d["uncomfortable_from_kmh"],
                                  ";".join(f"{a:.1f}-{b:.1f}" for a, b in d["comfortable_kmh"]),
-                                 d["ratio_above_below"]])
+                                 d["ratio_above_below"], "" if misses is None else not misses,
+                                 "; ".join(misses or ())])
     if "fleet_study" in study:
         path = out / "fleet_study.csv"
         files.append(path)

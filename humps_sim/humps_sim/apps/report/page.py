@@ -15,6 +15,7 @@ import html
 import math
 from dataclasses import dataclass, field
 
+from humps_sim.apps.study_results import limit_goal_misses
 from humps_sim.core import iso2631
 from humps_sim.core.speed_range import speed_ranges
 
@@ -326,13 +327,20 @@ def limit_tables(study: dict) -> list:
               f"({st['metric_meaning']}, {unit})",
               ["design", "kind", "shape", "L [m]", "H [mm]", "ramp ratio",
                f"worst <= limit [{unit}]", "comfortable [km/h]", "comfort crossings [km/h]",
-               "uncomfortable from [km/h]", "discomfort crossings [km/h]", "above / below"])
+               "uncomfortable from [km/h]", "discomfort crossings [km/h]", "above / below",
+               "goal"])
+    harsh_from = st["speed_limit_kmh"] + (st.get("tolerance_band_kmh") or 0.0)
     t.note = (f"Comfortable: {st['metric']} <= {st['comfort_threshold']:g} {unit}; "
               f"uncomfortable: >= {st['discomfort_threshold']:g} {unit}. 'Uncomfortable from' "
               "is the speed from which the design stays uncomfortable up to the last speed; "
               "every crossing of each threshold is listed (linear interpolation between the "
               "speeds evaluated). 'above / below': mean metric above the limit over the mean "
-              "at or below it.")
+              f"at or below it. 'goal': the study's goal, comfortable at every speed evaluated "
+              f"at or below {st['speed_limit_kmh']:g} km/h and uncomfortable at every one from "
+              f"{harsh_from:g} km/h; 'goal missed' says which half is missed.")
+    missed = [d["name"] for d in designs if limit_goal_misses(d, st)]
+    if missed:
+        t.note += f" Goal missed by {', '.join(missed)}."
     for d in designs:
         frm = d.get("uncomfortable_from_kmh")
         t.rows.append([
@@ -341,8 +349,16 @@ def limit_tables(study: dict) -> list:
             fixed(d.get("ramp_ratio"), 3) if d["shape"] == "trapezoidal" else DASH,
             num(d.get("worst_at_or_below_limit")), ranges_text(d.get("comfortable_kmh")),
             kmh_list(d.get("comfort_crossings_kmh")), "never" if frm is None else kmh(frm),
-            kmh_list(d.get("discomfort_crossings_kmh")), num(d.get("ratio_above_below"), 3)])
+            kmh_list(d.get("discomfort_crossings_kmh")), num(d.get("ratio_above_below"), 3),
+            goal_cell(limit_goal_misses(d, st))])
     return [t]
+
+
+def goal_cell(misses) -> str:
+    """The speed-limit table's verdict: 'met', 'goal missed: ...' or a dash (no runs)."""
+    if misses is None:
+        return DASH
+    return "goal missed: " + "; ".join(misses) if misses else "met"
 
 
 def fleet_tables(study: dict) -> list:
@@ -408,6 +424,20 @@ def study_notes(study: dict, source) -> list:
         else:
             out.append(f"{shape_name(shape)}: the optimum is interior "
                        f"(L = {e['optimum_length_m']:.3f} m).")
+    ls = study.get("speed_limit_study") or {}
+    verdicts = [(d, limit_goal_misses(d, ls["settings"])) for d in ls.get("designs") or []]
+    for d, misses in verdicts:
+        # The summary says it too: a design the table shows as "uncomfortable from never"
+        # reads as a result, not as the failure of the goal it was optimised for.
+        if misses:
+            out.append(f"Speed-limit study: {d['name']} ({d.get('kind', 'design')}) misses "
+                       f"the goal: {'; '.join(misses)}.")
+    if verdicts and all(misses == [] for _, misses in verdicts):
+        out.append("Speed-limit study: every design meets the goal.")
+    for d in (study.get("fleet_study") or {}).get("designs") or []:
+        if not d.get("goals_met", True):
+            out.append(f"Fleet speed-limit study: {d['name']} misses its goals (binding: "
+                       f"{d.get('binding_constraint') or 'unknown'}).")
     notes = study.get("notes") or {}
     if notes.get("lift_off"):
         out.append(f"Lift-off: {notes['lift_off']}.")
