@@ -172,6 +172,7 @@ def test_several_crossings_fitted_together(work):
 def test_fitted_yaml_round_trips_into_an_evaluation(work):
     data = imu_log(truth_series(work, ROUND_TOP, 20.0), IMU_BEHIND_CG_M, 100.0, seed=21)
     path = write_log(work / "round_trip.csv", data)
+    (work / "fitted").mkdir(exist_ok=True)  # humps writes into existing folders only
     out = work / "fitted" / "fitted.yaml"
     report = work / "report"
     result = calibrate_json([path], ROUND_TOP, "--speed-kmh", 20, "--out", out,

@@ -17,6 +17,7 @@ from humps_sim.cli.common import (
     add_namespace_argument,
     add_vehicle_arguments,
     non_negative_number,
+    output_path,
     parse_speed_list,
     positive_int,
     positive_number,
@@ -81,7 +82,8 @@ def add_commands(sub) -> None:
     p = sub.add_parser("study", help="run the paper's study through a running pipeline",
                        description=study_app.__doc__.split("\n\n")[0]
                        + " Needs ros_ws/launch.sh running; ros_ws/run.sh does both.")
-    p.add_argument("--out", required=True, metavar="DIR", help="results folder")
+    p.add_argument("--out", required=True, type=output_path, metavar="DIR",
+                   help="results folder (its parent folder must exist)")
     p.add_argument("--shape", action="append", choices=OPTIMISED_SHAPES + ("circular",),
                    help="shape to optimise (repeat; default sinusoidal, half_sine, trapezoidal)")
     p.add_argument("--speeds-kmh", type=parse_speed_list, default=None, metavar="LIST",

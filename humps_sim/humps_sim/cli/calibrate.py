@@ -28,6 +28,7 @@ from humps_sim.cli.common import (
     design_from_args,
     non_negative_number,
     one_line_errors,
+    output_path,
     positive_int,
     positive_number,
 )
@@ -201,7 +202,6 @@ def cmd_calibrate(args) -> int:
     summary["imu_position_m"] = args.imu_position_m
     if args.out is not None:
         out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
         inputs = ", ".join(str(p) for p in args.inputs)
         out.write_text(vehicle_to_yaml(
             result.vehicle, f"calibrated from {start_name}",
@@ -253,10 +253,10 @@ def add_commands(sub) -> None:
                         "its extension rate unless fitted itself)")
     p.add_argument("--imu-position-m", type=float, required=True, metavar="X",
                    help="the IMU's position behind the body's CG [m] (ahead: negative)")
-    p.add_argument("--out", default=None, metavar="FITTED.yaml",
+    p.add_argument("--out", default=None, type=output_path, metavar="FITTED.yaml",
                    help="write the fitted vehicle (the vehicle.yaml layout --vehicle-file takes)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--report", default=None, metavar="DIR",
+    p.add_argument("--report", default=None, type=output_path, metavar="DIR",
                    help="draw measured and simulated acceleration over time and their "
                         "spectra into DIR")
     f = p.add_argument_group("fit")

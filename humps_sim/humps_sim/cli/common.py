@@ -12,6 +12,7 @@ import math
 import os
 import re
 import sys
+from pathlib import Path
 
 from humps_sim.core.params import SHAPES, HumpDesign, ParameterError, RunOptions, load_config_dir
 from humps_sim.io.config_files import default_config_dir
@@ -132,6 +133,29 @@ def ros_namespace(text: str) -> str:
         reason = "only letters, digits, '_' and '/' separators are allowed"
     raise argparse.ArgumentTypeError(f"{text!r} is not a valid ROS namespace: {reason} "
                                      "(e.g. /humps)")
+
+
+def output_path(text: str) -> str:
+    """argparse type of every option naming a file or folder to write: its folder must exist.
+
+    The output itself (a file, or a results/report folder) is created; the
+    folders above it are not: a mistyped path silently creating a tree of
+    folders puts the results where nobody looks.  Checked at parsing, so a
+    long run never starts only to fail at its end; argparse names the option
+    (``argument --out: ...``) and exits 2.  What the path itself is (a
+    directory where a file is wanted, a FIFO) is left to the write, which
+    reports it.
+    """
+    if not text:
+        raise argparse.ArgumentTypeError("expected a path, got ''")
+    parent = Path(text).expanduser().parent
+    if not parent.exists():
+        raise argparse.ArgumentTypeError(f"the directory {parent} does not exist (create it "
+                                         f"first; {text} goes into it)")
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{parent} is not a directory ({text} would go "
+                                         "into it)")
+    return text
 
 
 def speed_kmh(text: str) -> float:

@@ -28,6 +28,7 @@ from humps_sim.cli.common import (
     CommandError,
     non_negative_number,
     one_line_errors,
+    output_path,
     positive_number,
 )
 
@@ -243,7 +244,8 @@ def add_commands(sub) -> None:
                                    "rosbag2-compatible MCAP of sensor_msgs/Imu. Default header: "
                                    "time_s,ax_mps2,ay_mps2,az_mps2[,gx_radps,gy_radps,gz_radps].")
     p.add_argument("csv", metavar="DATA.csv")
-    p.add_argument("--out", required=True, metavar="LOG.mcap", help="the log to write")
+    p.add_argument("--out", required=True, type=output_path, metavar="LOG.mcap",
+                   help="the log to write (its folder must exist)")
     p.add_argument("--topic", default="/imu/data", help="topic name (default /imu/data)")
     p.add_argument("--force", action="store_true",
                    help="import even when the mean acceleration is not about 9.81 m/s^2 in "

@@ -21,6 +21,7 @@ from humps_sim.cli.common import (
     EXIT_OK,
     non_negative_number,
     one_line_errors,
+    output_path,
     positive_number,
 )
 
@@ -212,5 +213,5 @@ def add_commands(sub) -> None:
                                    "the next chunk that passes its CRC) and write a valid log "
                                    "of every message that could be verified.")
     p.add_argument("broken", metavar="BROKEN.mcap")
-    p.add_argument("fixed", metavar="FIXED.mcap")
+    p.add_argument("fixed", type=output_path, metavar="FIXED.mcap")
     p.set_defaults(func=_guard(cmd_recover))

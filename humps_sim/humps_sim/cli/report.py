@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 
-from humps_sim.cli.common import EXIT_FAILED, EXIT_OK, CommandError
+from humps_sim.cli.common import EXIT_FAILED, EXIT_OK, CommandError, output_path
 
 
 def cmd_report(args) -> int:
@@ -64,7 +64,7 @@ def add_commands(sub) -> None:
     p.add_argument("source", metavar="RESULTS_DIR_OR_LOG",
                    help="a results folder (with study.json), its study.json, or a study's "
                         ".mcap log")
-    p.add_argument("--out", metavar="DIR", default=None,
+    p.add_argument("--out", type=output_path, metavar="DIR", default=None,
                    help="report folder (default: RESULTS_DIR/report, or <log>_report beside "
                         "a log)")
     p.add_argument("--format", choices=("md", "html"), default="md",

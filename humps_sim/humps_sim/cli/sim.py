@@ -14,6 +14,7 @@ from humps_sim.cli.common import (
     add_run_arguments,
     design_from_args,
     models_from_args,
+    output_path,
     parse_speed_list,
     road_from_args,
     speed_kmh,
@@ -131,7 +132,6 @@ def write_series_csv(path: Path, run) -> None:
         "head_horizontal_acceleration_mps2": dr.head_horizontal_acceleration_mps2,
         "head_absolute_horizontal_acceleration_mps2": dr.head_absolute_horizontal_acceleration_mps2,
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(columns)
@@ -181,7 +181,8 @@ def add_commands(sub) -> None:
     p.add_argument("--speed-kmh", type=speed_kmh, required=True, metavar="V",
                    help="vehicle speed [km/h]")
     add_run_arguments(p)
-    p.add_argument("--out", metavar="FILE.csv", help="write the run's time series (SI units)")
+    p.add_argument("--out", type=output_path, metavar="FILE.csv",
+                   help="write the run's time series (SI units; its folder must exist)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.set_defaults(func=cmd_simulate)
 

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from humps_sim.cli.common import EXIT_OK, CommandError, positive_number
+from humps_sim.cli.common import EXIT_OK, CommandError, output_path, positive_number
 
 # Real cars' body bounce damping ratio: 0.2-0.4 (Gillespie, Fundamentals of
 # Vehicle Dynamics, ch. 5; doc/vehicles.md); the paper's car is far below it.
@@ -99,7 +99,6 @@ def cmd_road(args) -> int:
     x, z = iso8608_profile(args.road_class, args.length_m, args.spacing_m, args.seed)
     out = Path(args.out)
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
         with out.open("w", newline="") as handle:
             writer = csv.writer(handle)
             writer.writerow(["x_m", "z_m"])
@@ -141,5 +140,6 @@ def add_commands(sub) -> None:
                    help="sample spacing [m] (default 0.02; at most 0.05 for the 10 cycles/m "
                         "band edge)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
-    p.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV (x_m,z_m)")
+    p.add_argument("--out", required=True, type=output_path, metavar="FILE.csv",
+                   help="output CSV (x_m,z_m; its folder must exist)")
     p.set_defaults(func=cmd_road)
