@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from humps_sim.apps.report.formatting import length_text
 from humps_sim.core import iso2631
 from humps_sim.core.speed_range import speed_ranges
 
@@ -217,7 +218,7 @@ def test_iso_and_passing_speed_tables_equal_study_json(study, live_page):
     e = study["optimisation"]["half_sine"]
     checked = 0
     for label, rows in (("half-sine L = 3.5 m", e["ga"]["baseline_per_speed"]),
-                        (f"half-sine L = {e['optimum_length_m']:.3f} m (optimum)",
+                        (f"half-sine L = {length_text(e['optimum_length_m'])} (optimum)",
                          e["ga"]["best_per_speed"]),
                         ("circular L = 3.5 m",
                          study["circular_vs_half_sine"]["3.5"]["circular"]["per_speed"])):

@@ -26,6 +26,12 @@ matplotlib.use("Agg")  # before pyplot: the report runs headless (run.sh, CI)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from humps_sim.apps.report.formatting import (  # noqa: E402
+    design_text,
+    height_text,
+    length_text,
+    size_text,
+)
 from humps_sim.core import chain, comfort, iso2631, road  # noqa: E402
 from humps_sim.core.params import DriverParams, HumpDesign, RunOptions, VehicleParams  # noqa: E402
 
@@ -128,8 +134,8 @@ def fig09_profiles(study, model: Model, out_dir: Path) -> Figure:
     _legend_below(fig, axes[0][0], 4)
     return _save(fig, out_dir, Figure(
         "fig09_profiles.png", "Fig. 9: the four hump profiles",
-        f"Road height under the front wheel against time, L = {length:g} m, "
-        f"H = {s.get('height_m', 0.1) * 1000:g} mm, at 10 and 60 km/h (paper Fig. 9); "
+        f"Road height under the front wheel against time, L = {length_text(length)}, "
+        f"H = {height_text(s.get('height_m', 0.1))}, at 10 and 60 km/h (paper Fig. 9); "
         "from the core's road.profile."))
 
 
@@ -152,7 +158,8 @@ def fig10_inputs(study, model: Model, out_dir: Path) -> Figure:
     axes[0][0].legend(loc="lower center")
     return _save(fig, out_dir, Figure(
         "fig10_circular_half_sine_inputs.png", "Fig. 10: circular versus half-sine inputs",
-        f"Front-wheel input of the circular and half-sine humps, L = {length:g} m, at 10 and "
+        f"Front-wheel input of the circular and half-sine humps, L = {length_text(length)}, at 10 "
+        "and "
         "60 km/h (paper Fig. 10): height (top) and its rate (bottom, the analytic slope times "
         "the speed); from the core's road.profile."))
 
@@ -175,8 +182,8 @@ def fig11_comparison(study, model: Model, out_dir: Path):
             kw = dict(color=SHAPE_COLOURS[shape], marker=marker, label=shape_label(shape))
             row[0].plot(_speeds(rows), [r["rms_az_head"] for r in rows], **kw)
             row[1].plot(_speeds(rows), [r["rms_ax_head"] for r in rows], **kw)
-        row[0].set_title(f"L = {length} m: vertical")
-        row[1].set_title(f"L = {length} m: horizontal")
+        row[0].set_title(f"L = {length_text(float(length))}: vertical")
+        row[1].set_title(f"L = {length_text(float(length))}: horizontal")
         row[0].set_ylabel("head RMS a_z [m/s²]")
         row[1].set_ylabel("head RMS a_x [m/s²]")
     for ax in axes[-1]:
@@ -185,7 +192,7 @@ def fig11_comparison(study, model: Model, out_dir: Path):
     return _save(fig, out_dir, Figure(
         "fig11_rms_circular_half_sine.png", "Fig. 11: circular versus half-sine, head RMS",
         "Head RMS a_z (left) and a_x (right, l_h φ'') against speed for the circular and "
-        "half-sine humps at " + " and ".join(f"L = {L} m" for L in lengths)
+        "half-sine humps at " + " and ".join(f"L = {length_text(float(L))}" for L in lengths)
         + " (paper Fig. 11); the study's runs."))
 
 
@@ -211,9 +218,9 @@ def fig12_before_after(study, model: Model, out_dir: Path, shape: str):
     for ax, key, label in ((axes[0][0], "rms_az_head", "head RMS a_z [m/s²]"),
                            (axes[0][1], "rms_ax_head", "head RMS a_x [m/s²]")):
         ax.plot(_speeds(before), [r[key] for r in before], color="0.35", linestyle="--",
-                marker="o", label=f"before: L = {base_l:g} m")
+                marker="o", label=f"before: L = {length_text(base_l)}")
         ax.plot(_speeds(after), [r[key] for r in after], color=SHAPE_COLOURS[shape],
-                marker="s", label=f"after: L = {length:.3f} m")
+                marker="s", label=f"after: L = {length_text(length)}")
         ax.set_xlabel("speed v [km/h]")
         ax.set_ylabel(label)
     axes[0][0].legend()
@@ -222,7 +229,8 @@ def fig12_before_after(study, model: Model, out_dir: Path, shape: str):
         f"fig12_rms_before_after_{shape}.png",
         f"Fig. 12: {shape_label(shape)}, head RMS before and after",
         f"Head RMS a_z (left) and a_x (right) against speed of the {shape_label(shape)} hump "
-        f"at L = {base_l:g} m (before) and at the GA's optimum L = {length:.3f} m (after) "
+        f"at L = {length_text(base_l)} (before) and at the GA's optimum L = {length_text(length)} "
+        "(after) "
         "(paper Fig. 12); the study's runs."))
 
 
@@ -269,7 +277,7 @@ def _pair(study, model: Model, shape: str):
     for design, optimum in ((base, False), (best, True)):
         result = model.run(design, speed)
         if not result.success:
-            return f"the core's run of {design.describe()} at {speed:g} km/h failed: " \
+            return f"the core's run of {design_text(design)} at {speed:g} km/h failed: " \
                    f"{result.message}"
         runs.append((design, result, study_row(study, shape, design.length_m, speed, optimum)))
     return speed, why, runs
@@ -280,7 +288,7 @@ def consistency(runs, speed_kmh: float) -> list[str]:
     out = []
     for design, result, row in runs:
         ours = result.metrics["rms_az_head"]
-        what = f"{design.describe()} at {speed_kmh:g} km/h"
+        what = f"{design_text(design)} at {speed_kmh:g} km/h"
         if row is None:
             out.append(f"{what}: RMS a_z {ours:.4f} m/s² (the study has no run at this speed "
                        "to compare with)")
@@ -318,7 +326,7 @@ def fig13_time(study, model: Model, out_dir: Path, shape: str, checks: dict):
         t = result.time_s
         keep = t <= span
         kw = dict(color=colour, linestyle=style, linewidth=1.2,
-                  label=f"{label}: L = {design.length_m:.3f} m")
+                  label=f"{label}: L = {length_text(design.length_m)}")
         axes[0][0].plot(t[keep], result.driver.head_vertical_acceleration_mps2[keep], **kw)
         axes[1][0].plot(t[keep], result.driver.head_horizontal_acceleration_mps2[keep], **kw)
     axes[0][0].set_ylabel("head a_z [m/s²]")
@@ -352,7 +360,7 @@ def fig14_psd(study, model: Model, out_dir: Path, shape: str):
             f, psd = comfort.power_spectral_density(series, rate)
             keep = (f > 0) & (f <= 30.0)
             ax.semilogy(f[keep], psd[keep], color=colour, linestyle=style,
-                        label=f"{label}: L = {design.length_m:.3f} m")
+                        label=f"{label}: L = {length_text(design.length_m)}")
     axes[0][0].set_ylabel("PSD of head a_z [(m/s²)²/Hz]")
     axes[0][1].set_ylabel("PSD of head a_x [(m/s²)²/Hz]")
     for ax in axes[0]:
@@ -402,11 +410,11 @@ def fig_objective(study, model: Model, out_dir: Path, shape: str):
     if entry.get("optimum_length_m") is not None and entry.get("objective_after") is not None:
         ax.plot([entry["optimum_length_m"]], [entry["objective_after"]], marker="*",
                 markersize=14, color=SHAPE_COLOURS[shape], linestyle="none", zorder=4,
-                label=f"optimum L = {entry['optimum_length_m']:.3f} m")
+                label=f"optimum L = {length_text(entry['optimum_length_m'])}")
     if entry.get("objective_before") is not None:
         ax.plot([s.get("baseline_length_m", 3.5)], [entry["objective_before"]], marker="D",
                 color="0.35", linestyle="none", zorder=4,
-                label=f"baseline L = {s.get('baseline_length_m', 3.5):g} m")
+                label=f"baseline L = {length_text(s.get('baseline_length_m', 3.5))}")
     bounds = s.get("length_bounds_m") or entry.get("length_range_m")
     if bounds:
         for b in bounds:
@@ -463,9 +471,10 @@ def iso_designs(study) -> list[tuple[str, str, list]]:
         if not rows and shape in maxima:
             rows = maxima[shape].get("per_speed") or []
         if rows:
-            out.append((f"{shape_label(shape)} L = {base_l:g} m", shape, rows))
+            out.append((f"{shape_label(shape)} L = {length_text(base_l)}", shape, rows))
         if after:
-            out.append((f"{shape_label(shape)} L = {length:.3f} m (optimum)", shape, after))
+            out.append((f"{shape_label(shape)} L = {length_text(length)} (optimum)", shape,
+                        after))
     return out
 
 
@@ -562,12 +571,12 @@ def fig_speed_limit(study, model: Model, out_dir: Path):
         rows = d.get("per_speed") or []
         ax.plot(_speeds(rows), [r[metric_key] for r in rows], linestyle="--", linewidth=1.2,
                 marker=markers[i % len(markers)], markersize=3.5, color=f"C{i}",
-                label=f"{d['name']} ({d['length_m']:.2f} m x {d['height_m'] * 1000:.0f} mm)")
+                label=f"{d['name']} ({size_text(d['length_m'], d['height_m'])})")
     for i, d in enumerate(optimised):
         rows = d.get("per_speed") or []
         ax.plot(_speeds(rows), [r[metric_key] for r in rows], linestyle="-", linewidth=2.2,
                 marker="s", markersize=4, color=f"C{len(presets) + i}",
-                label=f"{d['name']} ({d['length_m']:.2f} m x {d['height_m'] * 1000:.0f} mm)")
+                label=f"{d['name']} ({size_text(d['length_m'], d['height_m'])})")
     unit = st.get("metric_unit", "m/s^2").replace("m/s^2", "m/s²")
     if st.get("comfort_threshold") is not None:
         ax.axhline(st["comfort_threshold"], color="g", linestyle="-.", linewidth=1.3,
@@ -617,7 +626,7 @@ def fig_fleet(study, model: Model, out_dir: Path):
             ax.plot(_speeds(rows), [r[metric_key] for r in rows],
                     linestyle="-" if optimised else "--", linewidth=2.2 if optimised else 1.1,
                     marker="s" if optimised else "o", markersize=3, color=f"C{i}",
-                    label=f"{d['name']} ({d['length_m']:.2f} m x {d['height_m'] * 1000:.0f} mm)")
+                    label=f"{d['name']} ({size_text(d['length_m'], d['height_m'])})")
         role = next(x for x in fs["designs"][0]["vehicles"] if x["vehicle"] == name)
         ax.axhline(role["comfort_threshold"], color="g", linestyle="-.", linewidth=1.2)
         if role["role"] in ("car", "van"):

@@ -15,6 +15,7 @@ import html
 import math
 from dataclasses import dataclass, field
 
+from humps_sim.apps.report.formatting import height_value, length_text, length_value
 from humps_sim.apps.study_results import limit_goal_misses
 from humps_sim.core import iso2631
 from humps_sim.core.speed_range import speed_ranges
@@ -118,13 +119,14 @@ def settings_table(study: dict, source) -> Table:
     if "speeds_kmh" in s:
         add("speeds of the objective [km/h]", ", ".join(f"{v:g}" for v in s["speeds_kmh"]))
     if "length_bounds_m" in s:
-        add("length bounds [m]", f"{s['length_bounds_m'][0]:g} to {s['length_bounds_m'][1]:g}")
+        add("length bounds [m]", f"{length_value(s['length_bounds_m'][0])} to "
+            f"{length_value(s['length_bounds_m'][1])}")
     if "height_m" in s:
-        add("height H [m]", f"{s['height_m']:g}")
+        add("height H [mm]", height_value(s["height_m"]))
     if "ramp_ratio" in s:
         add("trapezoid ramp ratio", f"{s['ramp_ratio']:g}")
     if "baseline_length_m" in s:
-        add("baseline length [m]", f"{s['baseline_length_m']:g}")
+        add("baseline length [m]", length_value(s["baseline_length_m"]))
     if "objective" in s:
         add("objective", s["objective"])
     for key, name in (("population", "GA population"), ("generations", "GA generations"),
@@ -169,7 +171,7 @@ def comparison_tables(study: dict) -> list:
     for length, part in comparison.items():
         dz, dx = part.get("rms_az_difference"), part.get("rms_ax_difference")
         if dz and dx:
-            summary.rows.append([length, fixed(dz["max_relative"] * 100, 2),
+            summary.rows.append([length_value(float(length)), fixed(dz["max_relative"] * 100, 2),
                                  f"{dz['max_at_kmh']:g}", fixed(dz["median_relative"] * 100, 2),
                                  fixed(dx["max_relative"] * 100, 2), f"{dx['max_at_kmh']:g}",
                                  fixed(dx["median_relative"] * 100, 2)])
@@ -180,7 +182,8 @@ def comparison_tables(study: dict) -> list:
         for v in sorted(set(circ) | set(half)):
             c, h = circ.get(v, {}), half.get(v, {})
             per_speed.rows.append([
-                length, f"{v:g}", num(c.get("rms_az_head")), num(h.get("rms_az_head")),
+                length_value(float(length)), f"{v:g}", num(c.get("rms_az_head")),
+                num(h.get("rms_az_head")),
                 num(c.get("rms_ax_head")), num(h.get("rms_ax_head")),
                 f"{_yes(c.get('lift_off'))} / {_yes(h.get('lift_off'))}"])
     return [t for t in (summary, per_speed) if t.rows]
@@ -196,9 +199,10 @@ def optimisation_tables(study: dict) -> list:
         return []
     base_l = (study.get("settings") or {}).get("baseline_length_m", 3.5)
     main = Table("optimisation",
-                 f"Optimisation of the hump length (Eq. 45): before (L = {base_l:g} m) and "
+                 f"Optimisation of the hump length (Eq. 45): before (L = {length_text(base_l)}) "
+                 "and "
                  "after",
-                 ["shape", "L opt GA [m]", f"y({base_l:g} m) [m/s²]", "y(opt) [m/s²]",
+                 ["shape", "L opt GA [m]", f"y({length_text(base_l)}) [m/s²]", "y(opt) [m/s²]",
                   "change y [%]", "change mean a_z [%]", "change mean a_x [%]",
                   "L opt sweep [m]", "y sweep [m/s²]", "GA - sweep L [m]", "optimum",
                   "GA designs", "sweep designs"])
@@ -214,12 +218,13 @@ def optimisation_tables(study: dict) -> list:
                          "columns are empty.")
         bound = e.get("on_bound")
         main.rows.append([
-            shape_name(shape), fixed(e.get("optimum_length_m"), 3), num(e.get("objective_before")),
+            shape_name(shape), length_value(e.get("optimum_length_m")),
+            num(e.get("objective_before")),
             num(e.get("objective_after")), pct(e.get("objective_change_relative")),
             pct(e.get("mean_rms_az_change_relative")), pct(e.get("mean_rms_ax_change_relative")),
-            fixed(e.get("sweep_optimum_length_m"), 3) if sweep else DASH,
+            length_value(e.get("sweep_optimum_length_m")) if sweep else DASH,
             num(e.get("sweep_optimum_objective")) if sweep else DASH,
-            fixed(e.get("ga_vs_sweep_length_m"), 4) if sweep and ga else DASH,
+            length_value(e.get("ga_vs_sweep_length_m")) if sweep and ga else DASH,
             DASH if bound is None else ("on bound" if bound else "interior"),
             str(len(ga.get("evaluated") or [])) if ga else
             (f"{len(unlabelled)} (GA + sweep)" if unlabelled is not None else DASH),
@@ -234,11 +239,11 @@ def optimisation_tables(study: dict) -> list:
                               num(a.get("rms_ax_head"))])
     out = [main] + ([rows] if rows.rows else [])
     pareto = Table("pareto", "Pareto front (two-objective search)",
-                   ["shape", "L [m]", "H [m]", "mean a_z [m/s²]", "mean a_x [m/s²]"])
+                   ["shape", "L [m]", "H [mm]", "mean a_z [m/s²]", "mean a_x [m/s²]"])
     for shape, e in optimisation.items():
         for p in (e.get("ga") or {}).get("pareto") or []:
-            pareto.rows.append([shape_name(shape), fixed(p["length_m"], 4),
-                                fixed(p["height_m"], 4), num(p["mean_rms_az"]),
+            pareto.rows.append([shape_name(shape), length_value(p["length_m"]),
+                                height_value(p["height_m"]), num(p["mean_rms_az"]),
                                 num(p["mean_rms_ax"])])
     if pareto.rows:
         out.append(pareto)
@@ -258,7 +263,7 @@ def maxima_table(study: dict) -> list:
         t.rows.append([
             shape_name(shape), _speed_or_none(row.get("az_relative_maximum_kmh")),
             ", ".join(others) or DASH, _speed_or_none(row.get("ax_relative_maximum_kmh")),
-            fixed(row.get("optimum_length_m"), 3),
+            length_value(row.get("optimum_length_m")),
             _speed_or_none(row.get("az_relative_maximum_optimum_kmh"))
             if "optimum_length_m" in row else DASH])
     if any(r.get("scan_is_every_speed_of_the_design") for r in maxima.values()):
@@ -316,8 +321,8 @@ def limit_tables(study: dict) -> list:
         t = Table("presets_in_log", "Presets found in the log (speed-limit settings unknown)",
                   ["design", "shape", "L [m]", "H [mm]", "speeds [km/h]"])
         for d in presets:
-            t.rows.append([d["name"], d["shape"], fixed(d["length_m"], 2),
-                           fixed(d["height_m"] * 1000, 0),
+            t.rows.append([d["name"], d["shape"], length_value(d["length_m"]),
+                           height_value(d["height_m"]),
                            ", ".join(f"{r['speed_kmh']:g}" for r in d["per_speed"])])
         return [t]
     st = ls["settings"]
@@ -344,8 +349,8 @@ def limit_tables(study: dict) -> list:
     for d in designs:
         frm = d.get("uncomfortable_from_kmh")
         t.rows.append([
-            d["name"], d.get("kind", DASH), d["shape"], fixed(d["length_m"], 3),
-            fixed(d["height_m"] * 1000, 1),
+            d["name"], d.get("kind", DASH), d["shape"], length_value(d["length_m"]),
+            height_value(d["height_m"]),
             fixed(d.get("ramp_ratio"), 3) if d["shape"] == "trapezoidal" else DASH,
             num(d.get("worst_at_or_below_limit")), ranges_text(d.get("comfortable_kmh")),
             kmh_list(d.get("comfort_crossings_kmh")), "never" if frm is None else kmh(frm),
@@ -388,8 +393,8 @@ def fleet_tables(study: dict) -> list:
         for i, v in enumerate(d["vehicles"]):
             frm = v.get("uncomfortable_from_kmh")
             t.rows.append([
-                d["name"] if i == 0 else "", fixed(d["length_m"], 2) if i == 0 else "",
-                fixed(d["height_m"] * 1000, 0) if i == 0 else "", v["vehicle"], v["role"],
+                d["name"] if i == 0 else "", length_value(d["length_m"]) if i == 0 else "",
+                height_value(d["height_m"]) if i == 0 else "", v["vehicle"], v["role"],
                 num(v["comfort_threshold"], 3), num(v.get("worst_at_or_below_limit")),
                 ranges_text(v.get("comfortable_kmh")), "never" if frm is None else kmh(frm),
                 ("yes" if d["goals_met"] else "NO") if i == 0 else "",
@@ -423,7 +428,7 @@ def study_notes(study: dict, source) -> list:
                        f"{e.get('bound_note') or 'see the optimisation table'}.")
         else:
             out.append(f"{shape_name(shape)}: the optimum is interior "
-                       f"(L = {e['optimum_length_m']:.3f} m).")
+                       f"(L = {length_text(e['optimum_length_m'])}).")
     ls = study.get("speed_limit_study") or {}
     verdicts = [(d, limit_goal_misses(d, ls["settings"])) for d in ls.get("designs") or []]
     for d, misses in verdicts:
