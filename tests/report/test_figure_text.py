@@ -19,6 +19,7 @@ from humps_sim.apps.report.formatting import (
     length_value,
     size_text,
 )
+from humps_sim.core import iso2631
 from humps_sim.core.params import HumpDesign
 
 SPEEDS = [10, 20, 30, 40, 50, 60]
@@ -142,3 +143,38 @@ def test_tables_use_the_same_format():
     assert "L = 3.5 m" in opt.title and "y(3.5 m) [m/s²]" in opt.columns
     summary = page.comparison_tables(s)[-1]
     assert {r[0] for r in summary.rows} == {"3.5"}
+
+
+# -- the VDV figure ---------------------------------------------------------------------------
+
+def test_vdv_figure_draws_the_reference_lines_the_project_uses(drawn):
+    from humps_optimiser.core.objectives import DEFAULT_THRESHOLDS
+
+    texts, hlines, figure = drawn["iso2631_vdv_vs_speed.png"]
+    levels = {round(y, 9): label for y, label in hlines}
+    # The same numbers as the optimiser's vdv thresholds: one definition, in core.iso2631.
+    assert DEFAULT_THRESHOLDS["vdv"] == (iso2631.VDV_COMFORTABLE_MPS175,
+                                         iso2631.VDV_HEALTH_CAUTION_MPS175) == (4.25, 8.5)
+    assert set(levels) == {4.25, 8.5}
+    assert "ISO 2631-1 Annex B caution zone from 8.5" in levels[8.5]
+    assert levels[8.5] in texts and levels[4.25] in texts, "in the legend"
+    assert "8.5 m/s^1.75" in figure.caption and "4.25 m/s^1.75" in figure.caption
+
+
+def test_vdv_figure_shows_the_line_above_small_values(monkeypatch, tmp_path):
+    # Values far below 8.5 m/s^1.75: the axis still reaches the caution line.
+    seen = {}
+    real_save = figures._save
+
+    def spy(fig, out_dir, figure):
+        seen["ylim"] = fig.axes[0].get_ylim()
+        return real_save(fig, out_dir, figure)
+
+    monkeypatch.setattr(figures, "_save", spy)
+    s = study()
+    for r in s["circular_vs_half_sine"]["3.5"]["circular"]["per_speed"]:
+        r["iso_vdv_z"] = 0.5
+    s["optimisation"] = {}
+    del s["circular_vs_half_sine"]["3.5"]["half_sine"]
+    figures.fig_vdv(s, figures.Model(), tmp_path)
+    assert seen["ylim"][0] == 0 and seen["ylim"][1] > iso2631.VDV_HEALTH_CAUTION_MPS175

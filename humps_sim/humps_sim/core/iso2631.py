@@ -60,6 +60,14 @@ VDV_RATIO_LIMIT = 1.75
 """ISO 2631-1 6.3.3: MTVV / aw and VDV / (aw T^1/4) above these call for the
 additional methods (running r.m.s., VDV) besides the basic one."""
 STANDARD_GRAVITY_MPS2 = 9.80665
+VDV_HEALTH_CAUTION_MPS175 = 8.5
+"""ISO 2631-1 Annex B: the lower edge of the health guidance caution zone for the VDV
+[m/s^1.75]. The standard has no VDV comfort scale (Annex C is for r.m.s. values);
+the project takes this as 'uncomfortable' (humps_optimiser/doc/objectives.md)."""
+VDV_COMFORTABLE_MPS175 = VDV_HEALTH_CAUTION_MPS175 / 2
+"""The project's 'comfortable' VDV, half the caution zone's edge: a choice, not the standard's
+(humps_optimiser/doc/objectives.md). Here so that the optimiser's default thresholds and the
+report's VDV figure are the same numbers."""
 
 
 class IsoError(ValueError):

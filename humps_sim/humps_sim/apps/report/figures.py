@@ -544,13 +544,26 @@ def fig_vdv(study, model: Model, out_dir: Path):
         ax.plot(_speeds(rows), [r["iso_vdv_z"] for r in rows], color=SHAPE_COLOURS[shape],
                 linestyle="-" if optimum else "--", marker="s" if optimum else "o",
                 markersize=3.5, label=label)
+    # The VDV's reference values, as the a_wz figure has Annex C's: the same numbers the
+    # optimiser's vdv metric uses as its default thresholds (core.iso2631).
+    caution, calm = iso2631.VDV_HEALTH_CAUTION_MPS175, iso2631.VDV_COMFORTABLE_MPS175
+    ax.axhline(caution, color="r", linestyle="-.", linewidth=1.3,
+               label=f"ISO 2631-1 Annex B caution zone from {caution:g} m/s$^{{1.75}}$")
+    ax.axhline(calm, color="g", linestyle="-.", linewidth=1.3,
+               label=f"comfortable at most {calm:g} (half of it; the vdv metric's default)")
+    top = max(r["iso_vdv_z"] for _, _, rows in designs for r in rows)
+    ax.set_ylim(0, max(top, caution) * 1.08)
     ax.set_xlabel("speed v [km/h]")
     ax.set_ylabel("ISO 2631-1 VDV, head vertical [m/s$^{1.75}$]")
     _legend_below(fig, ax, 2)
     return _save(fig, out_dir, Figure(
         "iso2631_vdv_vs_speed.png", "ISO 2631-1: vibration dose value against speed",
         "Vibration dose value of the Wk-weighted head vertical acceleration over the run "
-        "window, against speed, each shape at the baseline (dashed) and its optimum (solid)."))
+        "window, against speed, each shape at the baseline (dashed) and its optimum (solid); "
+        f"red: the lower edge of ISO 2631-1 Annex B's health guidance caution zone, "
+        f"{caution:g} m/s^1.75 (the standard has no VDV comfort scale), taken as "
+        f"'uncomfortable'; green: {calm:g} m/s^1.75, half of it, taken as 'comfortable' (the "
+        "speed-limit study's vdv thresholds)."))
 
 
 # -- the speed-limit study -----------------------------------------------------------------
