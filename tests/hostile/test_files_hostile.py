@@ -404,10 +404,12 @@ def test_hostile_csvs_against_imu_import_and_analyze(tmp_path):
         if broken:
             failures.append(f"imu-import {name}: {broken}")
         count("imu-import", broken is None)
-        if name in ("g_on_mps2", "gravity_removed"):
-            continue  # imu-analyze has no units check (its --gravity none is legitimate)
         code, _, err = run_cli(["imu-analyze", path, *extra])
         broken = promise(code, err, allowed=(1, 2))
+        if broken is None and name in ("g_on_mps2", "gravity_removed"):
+            # The same at-rest check as imu-import (cli.imu.gravity_verdict).
+            missing = [n for n in needles + ["--force"] if n not in err]
+            broken = f"stderr lacks {missing}: {err.strip()}" if missing else None
         if broken:
             failures.append(f"imu-analyze {name}: {broken}")
         count("imu-analyze", broken is None)

@@ -50,10 +50,15 @@ def summarise_imu(data: ImuData, config: StreamConfig | None = None, vehicle=Non
     return summary
 
 
+def is_csv(path) -> bool:
+    """Whether ``load_imu`` reads ``path`` as a CSV (by its suffix), not as an MCAP log."""
+    return Path(path).suffix.lower() in (".csv", ".txt")
+
+
 def load_imu(path, topic: str | None = None, csv_options: dict | None = None) -> ImuData:
     """An MCAP log (by content) or a CSV file (by suffix .csv / .txt)."""
     path = Path(path)
-    if path.suffix.lower() in (".csv", ".txt"):
+    if is_csv(path):
         from humps_sim.io.imu_csv import read_imu_csv
 
         return read_imu_csv(path, **(csv_options or {}))

@@ -54,7 +54,7 @@ def _csv_options(args) -> dict:
 def cmd_import(args) -> int:
     from pathlib import Path
 
-    from humps_sim.io.imu_csv import gravity_problem, iter_imu_csv
+    from humps_sim.io.imu_csv import iter_imu_csv
     from humps_sim.io.imu_mcap import write_imu_mcap_stream
 
     source = Path(args.csv)
@@ -64,17 +64,13 @@ def cmd_import(args) -> int:
     warning = []
 
     def check_gravity(result):
-        problem = gravity_problem(source, result.mean_acceleration_mps2, args.units)
-        if problem and not args.force:
-            raise CommandError(problem + "; nothing written (--force imports anyway)",
-                               EXIT_FAILED)
-        if problem:
-            warning.append(problem)
+        # Before the log is committed: a refusal leaves no output.
+        warning.append(gravity_verdict(source, result.mean_acceleration_mps2, args,
+                                       "nothing written", "imports"))
 
     result = write_imu_mcap_stream(out, iter_imu_csv(source, **_csv_options(args)),
                                    args.topic, before_commit=check_gravity)
-    for line in warning:
-        print(f"humps imu-import: warning: {line} (imported anyway: --force)", file=sys.stderr)
+    _warn("imu-import", warning[0] if warning else None, "imported")
     count = result.count
     duration = (result.last_ns - result.first_ns) / 1e9 if count > 1 else 0.0
     rate = (count - 1) / duration if duration > 0 else float("nan")
@@ -86,10 +82,44 @@ def cmd_import(args) -> int:
     return EXIT_OK
 
 
-def _load(args):
-    from humps_sim.apps.imu_offline import load_imu
+def gravity_verdict(source, magnitude_mps2: float, args, refused: str, verb: str) -> str | None:
+    """The at-rest gravity check of every command that reads a CSV in the units given.
 
-    return load_imu(args.input, getattr(args, "topic_in", None), _csv_options(args))
+    At rest (and on average over a drive) an IMU with gravity in its readings
+    measures about 9.81 m/s^2; far from it, the units given are wrong (the
+    README's phone example once gave 10x too much with --units g) or gravity
+    was removed. Without --force that is a refusal (CommandError, exit 1):
+    ``refused`` says what did not happen, ``verb`` what --force does; with
+    --force it is the warning line to print (see :func:`_warn`), else None.
+    """
+    from humps_sim.io.imu_csv import gravity_problem
+
+    problem = gravity_problem(source, magnitude_mps2, args.units)
+    if problem and not args.force:
+        raise CommandError(f"{problem}; {refused} (--force {verb} anyway)", EXIT_FAILED)
+    return problem
+
+
+def _warn(command: str, problem: str | None, done: str) -> None:
+    if problem:
+        print(f"humps {command}: warning: {problem} ({done} anyway: --force)", file=sys.stderr)
+
+
+def _load(args, command: str, verb: str, done: str):
+    """The input of imu-play / imu-analyze; a CSV passes the gravity check first.
+
+    A log holds sensor_msgs/Imu, in m/s^2 by definition, so only a CSV read in
+    the units given is checked; imu-analyze --gravity none says the readings
+    have no gravity, so there is nothing to check against.
+    """
+    from humps_sim.apps.imu_offline import is_csv, load_imu
+    from humps_sim.io.imu_csv import mean_acceleration_mps2
+
+    data = load_imu(args.input, getattr(args, "topic_in", None), _csv_options(args))
+    if is_csv(args.input) and len(data) and getattr(args, "gravity", "static") != "none":
+        _warn(command, gravity_verdict(args.input, mean_acceleration_mps2([data]), args,
+                                       f"nothing {done}", verb), done)
+    return data
 
 
 def cmd_play(args) -> int:
@@ -101,7 +131,7 @@ def cmd_play(args) -> int:
     from humps_sim.ros import qos
     from humps_sim.ros.session import RosSession
 
-    data = _load(args)
+    data = _load(args, "imu-play", "plays", "published")
     if len(data) == 0:
         raise CommandError(f"{args.input}: no samples", EXIT_FAILED)
     messages = encode_imu(data)
@@ -189,7 +219,7 @@ def cmd_analyze(args) -> int:
 
     config = _stream_config(args)
     started = time.perf_counter()
-    data = _load(args)
+    data = _load(args, "imu-analyze", "analyzes", "analyzed")
     if config.axes_present == "xyz" and data.axes_present != "xyz":
         config = replace(config, axes_present=data.axes_present)
     summary = summarise_imu(data, config)
@@ -208,6 +238,12 @@ def cmd_analyze(args) -> int:
     return EXIT_OK if summary.get("success") else EXIT_FAILED
 
 
+
+
+def _add_force_argument(p, verb: str) -> None:
+    p.add_argument("--force", action="store_true",
+                   help=f"{verb} a CSV even when its mean acceleration is not about 9.81 m/s^2 "
+                        "in the units given (wrong --units, or gravity removed)")
 
 
 def _add_csv_arguments(p, input_help: str) -> None:
@@ -247,9 +283,7 @@ def add_commands(sub) -> None:
     p.add_argument("--out", required=True, type=output_path, metavar="LOG.mcap",
                    help="the log to write (its folder must exist)")
     p.add_argument("--topic", default="/imu/data", help="topic name (default /imu/data)")
-    p.add_argument("--force", action="store_true",
-                   help="import even when the mean acceleration is not about 9.81 m/s^2 in "
-                        "the units given (wrong --units, or gravity removed)")
+    _add_force_argument(p, "import")
     _add_csv_arguments(p, "DATA.csv")
     p.set_defaults(func=_guard(cmd_import))
 
@@ -268,6 +302,7 @@ def add_commands(sub) -> None:
                    help="wait up to S s for a subscriber, else fail (0: play anyway; default 10)")
     p.add_argument("--no-end-marker", action="store_true",
                    help="do not send the end-of-stream marker (the node ends on its timeout)")
+    _add_force_argument(p, "play")
     _add_csv_arguments(p, "DATA.csv")
     p.set_defaults(func=_guard(cmd_play))
 
@@ -301,5 +336,6 @@ def add_commands(sub) -> None:
     g.add_argument("--highpass", type=positive_number, default=0.05, metavar="HZ",
                    help="drift high-pass of the head estimate [Hz] (default 0.05)")
     g.add_argument("--no-head", action="store_true", help="skip the head estimate")
+    _add_force_argument(p, "analyze")
     _add_csv_arguments(p, "DATA.csv")
     p.set_defaults(func=_guard(cmd_analyze))
