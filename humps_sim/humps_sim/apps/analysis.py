@@ -63,7 +63,7 @@ def _recompute(msg) -> dict:
         return dict(base, success=False, message=msg.error_msg)
     try:
         series = conversions.series_from_msg(msg)
-        window = conversions.run_options_of(msg.request).window()
+        window = conversions.run_options_of(msg.request, "driver_response.request").window()
         metrics = chain.comfort_metrics(series, window)
     except (ParameterError, ValueError) as exc:
         return dict(base, success=False, message=str(exc))

@@ -38,8 +38,9 @@ class ComfortNode(PipelineStage):
     def process(self, msg: DriverResponse) -> ComfortMetrics:
         if not msg.success:
             return self.failure(msg, msg.error_msg)
+        # Every field checked (ParameterError naming it), nothing defaulted.
         series = conversions.series_from_msg(msg)
-        window = conversions.run_options_of(msg.request).window()
+        window = conversions.run_options_of(msg.request, "driver_response.request").window()
         metrics = chain.comfort_metrics(series, window)
         return conversions.metrics_to_msg(metrics, msg.request)
 

@@ -28,7 +28,9 @@ class DriverNode(PipelineStage):
     def process(self, msg: VehicleResponse) -> DriverResponse:
         if not msg.success:
             return self.failure(msg, msg.error_msg)
-        conversions.check_vehicle_name(msg.request.vehicle_name, self.vehicle_name)
+        conversions.check_vehicle_name(msg.request.vehicle_name, self.vehicle_name,
+                                       "vehicle_response.request.vehicle_name")
+        # Every field checked (ParameterError naming it), nothing defaulted.
         motion = conversions.motion_from_msg(msg)
         series = chain.driver_response(self.vehicle.snapshot(), self.driver.snapshot(), motion,
                                        msg.request.seat_dof,

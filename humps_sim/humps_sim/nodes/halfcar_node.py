@@ -27,10 +27,12 @@ class HalfCarNode(PipelineStage):
             return self.failure(msg, msg.error_msg)
         # The road node named the vehicle; a half-car holding another one
         # (a mis-started pipeline) must not compute with its own silently.
-        conversions.check_vehicle_name(msg.request.vehicle_name, self.vehicle_name)
-        excitation = conversions.excitation_from_msg(msg)
-        motion = chain.vehicle_response(self.vehicle.snapshot(), excitation,
-                                        msg.request.unilateral_tyre)
+        conversions.check_vehicle_name(msg.request.vehicle_name, self.vehicle_name,
+                                       "road_excitation.request.vehicle_name")
+        vehicle = self.vehicle.snapshot()
+        # Every field checked (ParameterError naming it), nothing defaulted.
+        excitation = conversions.excitation_from_msg(msg, vehicle.wheelbase_m)
+        motion = chain.vehicle_response(vehicle, excitation, msg.request.unilateral_tyre)
         if not motion.success:
             self.get_logger().warning(f"run {msg.run_id}: {motion.message}")
         return conversions.motion_to_msg(motion, msg.request)

@@ -8,6 +8,7 @@ why the pipeline gives exactly the in-process numbers.
 from __future__ import annotations
 
 import array
+import contextlib
 
 import numpy as np
 
@@ -19,8 +20,15 @@ from humps_msgs.msg import (
     VehicleResponse,
 )
 from humps_msgs.msg import HumpDesign as HumpDesignMsg
-from humps_sim.core import chain
-from humps_sim.core.params import SHAPES, HumpDesign, ParameterError, RunOptions, replace
+from humps_sim.core import chain, stage_inputs
+from humps_sim.core.params import (
+    SHAPES,
+    HumpDesign,
+    ParameterError,
+    RunOptions,
+    check_speed,
+    replace,
+)
 
 SHAPE_CONSTANTS = {
     "circular": HumpDesignMsg.CIRCULAR,
@@ -126,11 +134,44 @@ def effective_request(request: RunRequest, options: RunOptions,
     return echoed
 
 
-def run_options_of(request: RunRequest) -> RunOptions:
-    """The options of an echoed (effective) request."""
-    return RunOptions(duration_s=request.duration_s, sample_rate_hz=request.sample_rate_hz,
-                      unilateral_tyre=request.unilateral_tyre, seat_dof=request.seat_dof,
-                      window_start_s=request.window_start_s, window_end_s=request.window_end_s)
+@contextlib.contextmanager
+def prefixed(prefix: str):
+    """Re-raise a ParameterError with its field named under ``prefix`` (``prefix.field``)."""
+    try:
+        yield
+    except ParameterError as exc:
+        raise ParameterError(f"{prefix}.{exc.field}", exc.value, exc.allowed) from None
+
+
+def run_options_of(request: RunRequest, prefix: str = "request") -> RunOptions:
+    """The options of an echoed (effective) request, every field checked.
+
+    An echoed request carries the values the run was made with, so 0 is
+    not "the pipeline's default" here: a duration or rate of 0 is an error
+    (named ``prefix.duration_s`` etc.) like any other out of range.
+    """
+    with prefixed(prefix):
+        return RunOptions(duration_s=request.duration_s, sample_rate_hz=request.sample_rate_hz,
+                          unilateral_tyre=request.unilateral_tyre, seat_dof=request.seat_dof,
+                          window_start_s=request.window_start_s,
+                          window_end_s=request.window_end_s)
+
+
+def echoed_run(request: RunRequest, prefix: str) -> tuple[HumpDesign, float, RunOptions]:
+    """Design, speed and options of the echoed request of an intermediate message.
+
+    Every field a later stage uses or passes on is checked, named under
+    ``prefix`` (``road_excitation.request.speed_mps``): the design, the
+    speed, the run options, the road class and seed.  The vehicle's name is
+    the stages' own check (``check_vehicle_name``).
+    """
+    with prefixed(f"{prefix}.request"):
+        design = design_from_msg(request.design)
+    speed = check_speed(f"{prefix}.request.speed_mps", request.speed_mps)
+    options = run_options_of(request, f"{prefix}.request")
+    with prefixed(prefix):
+        road_surface_of(request)
+    return design, speed, options
 
 
 def excitation_to_msg(excitation: chain.RoadExcitation, request: RunRequest) -> RoadExcitation:
@@ -144,11 +185,25 @@ def excitation_to_msg(excitation: chain.RoadExcitation, request: RunRequest) -> 
     return msg
 
 
-def excitation_from_msg(msg: RoadExcitation) -> chain.RoadExcitation:
-    inputs = np.vstack([from_array(msg.front_displacement_m), from_array(msg.front_velocity_mps),
-                        from_array(msg.rear_displacement_m), from_array(msg.rear_velocity_mps)])
-    return chain.RoadExcitation(design_from_msg(msg.request.design), msg.request.speed_mps,
-                                msg.wheelbase_m, msg.sample_period_s, inputs)
+_EXCITATION_FIELDS = ("front_displacement_m", "front_velocity_mps", "rear_displacement_m",
+                      "rear_velocity_mps")
+
+
+def excitation_from_msg(msg: RoadExcitation,
+                        vehicle_wheelbase_m: float | None = None) -> chain.RoadExcitation:
+    """The core excitation of a RoadExcitation, every field checked (``road_excitation.*``).
+
+    ``vehicle_wheelbase_m``: the wheelbase of the vehicle the caller holds,
+    which the message's must be (the road delayed the rear wheel by it).
+    """
+    prefix = "road_excitation"
+    design, speed, options = echoed_run(msg.request, prefix)
+    arrays = stage_inputs.check_road_excitation(
+        prefix, options, msg.wheelbase_m, msg.sample_period_s,
+        {name: from_array(getattr(msg, name)) for name in _EXCITATION_FIELDS},
+        vehicle_wheelbase_m)
+    inputs = np.vstack([arrays[name] for name in _EXCITATION_FIELDS])
+    return chain.RoadExcitation(design, speed, msg.wheelbase_m, msg.sample_period_s, inputs)
 
 
 _MOTION_FIELDS = ("body_heave_m", "body_heave_velocity_mps", "body_heave_acceleration_mps2",
@@ -169,9 +224,29 @@ def motion_to_msg(motion: chain.VehicleMotion, request: RunRequest) -> VehicleRe
 
 
 def motion_from_msg(msg: VehicleResponse) -> chain.VehicleMotion:
-    return chain.VehicleMotion(msg.sample_period_s,
-                               *[from_array(getattr(msg, name)) for name in _MOTION_FIELDS],
-                               success=msg.success, message=msg.error_msg or "ok")
+    """The core motion of a VehicleResponse; a successful one has every field checked.
+
+    A failed response (``success`` false) carries no usable arrays: it is
+    passed on as a failure, with its reason, unchecked.
+    """
+    if not msg.success:
+        return chain.VehicleMotion(msg.sample_period_s,
+                                   *[from_array(getattr(msg, name)) for name in _MOTION_FIELDS],
+                                   success=False, message=msg.error_msg or "failed")
+    prefix = "vehicle_response"
+    _check_no_error(prefix, msg)
+    _, _, options = echoed_run(msg.request, prefix)
+    arrays = stage_inputs.check_vehicle_motion(
+        prefix, options, bool(msg.request.unilateral_tyre), msg.sample_period_s,
+        {name: from_array(getattr(msg, name)) for name in _MOTION_FIELDS},
+        msg.min_tyre_force_n, msg.lift_off)
+    return chain.VehicleMotion(msg.sample_period_s, *[arrays[name] for name in _MOTION_FIELDS])
+
+
+def _check_no_error(prefix: str, msg) -> None:
+    if msg.error_msg:
+        raise ParameterError(f"{prefix}.error_msg", msg.error_msg,
+                             f"empty when {prefix}.success is true")
 
 
 _SERIES_FIELDS = ("head_vertical_acceleration_mps2", "head_horizontal_acceleration_mps2",
@@ -194,10 +269,24 @@ def series_to_msg(series: chain.DriverSeries, request: RunRequest) -> DriverResp
 
 
 def series_from_msg(msg: DriverResponse) -> chain.DriverSeries:
-    arrays = {name: from_array(getattr(msg, name)) for name in _SERIES_FIELDS}
+    """The core series of a DriverResponse; a successful one has every field checked.
+
+    A failed response is passed on as a failure, with its reason, unchecked.
+    """
+    if not msg.success:
+        arrays = {name: from_array(getattr(msg, name)) for name in _SERIES_FIELDS}
+        return chain.DriverSeries(msg.sample_period_s, min_tyre_force_n=msg.min_tyre_force_n,
+                                  lift_off=msg.lift_off, success=False,
+                                  message=msg.error_msg or "failed", **arrays)
+    prefix = "driver_response"
+    _check_no_error(prefix, msg)
+    _, _, options = echoed_run(msg.request, prefix)
+    arrays = stage_inputs.check_driver_series(
+        prefix, options, bool(msg.request.unilateral_tyre), msg.sample_period_s,
+        {name: from_array(getattr(msg, name)) for name in _SERIES_FIELDS},
+        msg.min_tyre_force_n, msg.lift_off)
     return chain.DriverSeries(msg.sample_period_s, min_tyre_force_n=msg.min_tyre_force_n,
-                              lift_off=msg.lift_off, success=msg.success,
-                              message=msg.error_msg or "ok", **arrays)
+                              lift_off=msg.lift_off, **arrays)
 
 
 def metrics_to_msg(metrics: dict, request: RunRequest) -> ComfortMetrics:
