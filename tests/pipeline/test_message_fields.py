@@ -165,7 +165,7 @@ def test_a_bad_echoed_design_field_names_it(index, field, value):
     ("wheelbase_m", math.nan), ("wheelbase_m", 0.0), ("wheelbase_m", -2.5),
     ("wheelbase_m", 1e12), ("wheelbase_m", 3.0), ("sample_period_s", math.nan),
     ("sample_period_s", 0.0), ("sample_period_s", -5e-4), ("sample_period_s", math.inf),
-    ("sample_period_s", 1e6), ("sample_period_s", 1e-3)])
+    ("sample_period_s", 1e6), ("sample_period_s", 1e-3), ("error_msg", "left over")])
 def test_a_bad_excitation_scalar_names_it(field, value):
     msg = run_messages()[0]
     setattr(msg, field, value)

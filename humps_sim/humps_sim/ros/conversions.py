@@ -197,6 +197,7 @@ def excitation_from_msg(msg: RoadExcitation,
     which the message's must be (the road delayed the rear wheel by it).
     """
     prefix = "road_excitation"
+    _check_no_error(prefix, msg)
     design, speed, options = echoed_run(msg.request, prefix)
     arrays = stage_inputs.check_road_excitation(
         prefix, options, msg.wheelbase_m, msg.sample_period_s,

@@ -1,0 +1,385 @@
+"""Raw intermediate messages with fields out of range, against the running half-car, driver
+and comfort nodes (real separate processes, started by launch.sh).
+
+A hostile or careless program can publish on road_excitation, vehicle_response or
+driver_response directly. Each message here is one node's valid input (one short run computed
+by the core, as the previous node would send it) with one field made out of range: NaN, inf,
+negative, zero, absurdly large, disagreeing with another field, or an array of the wrong or a
+mismatched length. Each must get exactly one answer from the node it was sent to, with
+success = false and the field's name in error_msg, and that failure must reach the end of the
+pipeline (one ComfortMetrics with the same reason), as every failure does. Afterwards every node
+is alive, and valid messages and a valid run give the core's metrics exactly.
+
+All cases are published at once (far below the 500-deep history) and answered in a few
+seconds; every wait is bounded. No randomness.
+"""
+
+import math
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+from waiting import wait_until
+
+from humps_msgs.msg import (
+    ComfortMetrics,
+    DriverResponse,
+    RoadExcitation,
+    RunRequest,
+    VehicleResponse,
+)
+from humps_sim.core import chain
+from humps_sim.core.params import DriverParams, HumpDesign, RunOptions, VehicleParams
+from humps_sim.ros import conversions, qos
+from humps_sim.ros.pipeline_client import PipelineClient
+
+DESIGN = HumpDesign("half_sine", 3.5)
+SPEED = 5.0
+OPTIONS = RunOptions(duration_s=0.5, sample_rate_hz=1000.0)   # 501 samples, 1001 half steps
+VEHICLE = VehicleParams()
+ANSWER_TIMEOUT_S = 60.0
+
+# Each node's input: the message type, its topic, and the topic of the node's own answer.
+STAGES = {
+    "halfcar": (RoadExcitation, qos.ROAD_EXCITATION, qos.VEHICLE_RESPONSE, "road_excitation"),
+    "driver": (VehicleResponse, qos.VEHICLE_RESPONSE, qos.DRIVER_RESPONSE, "vehicle_response"),
+    "comfort": (DriverResponse, qos.DRIVER_RESPONSE, qos.COMFORT_METRICS, "driver_response"),
+}
+FIRST_ID = {"halfcar": 1_000_000, "driver": 2_000_000, "comfort": 3_000_000}
+
+
+def core_run(unilateral=False):
+    """The core's excitation, motion and series of the module's short run."""
+    options = RunOptions(duration_s=OPTIONS.duration_s, sample_rate_hz=OPTIONS.sample_rate_hz,
+                         unilateral_tyre=unilateral)
+    excitation = chain.road_excitation(DESIGN, SPEED, options, VEHICLE.wheelbase_m)
+    motion = chain.vehicle_response(VEHICLE, excitation, unilateral)
+    series = chain.driver_response(VEHICLE, DriverParams(), motion)
+    return options, excitation, motion, series
+
+
+def valid_input(stage, run_id, unilateral=False):
+    """The message ``stage`` takes for the short run, as the previous node would send it."""
+    options, excitation, motion, series = core_run(unilateral)
+    request = conversions.effective_request(
+        RunRequest(run_id=run_id, design=conversions.design_to_msg(DESIGN), speed_mps=SPEED),
+        options, "")
+    if stage == "halfcar":
+        return conversions.excitation_to_msg(excitation, request)
+    if stage == "driver":
+        return conversions.motion_to_msg(motion, request)
+    return conversions.series_to_msg(series, request)
+
+
+ARRAYS = {"halfcar": ("front_displacement_m", "front_velocity_mps", "rear_displacement_m",
+                      "rear_velocity_mps"),
+          "driver": ("body_heave_m", "body_heave_velocity_mps", "body_heave_acceleration_mps2",
+                     "body_pitch_rad", "body_pitch_rate_radps", "body_pitch_acceleration_radps2",
+                     "front_tyre_force_n", "rear_tyre_force_n"),
+          "comfort": ("head_vertical_acceleration_mps2", "head_horizontal_acceleration_mps2",
+                      "head_absolute_horizontal_acceleration_mps2",
+                      "seat_vertical_acceleration_mps2", "body_vertical_acceleration_mps2")}
+
+
+def values_of(msg, name):
+    return conversions.from_array(getattr(msg, name)).copy()
+
+
+def set_values(msg, name, values):
+    setattr(msg, name, conversions.to_array(values))
+
+
+# --- the cases: (stage, label, change(msg) -> the field name the answer must hold) -----------
+
+def scalar(field, value):
+    def change(msg, prefix):
+        setattr(msg, field, value)
+        return f"{prefix}.{field} = "
+    return f"{field}={value!r}", change
+
+
+def request_field(field, value):
+    def change(msg, prefix):
+        setattr(msg.request, field, value)
+        return f"{prefix}.request.{field} = "
+    return f"request.{field}={value!r}", change
+
+
+def design_field(field, value):
+    def change(msg, prefix):
+        setattr(msg.request.design, field, value)
+        return f"{prefix}.request.design.{field} = "
+    return f"request.design.{field}={value!r}", change
+
+
+def sample(index_of_array, index, value):
+    def change(msg, prefix):
+        name = ARRAYS[STAGE_OF[prefix]][index_of_array]
+        values = values_of(msg, name)
+        values[index] = value
+        set_values(msg, name, values)
+        return f"{prefix}.{name}[{index % values.size}] = "
+    return f"array{index_of_array}[{index}]={value!r}", change
+
+
+def length(index_of_array, how):
+    def change(msg, prefix):
+        name = ARRAYS[STAGE_OF[prefix]][index_of_array]
+        values = values_of(msg, name)
+        set_values(msg, name, {"short": values[:-1], "long": np.append(values, 0.0),
+                               "empty": np.zeros(0), "one": values[:1]}[how])
+        return f"len({prefix}.{name}) = "
+    return f"len(array{index_of_array})={how}", change
+
+
+def all_lengths(size):
+    def change(msg, prefix):
+        for name in ARRAYS[STAGE_OF[prefix]]:
+            set_values(msg, name, values_of(msg, name)[:size])
+        return f"len({prefix}.{ARRAYS[STAGE_OF[prefix]][0]}) = {size} "
+    return f"every array {size} samples", change
+
+
+def default_message():
+    def change(msg, prefix):
+        fresh = type(msg)(run_id=msg.run_id, success=True)
+        for field in msg.get_fields_and_field_types():
+            setattr(msg, field, getattr(fresh, field))
+        return f"{prefix}.request.design.length_m = "
+    return "a default message claiming success", change
+
+
+def tyre_summary(offset):
+    def change(msg, prefix):
+        msg.min_tyre_force_n += offset
+        return f"{prefix}.min_tyre_force_n = "
+    return f"min_tyre_force_n{offset:+g}", change
+
+
+def unilateral_pull():
+    """A tyre that pulls on the road, in a run with a unilateral tyre."""
+    def change(msg, prefix):
+        msg.request.unilateral_tyre = True
+        if prefix == "vehicle_response":
+            values = values_of(msg, "front_tyre_force_n")
+            values[3] = -1.0
+            set_values(msg, "front_tyre_force_n", values)
+            msg.min_tyre_force_n, msg.lift_off = -1.0, True
+            return "vehicle_response.front_tyre_force_n[3] = -1.0"
+        msg.min_tyre_force_n, msg.lift_off = -1.0, True
+        return f"{prefix}.min_tyre_force_n = -1.0"
+    return "unilateral tyre pulling", change
+
+
+STAGE_OF = {prefix: stage for stage, (*_, prefix) in STAGES.items()}
+
+NAN, INF = math.nan, math.inf
+REQUEST_CASES = [
+    request_field("speed_mps", NAN), request_field("speed_mps", 0.0),
+    request_field("speed_mps", -5.0), request_field("speed_mps", 1e9),
+    request_field("duration_s", 0.0), request_field("duration_s", NAN),
+    request_field("duration_s", 1e9), request_field("sample_rate_hz", 0.0),
+    request_field("sample_rate_hz", -1000.0), request_field("sample_rate_hz", 1e12),
+    request_field("window_start_s", NAN), request_field("window_start_s", -1.0),
+    request_field("window_end_s", 1e9), request_field("road_class", "Q"),
+    design_field("length_m", NAN), design_field("height_m", -0.1),
+    design_field("ramp_ratio", INF), design_field("shape", 9),
+]
+PERIOD_CASES = [scalar("sample_period_s", v) for v in (NAN, -INF, -1e-3, 0.0, 1e6)]
+ARRAY_CASES = [
+    sample(0, 5, NAN), sample(1, 0, INF), sample(2, -1, -INF), length(3, "short"),
+    length(0, "empty"), length(1, "long"), length(2, "one"), all_lengths(11),
+    scalar("error_msg", "left over"), default_message(),
+]
+CASES = (
+    [("halfcar", *c) for c in REQUEST_CASES + PERIOD_CASES + ARRAY_CASES + [
+        scalar("sample_period_s", 1e-3),     # the full step: the road input is at h / 2
+        scalar("wheelbase_m", NAN), scalar("wheelbase_m", INF), scalar("wheelbase_m", -2.5),
+        scalar("wheelbase_m", 0.0), scalar("wheelbase_m", 1e12),
+        scalar("wheelbase_m", 3.0),          # another vehicle's
+        request_field("vehicle_name", "city_bus"), sample(3, 100, NAN)]]
+    + [("driver", *c) for c in REQUEST_CASES + PERIOD_CASES + ARRAY_CASES + [
+        scalar("sample_period_s", 5e-4),     # half the step: the road's grid
+        scalar("min_tyre_force_n", NAN), scalar("min_tyre_force_n", -INF),
+        scalar("min_tyre_force_n", 1e300), tyre_summary(1.0), scalar("lift_off", True),
+        unilateral_pull(), request_field("vehicle_name", "city_bus"),
+        sample(6, 250, NAN), length(7, "short")]]
+    + [("comfort", *c) for c in REQUEST_CASES + PERIOD_CASES + ARRAY_CASES + [
+        scalar("sample_period_s", 5e-4), scalar("min_tyre_force_n", NAN),
+        scalar("min_tyre_force_n", INF), scalar("lift_off", True), unilateral_pull(),
+        sample(4, 500, NAN), length(3, "long"),
+        request_field("window_start_s", 0.5)]]     # the run's end: an empty window
+)
+
+
+def case_ids():
+    counters = dict(FIRST_ID)
+    out = []
+    for stage, _, _ in CASES:
+        out.append(counters[stage])
+        counters[stage] += 1
+    return out
+
+
+CASE_IDS = case_ids()
+
+
+class Probe:
+    """Raw publishers of the three stage inputs and listeners of every stage output."""
+
+    def __init__(self, ros_client, namespace):
+        from rclpy.node import Node
+
+        self.namespace = namespace
+        self.node = Node(f"stage_fields_{os.getpid()}_{time.monotonic_ns()}", namespace=namespace)
+        self.lock = threading.Lock()
+        self.answers = {topic: {} for topic in (qos.VEHICLE_RESPONSE, qos.DRIVER_RESPONSE,
+                                                qos.COMFORT_METRICS)}
+        self.publishers = {stage: self.node.create_publisher(msg_type, topic, qos.PIPELINE)
+                           for stage, (msg_type, topic, _, _) in STAGES.items()}
+        types = {qos.VEHICLE_RESPONSE: VehicleResponse, qos.DRIVER_RESPONSE: DriverResponse,
+                 qos.COMFORT_METRICS: ComfortMetrics}
+        self.subscriptions = [
+            self.node.create_subscription(types[topic], topic,
+                                          lambda msg, topic=topic: self._on(topic, msg),
+                                          qos.PIPELINE)
+            for topic in self.answers]
+        self.ros_client = ros_client
+        ros_client.executor.add_node(self.node)
+
+    def _on(self, topic, msg):
+        with self.lock:
+            self.answers[topic].setdefault(msg.run_id, []).append(msg)
+
+    def _has(self, stage):
+        """The stage subscribes to our publisher and publishes to our listener (the graph)."""
+        _, topic, out_topic, _ = STAGES[stage]
+        full = f"{self.namespace}/{topic}"
+        subscribers = {info.node_name for info in self.node.get_subscriptions_info_by_topic(full)}
+        publishers = {info.node_name for info in
+                      self.node.get_publishers_info_by_topic(f"{self.namespace}/{out_topic}")}
+        return stage in subscribers and stage in publishers
+
+    def matched(self):
+        return all(self._has(stage) for stage in STAGES) and all(
+            p.get_subscription_count() > 0 for p in self.publishers.values()) and all(
+            s.get_publisher_count() > 0 for s in self.subscriptions)
+
+    def answers_to(self, topic, run_id):
+        with self.lock:
+            return list(self.answers[topic].get(run_id, []))
+
+    def close(self):
+        self.ros_client.executor.remove_node(self.node)
+        self.node.destroy_node()
+
+
+@pytest.fixture(scope="module")
+def pipeline(launch_pipeline):
+    return launch_pipeline("--no-record")
+
+
+@pytest.fixture(scope="module")
+def probe(pipeline, ros_client):
+    probe = Probe(ros_client, pipeline[1])
+    wait_until(probe.matched, 60, "the half-car, driver and comfort nodes to match the probe")
+    # One valid message to each node first: proves the link and the base messages.
+    for stage, run_id in (("halfcar", 11), ("driver", 12), ("comfort", 13)):
+        probe.publishers[stage].publish(valid_input(stage, run_id))
+    wait_until(lambda: all(probe.answers_to(qos.COMFORT_METRICS, i) for i in (11, 12, 13)),
+               ANSWER_TIMEOUT_S, "the answers to the three valid messages")
+    for run_id in (11, 12, 13):
+        answer = probe.answers_to(qos.COMFORT_METRICS, run_id)[0]
+        assert answer.success, answer.error_msg
+    yield probe
+    probe.close()
+
+
+@pytest.fixture(scope="module")
+def sent(probe):
+    """Every case published at once; waits (bounded) until each has its final answer."""
+    expected = {}
+    for (stage, _, change), run_id in zip(CASES, CASE_IDS):
+        msg = valid_input(stage, run_id)
+        expected[run_id] = change(msg, STAGES[stage][3])
+        msg.run_id = msg.request.run_id = run_id
+        probe.publishers[stage].publish(msg)
+    wait_until(lambda: all(probe.answers_to(qos.COMFORT_METRICS, i) for i in CASE_IDS),
+               ANSWER_TIMEOUT_S, f"the final answers to {len(CASE_IDS)} bad messages")
+    time.sleep(1.0)   # room for a duplicate to show
+    return expected
+
+
+def _case_name(case):
+    stage, label, _ = case
+    return f"{stage}:{label}"
+
+
+@pytest.mark.parametrize("index", range(len(CASES)), ids=[_case_name(c) for c in CASES])
+def test_a_field_out_of_range_is_one_failure_naming_it(sent, probe, index):
+    stage = CASES[index][0]
+    run_id = CASE_IDS[index]
+    needle = sent[run_id]
+    out_topic = STAGES[stage][2]
+    own = probe.answers_to(out_topic, run_id)
+    assert len(own) == 1, f"{stage} answered run {run_id} {len(own)} times"
+    assert not own[0].success, f"{stage} computed a bad message: {needle}"
+    assert needle in own[0].error_msg and "is invalid: allowed" in own[0].error_msg, own[0].error_msg
+    final = probe.answers_to(qos.COMFORT_METRICS, run_id)
+    assert len(final) == 1, f"run {run_id}: {len(final)} final answers"
+    assert not final[0].success and final[0].error_msg == own[0].error_msg
+    assert final[0].run_id == run_id
+
+
+def _expected_metrics(series):
+    return chain.comfort_metrics(series, OPTIONS.window())
+
+
+def test_every_node_alive_and_valid_messages_give_the_cores_metrics(sent, probe, pipeline):
+    process, _ = pipeline
+    assert process.proc.poll() is None, process.output()
+    assert "exited" not in process.stderr, process.stderr
+    _, _, _, series = core_run()
+    expected = _expected_metrics(series)
+    ids = {"halfcar": 21, "driver": 22, "comfort": 23}
+    for stage, run_id in ids.items():
+        probe.publishers[stage].publish(valid_input(stage, run_id))
+    wait_until(lambda: all(probe.answers_to(qos.COMFORT_METRICS, i) for i in ids.values()),
+               ANSWER_TIMEOUT_S, "the answers to the valid messages after the bad ones")
+    for stage, run_id in ids.items():
+        answers = probe.answers_to(qos.COMFORT_METRICS, run_id)
+        assert len(answers) == 1
+        got = answers[0]
+        assert got.success, f"{stage}: {got.error_msg}"
+        assert got.rms_az_head_mps2 == expected["rms_az_head"]
+        assert got.rms_ax_head_mps2 == expected["rms_ax_head"]
+        assert got.peak_az_head_mps2 == expected["peak_az_head"]
+        assert got.rms_az_body_mps2 == expected["rms_az_body"]
+        assert got.iso_awz_wk_mps2 == expected["iso_awz_wk_head"]
+        assert got.min_tyre_force_n == expected["min_tyre_force_n"]
+        assert got.samples == OPTIONS.samples
+
+
+def test_a_valid_run_through_the_road_node_still_succeeds(sent, pipeline, ros_client):
+    from rclpy.node import Node
+
+    own = Node(f"stage_fields_client_{os.getpid()}", namespace=pipeline[1])
+    ros_client.executor.add_node(own)
+    try:
+        client = PipelineClient(own)
+        wait_until(client.connected, 30, "the pipeline to match the client")
+        pending = client.submit(RunRequest(design=conversions.design_to_msg(DESIGN),
+                                           speed_mps=SPEED, duration_s=OPTIONS.duration_s,
+                                           sample_rate_hz=OPTIONS.sample_rate_hz))
+        wait_until(pending.done.is_set, ANSWER_TIMEOUT_S, "the valid run's metrics")
+        got = pending.result
+        assert got.success, got.error_msg
+        expected = chain.run(DESIGN, SPEED, options=OPTIONS).metrics
+        assert got.rms_az_head_mps2 == expected["rms_az_head"]
+        assert got.rms_ax_head_mps2 == expected["rms_ax_head"]
+        assert got.min_tyre_force_n == expected["min_tyre_force_n"]
+    finally:
+        ros_client.executor.remove_node(own)
+        own.destroy_node()
