@@ -249,6 +249,15 @@ def test_diverging_run_is_failed_not_measured():
     assert result.objective is None
     assert "diverged" in result.message
     assert "rms_az_head" not in result.runs[0].metrics
+    # The series up to the failure are kept; after it, NaN (never leftover memory).
+    motion = result.runs[0].vehicle
+    heave = motion.body_heave_m
+    stopped = int(np.argmax(~np.isfinite(heave) | ~np.isfinite(motion.body_heave_acceleration_mps2)))
+    assert 0 < stopped < heave.size - 1
+    assert np.all(np.isfinite(heave[:stopped]))
+    for series in (heave, motion.body_pitch_rad, motion.front_tyre_force_n,
+                   motion.body_pitch_acceleration_radps2):
+        assert np.all(np.isnan(series[stopped + 1:]))
 
 
 def test_objective_is_eq45():

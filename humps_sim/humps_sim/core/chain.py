@@ -52,8 +52,11 @@ class VehicleMotion:
 
     @property
     def min_tyre_force_n(self) -> float:
-        both = np.concatenate([self.front_tyre_force_n, self.rear_tyre_force_n])
-        return float(np.min(both)) if both.size else float("nan")
+        front, rear = self.front_tyre_force_n, self.rear_tyre_force_n
+        if not (front.size and rear.size):
+            return float("nan")
+        # np.minimum keeps a NaN of either (Python's min would not); no concatenated copy.
+        return float(np.minimum(np.min(front), np.min(rear)))
 
     @property
     def lift_off(self) -> bool:

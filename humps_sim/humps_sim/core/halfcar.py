@@ -200,11 +200,21 @@ def integrate(vehicle: VehicleParams, road_half: np.ndarray, sample_period_s: fl
     # Allocated one row per quantity and handed over transposed: the kernel
     # writes (n, 8) as documented, and every column the chain takes out
     # (states[:, 0], ...) is then a contiguous array, not a strided view.
-    states = np.zeros((8, n_out)).T
-    accelerations = np.zeros((4, n_out)).T
-    tyre_forces = np.zeros((2, n_out)).T
+    # Uninitialised (the kernel writes every sample; zeroing 1.8 MB per run
+    # first cost about a tenth of the integration): a run that diverges is
+    # filled with NaN from the sample where it stopped.
+    states = np.empty((8, n_out)).T
+    accelerations = np.empty((4, n_out)).T
+    tyre_forces = np.empty((2, n_out)).T
     ok = kernels.rk4_halfcar(road_half, float(sample_period_s), p, bool(unilateral_tyre),
-                     states, accelerations, tyre_forces)
+                             states, accelerations, tyre_forces)
+    if not ok:
+        # The kernel stopped at the first sample whose state or acceleration is
+        # not finite; every sample before it is written and finite.
+        bad = ~(np.all(np.isfinite(states), axis=1) & np.all(np.isfinite(accelerations), axis=1))
+        stopped = int(np.argmax(bad))
+        for array in (states, accelerations, tyre_forces):
+            array[stopped + 1:] = np.nan
     message = "ok" if ok else "half-car integration diverged (non-finite state)"
     return HalfCarResponse(states, accelerations, tyre_forces, bool(ok), message)
 
