@@ -290,3 +290,45 @@ def test_batch_equals_single_runs():
     for design, result in zip(designs, batch):
         single = chain.simulate(design, speeds)
         assert result.objective == single.objective
+
+
+@pytest.mark.parametrize("shape", ["circular", "sinusoidal", "half_sine", "trapezoidal"])
+@pytest.mark.parametrize("speed_kmh", [3, 10, 37, 60, 120])
+def test_compiled_road_inputs_equal_the_numpy_profile(shape, speed_kmh):
+    """The run's road inputs (one compiled pass) are the numpy formulas' on the same grid.
+
+    Same operations in the same order, so equal except where a sin or cos
+    of numpy and of the compiled code round their last bit apart: 4 ulp of
+    the hump's height or slope, far below anything the model resolves.
+    Zero exactly off the hump, and the same samples on it.
+    """
+    from humps_sim.core import road
+
+    design = HumpDesign(shape, 3.7, height_m=0.09, ramp_ratio=0.3)
+    step = 0.00025
+    n = 2 * 16001 - 1
+    grid = road.wheel_inputs_on_grid(design, speed_kmh / 3.6, np.arange(n) * step,
+                                     VEHICLE.wheelbase_m, np.empty((4, n)))
+    steps = road.wheel_inputs_on_steps(design, speed_kmh / 3.6, step, VEHICLE.wheelbase_m,
+                                       np.empty((4, n)))
+    np.testing.assert_array_equal(grid == 0.0, steps == 0.0)
+    for row in range(4):
+        scale = np.max(np.abs(grid[row]))
+        np.testing.assert_allclose(steps[row], grid[row], rtol=0, atol=4 * np.spacing(scale))
+
+
+@pytest.mark.parametrize("samples, period", [(16001, 5e-4), (5001, 1e-3), (1, 0.01), (0, 0.01),
+                                             (7, 1 / 3.0)])
+def test_window_range_is_the_window_mask(samples, period):
+    from humps_sim.core import comfort
+
+    time = np.arange(samples) * period
+    edges = [-1.0, 0.0, period, 2.5 * period, 0.3, 1.0, 2.0, 2.0 + 1e-10, 4.0, 7.9995, 8.0,
+             samples * period, 100.0]
+    for start_s in edges:
+        for end_s in edges:
+            start, stop = comfort.window_range(samples, period, start_s, end_s)
+            mask = comfort.window_mask(time, start_s, end_s)
+            expected = np.zeros(samples, dtype=bool)
+            expected[start:max(start, stop)] = True
+            np.testing.assert_array_equal(mask, expected)

@@ -106,8 +106,7 @@ def road_excitation(design: HumpDesign, speed_mps: float, options: RunOptions,
     speed = check_speed("speed_mps", speed_mps)
     half = 0.5 * options.sample_period_s
     n_half = 2 * options.samples - 1
-    t = np.arange(n_half) * half
-    inputs = road.wheel_inputs_on_grid(design, speed, t, wheelbase_m, np.empty((4, n_half)))
+    inputs = road.wheel_inputs_on_steps(design, speed, half, wheelbase_m, np.empty((4, n_half)))
     if surface is not None:
         x, z, dzdx = surface.profile()
         inputs = iso8608.add_road_to_inputs(inputs, half, speed, wheelbase_m, x, z, dzdx,
@@ -163,17 +162,16 @@ def comfort_metrics(series: DriverSeries, window_s: tuple[float, float]) -> dict
     """The paper's head RMS figures and peaks over ``window_s`` (s)."""
     if not series.success:
         raise ValueError(series.message)
-    time = np.arange(series.head_vertical_acceleration_mps2.size) * series.sample_period_s
-    mask = comfort.window_mask(time, *window_s)
-    if not np.any(mask):
+    n = series.head_vertical_acceleration_mps2.size
+    start, stop = comfort.window_range(n, series.sample_period_s, *window_s)
+    if stop <= start:
         raise ParameterError("window_s", window_s, "a window holding at least one sample")
     rate = 1.0 / series.sample_period_s
     if iso2631.design("Wk", rate).factor > 1:
         # Data slower than the weightings' internal rate: interpolated first.
+        mask = np.zeros(n, dtype=bool)
+        mask[start:stop] = True
         return _comfort_metrics_numpy(series, window_s, mask)
-    # The window is one contiguous range of samples (time is increasing).
-    inside = np.flatnonzero(mask)
-    start, stop = int(inside[0]), int(inside[-1]) + 1
     samples = stop - start
     wk, wd = iso2631.design("Wk", rate), iso2631.design("Wd", rate)
     window = max(1, int(round(iso2631.RUNNING_RMS_WINDOW_S * rate)))
@@ -365,6 +363,9 @@ def simulate(design: HumpDesign, speeds_mps, vehicle: VehicleParams | None = Non
     speeds = [check_speed(f"speeds_mps[{i}]", v) for i, v in enumerate(np.atleast_1d(speeds_mps))]
     if not speeds:
         raise ParameterError("speeds_mps", [], "at least one speed")
+    # Defaults built (and validated) once, not once per run.
+    vehicle = vehicle or VehicleParams()
+    driver = driver or DriverParams()
     options = options or RunOptions()
     runs = [run(design, v, vehicle, driver, options, keep_series, surface) for v in speeds]
     return _assemble(design, options, runs)

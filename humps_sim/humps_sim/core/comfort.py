@@ -16,6 +16,32 @@ def window_mask(time_s: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
     return (time_s >= start_s - tol) & (time_s <= end_s + tol)
 
 
+def window_range(samples: int, sample_period_s: float, start_s: float,
+                 end_s: float) -> tuple[int, int]:
+    """The samples k (t_k = k period) that ``window_mask`` keeps, as range(start, stop).
+
+    The same comparisons as ``window_mask`` on ``np.arange(samples) * period``,
+    found without forming the time array (stop <= start: none).
+    """
+    tol = 1e-9 * max(1.0, abs(end_s))
+    low, high = start_s - tol, end_s + tol
+
+    def first(accepts) -> int:
+        # Bisection on the increasing t_k: the first k whose t_k passes.
+        lo, hi = 0, samples
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if accepts(mid * sample_period_s):
+                hi = mid
+            else:
+                lo = mid + 1
+        return lo
+
+    start = first(lambda t: t >= low)
+    stop = first(lambda t: t > high)
+    return start, stop
+
+
 def rms(acceleration) -> float:
     """Root mean square over the given samples (Eq. 44)."""
     a = np.asarray(acceleration, dtype=float)

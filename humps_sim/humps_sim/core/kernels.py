@@ -9,6 +9,8 @@ objects: arrays and floats in, arrays out.
 
 Kernels (all ``nogil``: callers run independent runs on threads):
 
+- ``road_inputs``: the wheels' inputs on the run's half-step grid
+  (``road.wheel_inputs_on_grid``);
 - ``rk4_halfcar``: the non-linear half-car, classical RK4 on a road input
   sampled at the half step (``halfcar.integrate``);
 - ``head_outputs``: the seated driver's head (and seat) accelerations from the
@@ -68,6 +70,58 @@ def sincos(x):
     if q == 3.0:
         return -c, s
     return s, c
+
+
+# --- road -----------------------------------------------------------------------------------------
+# Shape codes: the index in params.SHAPES.
+SHAPE_CIRCULAR, SHAPE_SINUSOIDAL, SHAPE_HALF_SINE, SHAPE_TRAPEZOIDAL = 0, 1, 2, 3
+
+
+@njit(cache=True, inline="always")
+def _on_hump(shape, length, height, ramp_ratio, radius, v, duration, tau):
+    """Height and vertical velocity at tau in [0, L / v]: road._on_hump's operations, with
+    sin and cos of the phase from one ``sincos`` (within 1 ulp of numpy's)."""
+    if shape == SHAPE_HALF_SINE:
+        s, c = sincos(np.pi * tau / duration)
+        return height * s, height * np.pi / duration * c
+    if shape == SHAPE_SINUSOIDAL:
+        s, c = sincos(2.0 * np.pi * tau / duration)
+        return 0.5 * height * (1.0 - c), height * np.pi / duration * s
+    if shape == SHAPE_TRAPEZOIDAL:
+        ramp = ramp_ratio * duration
+        rate = height / ramp
+        if tau < ramp:
+            return rate * tau, rate
+        if tau > duration - ramp:
+            return rate * (duration - tau), -rate
+        return height, 0.0
+    x = v * tau - 0.5 * length
+    root = np.sqrt(max(radius * radius - x * x, 0.0))
+    return root - (radius - height), -v * x / root
+
+
+@njit(cache=True, nogil=True)
+def road_inputs(shape, length, height, ramp_ratio, radius, v, step, rear_delay, out):
+    """out (4, n): front z, z', rear z, z' at t_j = j step (road.wheel_inputs_on_grid).
+
+    Zero off the hump; a wheel is on it while 0 <= t - delay <= L / v.
+    """
+    duration = length / v
+    n = out.shape[1]
+    for row in range(4):
+        for j in range(n):
+            out[row, j] = 0.0
+    for wheel in range(2):
+        delay = 0.0 if wheel == 0 else rear_delay
+        for j in range(n):
+            tau = j * step - delay
+            if tau < 0.0:
+                continue
+            if tau > duration:
+                break
+            z, zdot = _on_hump(shape, length, height, ramp_ratio, radius, v, duration, tau)
+            out[2 * wheel, j] = z
+            out[2 * wheel + 1, j] = zdot
 
 
 # --- half-car -----------------------------------------------------------------------------------

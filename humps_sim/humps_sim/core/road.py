@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 from .params import HumpDesign
 
 
@@ -103,6 +104,21 @@ def wheel_inputs_on_grid(design: HumpDesign, speed_mps: float, t: np.ndarray,
         hi = int(np.searchsorted(shifted, duration, side="right"))
         if hi > lo:
             out[row, lo:hi], out[row + 1, lo:hi] = _on_hump(design, v, shifted[lo:hi])
+    return out
+
+
+def wheel_inputs_on_steps(design: HumpDesign, speed_mps: float, step_s: float,
+                          wheelbase_m: float, out: np.ndarray) -> np.ndarray:
+    """``wheel_inputs_on_grid`` on the grid t_j = j ``step_s``, j < out.shape[1] (a run's).
+
+    One compiled pass without the GIL (``kernels.road_inputs``, the same
+    formulas in the same order; sin and cos may differ from numpy's in the
+    last bit).
+    """
+    v = float(speed_mps)
+    radius = circular_radius(design) if design.shape == "circular" else 0.0
+    kernels.road_inputs(design.shape_index, design.length_m, design.height_m, design.ramp_ratio,
+                        radius, v, float(step_s), float(rear_delay_s(wheelbase_m, v)), out)
     return out
 
 
