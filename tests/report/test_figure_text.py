@@ -156,9 +156,21 @@ def test_vdv_figure_draws_the_reference_lines_the_project_uses(drawn):
     assert DEFAULT_THRESHOLDS["vdv"] == (iso2631.VDV_COMFORTABLE_MPS175,
                                          iso2631.VDV_HEALTH_CAUTION_MPS175) == (4.25, 8.5)
     assert set(levels) == {4.25, 8.5}
-    assert "ISO 2631-1 Annex B caution zone from 8.5" in levels[8.5]
+    assert "Annex B caution, 8.5" in levels[8.5]
     assert levels[8.5] in texts and levels[4.25] in texts, "in the legend"
     assert "8.5 m/s^1.75" in figure.caption and "4.25 m/s^1.75" in figure.caption
+
+
+def test_figures_fit_the_page_width(drawn):
+    """6.5 in at 150 dpi, give or take the tight bounding box (test_report's bounds): a
+    legend too wide for the figure widens the image."""
+    import struct
+
+    for name, (_, _, figure) in drawn.items():
+        header = figure.path.read_bytes()[:24]
+        assert header[:8] == b"\x89PNG\r\n\x1a\n", name
+        width = struct.unpack(">I", header[16:20])[0]
+        assert 850 <= width <= 1050, f"{name}: {width} px wide"
 
 
 def test_vdv_figure_shows_the_line_above_small_values(monkeypatch, tmp_path):

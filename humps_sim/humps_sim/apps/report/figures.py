@@ -548,9 +548,11 @@ def fig_vdv(study, model: Model, out_dir: Path):
     # optimiser's vdv metric uses as its default thresholds (core.iso2631).
     caution, calm = iso2631.VDV_HEALTH_CAUTION_MPS175, iso2631.VDV_COMFORTABLE_MPS175
     ax.axhline(caution, color="r", linestyle="-.", linewidth=1.3,
-               label=f"ISO 2631-1 Annex B caution zone from {caution:g} m/s$^{{1.75}}$")
+               label=f"Annex B caution, {caution:g} m/s$^{{1.75}}$")
+    # Short labels: the legend's two columns must fit the page's figure width;
+    # the caption says where the values come from.
     ax.axhline(calm, color="g", linestyle="-.", linewidth=1.3,
-               label=f"comfortable at most {calm:g} (half of it; the vdv metric's default)")
+               label=f"comfortable, {calm:g} (half)")
     top = max(r["iso_vdv_z"] for _, _, rows in designs for r in rows)
     ax.set_ylim(0, max(top, caution) * 1.08)
     ax.set_xlabel("speed v [km/h]")
