@@ -17,6 +17,7 @@ Run the suite with ``ros_ws/test.sh``: it builds the workspace, sources
 
 No fixture imports rclpy: tests of the ROS-free core must stay ROS-free.
 """
+import contextlib
 import itertools
 import os
 import random
@@ -238,7 +239,23 @@ def ros_client(ros_env):
     thread.start()
 
     class Client:
-        pass
+        @contextlib.contextmanager
+        def pipeline_client(self, namespace, label):
+            """A PipelineClient on its own node in ``namespace``, matched to the pipeline;
+            its node is removed on leaving."""
+            from waiting import wait_until
+
+            from humps_sim.ros.pipeline_client import PipelineClient
+
+            own = Node(f'{label}_{os.getpid()}', namespace=namespace)
+            executor.add_node(own)
+            try:
+                client = PipelineClient(own)
+                wait_until(client.connected, 30, 'the pipeline to match the client')
+                yield client
+            finally:
+                executor.remove_node(own)
+                own.destroy_node()
 
     client = Client()
     client.node = node

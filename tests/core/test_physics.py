@@ -307,8 +307,8 @@ def test_compiled_road_inputs_equal_the_numpy_profile(shape, speed_kmh):
     design = HumpDesign(shape, 3.7, height_m=0.09, ramp_ratio=0.3)
     step = 0.00025
     n = 2 * 16001 - 1
-    grid = road.wheel_inputs_on_grid(design, speed_kmh / 3.6, np.arange(n) * step,
-                                     VEHICLE.wheelbase_m, np.empty((4, n)))
+    grid = np.array(road.wheel_inputs(design, speed_kmh / 3.6, np.arange(n) * step,
+                                      VEHICLE.wheelbase_m))
     steps = road.wheel_inputs_on_steps(design, speed_kmh / 3.6, step, VEHICLE.wheelbase_m,
                                        np.empty((4, n)))
     np.testing.assert_array_equal(grid == 0.0, steps == 0.0)

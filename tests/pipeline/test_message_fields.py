@@ -183,11 +183,15 @@ def test_a_bad_response_scalar_names_it(index, field, value):
     assert refused_field(msg) == f"{PREFIXES[index]}.{field}"
 
 
+# The array fields of RoadExcitation, VehicleResponse and DriverResponse (run_messages' order).
+ARRAY_FIELDS = (conversions._EXCITATION_FIELDS, conversions._MOTION_FIELDS,
+                conversions._SERIES_FIELDS)
+
+
 @pytest.mark.parametrize("index", [0, 1, 2])
 def test_arrays_of_mismatched_lengths_name_the_first_wrong_one(index):
     msg = run_messages()[index]
-    names = (conversions._EXCITATION_FIELDS, conversions._MOTION_FIELDS,
-             conversions._SERIES_FIELDS)[index]
+    names = ARRAY_FIELDS[index]
     last = names[-1]
     setattr(msg, last, conversions.to_array(conversions.from_array(getattr(msg, last))[:-3]))
     assert refused_field(msg) == f"len({PREFIXES[index]}.{last})"
@@ -198,8 +202,7 @@ def test_arrays_of_mismatched_lengths_name_the_first_wrong_one(index):
 @pytest.mark.parametrize("index", [0, 1, 2])
 def test_a_nan_sample_names_the_array_and_index(index):
     msg = run_messages()[index]
-    names = (conversions._EXCITATION_FIELDS, conversions._MOTION_FIELDS,
-             conversions._SERIES_FIELDS)[index]
+    names = ARRAY_FIELDS[index]
     values = conversions.from_array(getattr(msg, names[1])).copy()
     values[42] = math.nan
     setattr(msg, names[1], conversions.to_array(values))

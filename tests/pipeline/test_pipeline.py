@@ -13,7 +13,6 @@ from humps_msgs.msg import RunRequest
 from humps_sim.core import chain
 from humps_sim.core.params import HumpDesign, VehicleParams
 from humps_sim.ros import conversions
-from humps_sim.ros.pipeline_client import PipelineClient
 from humps_sim.ros.reliable_calls import call_service
 
 
@@ -24,16 +23,8 @@ def pipeline(launch_pipeline):
 
 @pytest.fixture(scope="module")
 def client(pipeline, ros_client):
-    _, namespace = pipeline
-    from rclpy.node import Node
-
-    own = Node(f"pipeline_client_{os.getpid()}", namespace=namespace)
-    ros_client.executor.add_node(own)
-    pipeline_client = PipelineClient(own)
-    wait_until(pipeline_client.connected, 30, "the pipeline to match the client")
-    yield pipeline_client
-    ros_client.executor.remove_node(own)
-    own.destroy_node()
+    with ros_client.pipeline_client(pipeline[1], "pipeline_client") as pipeline_client:
+        yield pipeline_client
 
 
 def request(design: HumpDesign, speed_mps: float, **fields) -> RunRequest:

@@ -33,7 +33,6 @@ from humps_msgs.msg import (
 from humps_sim.core import chain
 from humps_sim.core.params import DriverParams, HumpDesign, RunOptions, VehicleParams
 from humps_sim.ros import conversions, qos
-from humps_sim.ros.pipeline_client import PipelineClient
 
 DESIGN = HumpDesign("half_sine", 3.5)
 SPEED = 5.0
@@ -363,13 +362,7 @@ def test_every_node_alive_and_valid_messages_give_the_cores_metrics(sent, probe,
 
 
 def test_a_valid_run_through_the_road_node_still_succeeds(sent, pipeline, ros_client):
-    from rclpy.node import Node
-
-    own = Node(f"stage_fields_client_{os.getpid()}", namespace=pipeline[1])
-    ros_client.executor.add_node(own)
-    try:
-        client = PipelineClient(own)
-        wait_until(client.connected, 30, "the pipeline to match the client")
+    with ros_client.pipeline_client(pipeline[1], "stage_fields_client") as client:
         pending = client.submit(RunRequest(design=conversions.design_to_msg(DESIGN),
                                            speed_mps=SPEED, duration_s=OPTIONS.duration_s,
                                            sample_rate_hz=OPTIONS.sample_rate_hz))
@@ -380,6 +373,3 @@ def test_a_valid_run_through_the_road_node_still_succeeds(sent, pipeline, ros_cl
         assert got.rms_az_head_mps2 == expected["rms_az_head"]
         assert got.rms_ax_head_mps2 == expected["rms_ax_head"]
         assert got.min_tyre_force_n == expected["min_tyre_force_n"]
-    finally:
-        ros_client.executor.remove_node(own)
-        own.destroy_node()

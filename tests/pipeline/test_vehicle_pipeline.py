@@ -2,7 +2,6 @@
 another is refused, an ISO 8608 road travels with the run; the optimiser's fleet goal."""
 
 import math
-import os
 import subprocess
 
 import pytest
@@ -16,7 +15,6 @@ from humps_sim.core.iso8608 import RoadSurface
 from humps_sim.core.params import HumpDesign
 from humps_sim.core.vehicles import get_vehicle
 from humps_sim.ros import conversions
-from humps_sim.ros.pipeline_client import PipelineClient
 from humps_sim.ros.reliable_calls import call_service, send_goal
 
 VEHICLE = "bmw_e90"
@@ -29,16 +27,8 @@ def pipeline(launch_pipeline):
 
 @pytest.fixture(scope="module")
 def client(pipeline, ros_client):
-    _, namespace = pipeline
-    from rclpy.node import Node
-
-    own = Node(f"vehicle_client_{os.getpid()}", namespace=namespace)
-    ros_client.executor.add_node(own)
-    pipeline_client = PipelineClient(own)
-    wait_until(pipeline_client.connected, 30, "the pipeline to match the client")
-    yield pipeline_client
-    ros_client.executor.remove_node(own)
-    own.destroy_node()
+    with ros_client.pipeline_client(pipeline[1], "vehicle_client") as pipeline_client:
+        yield pipeline_client
 
 
 def run(client, **fields):

@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from humps_sim.cli import main as cli_main
 
 
@@ -41,3 +43,43 @@ def test_evaluate_imports_neither_ros_nor_the_report_nor_the_optimiser():
     code, heavy = json.loads(out.strip().splitlines()[-1])
     assert code == 0
     assert heavy == []
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["evaluat"], "invalid choice: 'evaluat'"),          # a typo: the full parser names it
+    (["--bogus"], "the following arguments are required"),
+    ([""], "invalid choice: ''"),
+    (["evaluate", "--bogus"], "unrecognized arguments: --bogus"),
+    (["evaluate"], "shape"),                              # the one module's own checks
+    (["optimise", "--shape", "half_sine", "--population", "0"], "--population"),  # another package
+])
+def test_a_bad_first_word_or_option_is_one_line_and_exit_2(argv, needle, ros_env):
+    """Whatever the first word, the routing to one module never changes the promise:
+    one line on stderr naming what is wrong, exit 2, no traceback."""
+    proc = subprocess.run(["humps", *argv], capture_output=True, text=True, timeout=120,
+                          env=ros_env)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_help_of_one_command_is_its_own(ros_env):
+    proc = subprocess.run(["humps", "evaluate", "--help"], capture_output=True, text=True,
+                          timeout=120, env=ros_env)
+    assert proc.returncode == 0 and proc.stdout.startswith("usage: humps evaluate")
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--population", "0"), ("--population", "3"), ("--population", "10001"),
+    ("--population", "x"), ("--generations", "0"), ("--generations", "-2"),
+    ("--sweep-points", "1")])
+def test_optimise_refuses_a_count_out_of_range_before_sending(option, value, ros_env):
+    """The action's 0 means the server's default: a count out of range must be refused by
+    the command, naming the option and range, not sent (and no server is needed to say so)."""
+    proc = subprocess.run(["humps", "optimise", "--shape", "half_sine", option, value],
+                          capture_output=True, text=True, timeout=60, env=ros_env)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and option in lines[0], proc.stderr
+    assert "no optimiser answered" not in proc.stderr

@@ -11,7 +11,6 @@ from waiting import wait_until
 from humps_msgs.msg import RunRequest
 from humps_sim.core.params import HumpDesign
 from humps_sim.ros import conversions
-from humps_sim.ros.pipeline_client import PipelineClient
 
 CHATTER = Path(__file__).resolve().parents[1] / "foundation" / "helpers" / "chatter.py"
 
@@ -30,15 +29,8 @@ def pipeline(launch_pipeline):
 
 @pytest.fixture(scope="module")
 def client(pipeline, ros_client):
-    from rclpy.node import Node
-
-    node = Node(f"tools_client_{os.getpid()}", namespace=pipeline)
-    ros_client.executor.add_node(node)
-    client = PipelineClient(node)
-    wait_until(client.connected, 30, "the pipeline to match the client")
-    yield client
-    ros_client.executor.remove_node(node)
-    node.destroy_node()
+    with ros_client.pipeline_client(pipeline, "tools_client") as client:
+        yield client
 
 
 def test_list_shows_the_pipeline_topics_with_types_and_counts(pipeline, ros_env):

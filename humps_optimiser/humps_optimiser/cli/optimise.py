@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
+from humps_optimiser.core.search import COUNT_LIMITS
 from humps_optimiser.ros.clients import (
     OptimisationInterrupted,
     print_fleet,
@@ -21,6 +22,7 @@ from humps_sim.cli.common import (
     add_road_arguments,
     add_vehicle_arguments,
     design_from_args,
+    int_in,
     parse_speed_list,
     positive_number,
     road_from_args,
@@ -242,12 +244,15 @@ def add_commands(sub) -> None:
     p.add_argument("--algorithm", choices=("ga", "de", "sweep", "nsga2"), default="ga",
                    help="ga: pymoo genetic algorithm (default); de: scipy differential "
                         "evolution; sweep: grid; nsga2: two objectives (mean RMS az, ax)")
-    p.add_argument("--population", type=int, default=20, metavar="N",
-                   help="population size (default 20)")
-    p.add_argument("--generations", type=int, default=10, metavar="N",
-                   help="generations (default 10)")
-    p.add_argument("--sweep-points", type=int, default=31, metavar="N",
-                   help="grid points per variable for --algorithm sweep (default 31)")
+    # Checked here, before a goal is sent: the action's 0 means "the server's default",
+    # so a 0 given here would otherwise be silently replaced.
+    p.add_argument("--population", type=int_in(*COUNT_LIMITS["population"]), default=20,
+                   metavar="N", help="population size, 4 to 10000 (default 20)")
+    p.add_argument("--generations", type=int_in(*COUNT_LIMITS["generations"]), default=10,
+                   metavar="N", help="generations, 1 to 10000 (default 10)")
+    p.add_argument("--sweep-points", type=int_in(*COUNT_LIMITS["sweep_points"]), default=31,
+                   metavar="N",
+                   help="grid points per variable for --algorithm sweep, 2 to 10000 (default 31)")
     p.add_argument("--seed", type=int, default=1, metavar="N", help="random seed (default 1)")
     p.add_argument("--length-min", type=float, default=3.0, metavar="M",
                    help="lower bound of the length [m] (default 3)")

@@ -50,6 +50,9 @@ class SearchCancelled(Exception):
     """Raised inside a library's loop to leave it at a generation boundary."""
 
 
+COUNT_LIMITS = {"population": (4, 10000), "generations": (1, 10000), "sweep_points": (2, 10000)}
+"""The allowed range of each of the search's counts, inclusive (the CLI checks them too)."""
+
 @dataclass(frozen=True)
 class Evaluation:
     """Metrics of one design over the study's speeds."""
@@ -192,10 +195,10 @@ class SearchSettings:
             # at a time, which would defeat batching whole generations.
             raise ParameterError("algorithm", self.algorithm,
                                  "ga, sweep or nsga2 for the 'limit' objective")
-        for name, low in (("population", 4), ("generations", 1), ("sweep_points", 2)):
+        for name, (low, high) in COUNT_LIMITS.items():
             value = getattr(self, name)
-            if not isinstance(value, int) or value < low or value > 10000:
-                raise ParameterError(name, value, f"an integer in [{low}, 10000]")
+            if not isinstance(value, int) or value < low or value > high:
+                raise ParameterError(name, value, f"an integer in [{low}, {high}]")
 
 
 @dataclass

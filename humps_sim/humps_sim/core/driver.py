@@ -378,15 +378,24 @@ def head_accelerations(driver: DriverParams, vehicle: VehicleParams, body_heave,
 _OUTPUT_BLOCKS: dict = {}
 
 
-def _output_blocks(disc: _Discretisation, wanted: tuple):
-    """``_head_blocks``, kept per discretisation (``discretise`` keeps those)."""
-    key = (id(disc), wanted)
-    hit = _OUTPUT_BLOCKS.get(key)
+def _kept(store: dict, disc: _Discretisation, key: tuple, build):
+    """``build()``, kept in ``store`` per discretisation (``discretise`` keeps those) and key.
+
+    Keyed on the discretisation's id, checked against the object itself, so a
+    new discretisation that reuses a freed id is never served a stale entry.
+    """
+    full = (id(disc), *key)
+    hit = store.get(full)
     if hit is None or hit[0] is not disc:
-        if len(_OUTPUT_BLOCKS) > 64:
-            _OUTPUT_BLOCKS.clear()
-        hit = _OUTPUT_BLOCKS[key] = (disc, _head_blocks(disc, wanted))
+        if len(store) > 64:
+            store.clear()
+        hit = store[full] = (disc, build())
     return hit[1]
+
+
+def _output_blocks(disc: _Discretisation, wanted: tuple):
+    """``_head_blocks``, kept per discretisation."""
+    return _kept(_OUTPUT_BLOCKS, disc, (wanted,), lambda: _head_blocks(disc, wanted))
 
 
 def _head_blocks(disc: _Discretisation, wanted: tuple):
@@ -447,13 +456,7 @@ _MODAL: dict = {}
 
 def _modal_outputs(disc: _Discretisation, wanted: tuple, levers: tuple):
     """``_modal_form``, kept per discretisation, outputs and levers (None: use the direct form)."""
-    key = (id(disc), wanted, levers)
-    hit = _MODAL.get(key)
-    if hit is None or hit[0] is not disc:
-        if len(_MODAL) > 64:
-            _MODAL.clear()
-        hit = _MODAL[key] = (disc, _modal_form(disc, wanted, levers))
-    return hit[1]
+    return _kept(_MODAL, disc, (wanted, levers), lambda: _modal_form(disc, wanted, levers))
 
 
 def _modal_form(disc: _Discretisation, wanted: tuple, levers: tuple):

@@ -10,7 +10,7 @@ objects: arrays and floats in, arrays out.
 Kernels (all ``nogil``: callers run independent runs on threads):
 
 - ``road_inputs``: the wheels' inputs on the run's half-step grid
-  (``road.wheel_inputs_on_grid``);
+  (``road.wheel_inputs_on_steps``);
 - ``rk4_halfcar``: the non-linear half-car, classical RK4 on a road input
   sampled at the half step (``halfcar.integrate``);
 - ``head_outputs``: the seated driver's head (and seat) accelerations from the
@@ -102,7 +102,7 @@ def _on_hump(shape, length, height, ramp_ratio, radius, v, duration, tau):
 
 @njit(cache=True, nogil=True)
 def road_inputs(shape, length, height, ramp_ratio, radius, v, step, rear_delay, out):
-    """out (4, n): front z, z', rear z, z' at t_j = j step (road.wheel_inputs_on_grid).
+    """out (4, n): front z, z', rear z, z' at t_j = j step (road.wheel_inputs_on_steps).
 
     Zero off the hump; a wheel is on it while 0 <= t - delay <= L / v.
     """

@@ -88,32 +88,13 @@ def wheel_inputs(design: HumpDesign, speed_mps, t, wheelbase_m: float):
     return z_f, zdot_f, z_r, zdot_r
 
 
-def wheel_inputs_on_grid(design: HumpDesign, speed_mps: float, t: np.ndarray,
-                         wheelbase_m: float, out: np.ndarray) -> np.ndarray:
-    """``wheel_inputs`` for one speed on an increasing grid ``t``, into ``out`` (4, t.size).
-
-    The same numbers as ``wheel_inputs``: the formulas run on the samples on
-    the hump, found by bisection instead of a mask over the whole run, and
-    every other sample is zero.
-    """
-    v = float(speed_mps)
-    duration = design.length_m / v
-    out[:] = 0.0
-    for row, shifted in ((0, t), (2, t - float(rear_delay_s(wheelbase_m, v)))):
-        lo = int(np.searchsorted(shifted, 0.0, side="left"))
-        hi = int(np.searchsorted(shifted, duration, side="right"))
-        if hi > lo:
-            out[row, lo:hi], out[row + 1, lo:hi] = _on_hump(design, v, shifted[lo:hi])
-    return out
-
-
 def wheel_inputs_on_steps(design: HumpDesign, speed_mps: float, step_s: float,
                           wheelbase_m: float, out: np.ndarray) -> np.ndarray:
-    """``wheel_inputs_on_grid`` on the grid t_j = j ``step_s``, j < out.shape[1] (a run's).
+    """``wheel_inputs`` on a run's grid t_j = j ``step_s``, j < out.shape[1], into ``out`` (4, n).
 
-    One compiled pass without the GIL (``kernels.road_inputs``, the same
-    formulas in the same order; sin and cos may differ from numpy's in the
-    last bit).
+    One compiled pass without the GIL (``kernels.road_inputs``): the formulas
+    of ``_on_hump`` in the same order, evaluated on the samples on the hump
+    only; sin and cos may differ from numpy's in the last bit.
     """
     v = float(speed_mps)
     radius = circular_radius(design) if design.shape == "circular" else 0.0
