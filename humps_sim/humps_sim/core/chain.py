@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,33 +97,109 @@ class RunResult:
 
 
 def road_excitation(design: HumpDesign, speed_mps: float, options: RunOptions,
-                    wheelbase_m: float, surface: iso8608.RoadSurface | None = None
-                    ) -> RoadExcitation:
+                    wheelbase_m: float, surface: iso8608.RoadSurface | None = None,
+                    out: np.ndarray | None = None) -> RoadExcitation:
     """Sample the wheel inputs on the half-step grid of the run.
 
     ``surface``: an ISO 8608 road the hump is laid on (None: smooth), each
     wheel's input starting from zero (``iso8608.add_road_to_inputs``).
+    ``out``: a (4, 2 n - 1) array to write the inputs into (a batch's
+    reused buffer), or None for a new one.
     """
     speed = check_speed("speed_mps", speed_mps)
     half = 0.5 * options.sample_period_s
     n_half = 2 * options.samples - 1
-    inputs = road.wheel_inputs_on_steps(design, speed, half, wheelbase_m, np.empty((4, n_half)))
+    target = np.empty((4, n_half)) if out is None else out
+    inputs = road.wheel_inputs_on_steps(design, speed, half, wheelbase_m, target)
     if surface is not None:
         x, z, dzdx = surface.profile()
         inputs = iso8608.add_road_to_inputs(inputs, half, speed, wheelbase_m, x, z, dzdx,
                                             zero_start=True)
+        if out is not None:
+            out[...] = inputs
+            inputs = out
     return RoadExcitation(design, speed, wheelbase_m, half, inputs)
 
 
 def vehicle_response(vehicle: VehicleParams, excitation: RoadExcitation,
                      unilateral_tyre: bool = False) -> VehicleMotion:
     """Integrate the half-car on a sampled excitation."""
-    h = 2.0 * excitation.sample_period_s
-    response = halfcar.integrate(vehicle, excitation.inputs, h, unilateral_tyre)
-    s, a, f = response.states, response.accelerations, response.tyre_forces_n
-    # Contiguous column views (halfcar.integrate lays the arrays out so), no copies.
-    return VehicleMotion(h, s[:, 0], s[:, 1], a[:, 0], s[:, 2], s[:, 3], a[:, 1], f[:, 0],
-                         f[:, 1], response.success, response.message)
+    return vehicle_responses(vehicle, [excitation], unilateral_tyre)[0]
+
+
+def vehicle_responses(vehicle: VehicleParams, excitations, unilateral_tyre: bool = False,
+                      workspace: _Workspace | None = None) -> list[VehicleMotion]:
+    """``vehicle_response`` of many excitations, ``kernels.LANES`` at a time (SIMD lock-step).
+
+    Each run's numbers are those of ``vehicle_response`` alone, bit for bit
+    (the kernel's lanes compute the same IEEE operations as its single run):
+    batching changes the time, never a result.  ``workspace``: reused
+    arrays for a batch that keeps no series (the motions are views into it,
+    valid until its next use).
+    """
+    excitations = list(excitations)
+    packed = halfcar.pack_parameters(vehicle)
+    motions: list[VehicleMotion] = []
+    for first in range(0, len(excitations), kernels.LANES):
+        group = excitations[first:first + kernels.LANES]
+        h = 2.0 * group[0].sample_period_s
+        shapes = {e.inputs.shape for e in group}
+        if len(group) == 1 or len(shapes) > 1 or any(
+                2.0 * e.sample_period_s != h for e in group):
+            responses = [halfcar.integrate(vehicle, e.inputs, 2.0 * e.sample_period_s,
+                                           unilateral_tyre, packed) for e in group]
+        else:
+            # A short last group is padded with copies of its last run (their
+            # results dropped): one lane-parallel pass costs less than two
+            # single runs.
+            shape = group[0].inputs.shape
+            buffers = None if workspace is None else workspace.arrays(shape)
+            roads = np.empty((kernels.LANES,) + shape) if buffers is None else buffers[0]
+            for lane in range(kernels.LANES):
+                source = group[min(lane, len(group) - 1)].inputs
+                if not np.shares_memory(source, roads[lane]):
+                    roads[lane] = source
+            responses = halfcar.integrate_lanes(
+                vehicle, roads, h, unilateral_tyre, packed,
+                None if buffers is None else buffers[1:])[:len(group)]
+        for e, response in zip(group, responses):
+            s, a, f = response.states, response.accelerations, response.tyre_forces_n
+            # Contiguous column views (halfcar lays the arrays out so), no copies.
+            motions.append(VehicleMotion(2.0 * e.sample_period_s, s[:, 0], s[:, 1], a[:, 0],
+                                         s[:, 2], s[:, 3], a[:, 1], f[:, 0], f[:, 1],
+                                         response.success, response.message))
+    return motions
+
+
+class _Workspace:
+    """One thread's arrays for batches that keep no series, reused run after run.
+
+    Fresh arrays of several MB per group cost their page faults on every
+    use (about a third of a run's time on this project's VMs); these are
+    touched once.
+    """
+
+    _local = threading.local()
+
+    def __init__(self):
+        self._arrays: dict[tuple, tuple] = {}
+
+    @classmethod
+    def of_this_thread(cls) -> _Workspace:
+        if not hasattr(cls._local, "workspace"):
+            cls._local.workspace = cls()
+        return cls._local.workspace
+
+    def arrays(self, road_shape: tuple) -> tuple:
+        """(roads, states, accelerations, tyre forces) for LANES runs of this road shape."""
+        if road_shape not in self._arrays:
+            n_out = (road_shape[1] + 1) // 2
+            lanes = kernels.LANES
+            self._arrays = {road_shape: (np.empty((lanes,) + road_shape),
+                                         np.empty((lanes, 8, n_out)),
+                                         np.empty((lanes, 4, n_out)),
+                                         np.empty((lanes, 2, n_out)))}
+        return self._arrays[road_shape]
 
 
 def body_vertical_acceleration(lever_m: float, motion: VehicleMotion) -> np.ndarray:
@@ -315,25 +392,54 @@ def run(design: HumpDesign, speed_mps: float, vehicle: VehicleParams | None = No
         driver: DriverParams | None = None, options: RunOptions | None = None,
         keep_series: bool = True, surface: iso8608.RoadSurface | None = None) -> RunResult:
     """One design at one speed through the whole chain (``surface``: an ISO 8608 road)."""
+    return run_many([(design, speed_mps)], vehicle, driver, options, keep_series, surface)[0]
+
+
+def run_many(pairs, vehicle: VehicleParams | None = None, driver: DriverParams | None = None,
+             options: RunOptions | None = None, keep_series: bool = True,
+             surface: iso8608.RoadSurface | None = None) -> list[RunResult]:
+    """``run`` of many (design, speed) pairs, the half-car ``kernels.LANES`` runs at a time.
+
+    Each result equals ``run``'s of its pair alone, bit for bit.
+    """
     vehicle = vehicle or VehicleParams()
     driver = driver or DriverParams()
     options = options or RunOptions()
-    excitation = road_excitation(design, speed_mps, options, vehicle.wheelbase_m, surface)
-    motion = vehicle_response(vehicle, excitation, options.unilateral_tyre)
-    series = driver_response(vehicle, driver, motion, options.seat_dof, options.head_gravity)
-    time = np.arange(options.samples) * options.sample_period_s
-    result = RunResult(design, excitation.speed_mps, options, series.success, series.message)
-    if series.success:
-        result.metrics = comfort_metrics(series, options.window())
-    else:
-        result.metrics = {"min_tyre_force_n": series.min_tyre_force_n,
-                          "lift_off": series.lift_off}
-    result.metrics["speed_mps"] = excitation.speed_mps
-    result.metrics["speed_kmh"] = excitation.speed_mps * 3.6
-    if keep_series:
-        result.time_s, result.excitation, result.vehicle, result.driver = (
-            time, excitation, motion, series)
-    return result
+    pairs = list(pairs)
+    results: list[RunResult] = []
+    workspace = None if keep_series or len(pairs) == 1 else _Workspace.of_this_thread()
+    for first in range(0, len(pairs), kernels.LANES):
+        group = pairs[first:first + kernels.LANES]
+        roads = None
+        if workspace is not None and len(group) > 1:
+            roads = workspace.arrays((4, 2 * options.samples - 1))[0]
+        excitations = [road_excitation(design, speed, options, vehicle.wheelbase_m, surface,
+                                       None if roads is None else roads[lane])
+                       for lane, (design, speed) in enumerate(group)]
+        motions = vehicle_responses(vehicle, excitations, options.unilateral_tyre, workspace)
+        results += _finish_runs(vehicle, driver, options, keep_series, excitations, motions)
+    return results
+
+
+def _finish_runs(vehicle, driver, options, keep_series, excitations, motions) -> list[RunResult]:
+    """The driver and the metrics of runs whose half-car is done."""
+    results = []
+    for excitation, motion in zip(excitations, motions):
+        series = driver_response(vehicle, driver, motion, options.seat_dof, options.head_gravity)
+        result = RunResult(excitation.design, excitation.speed_mps, options, series.success,
+                           series.message)
+        if series.success:
+            result.metrics = comfort_metrics(series, options.window())
+        else:
+            result.metrics = {"min_tyre_force_n": series.min_tyre_force_n,
+                              "lift_off": series.lift_off}
+        result.metrics["speed_mps"] = excitation.speed_mps
+        result.metrics["speed_kmh"] = excitation.speed_mps * 3.6
+        if keep_series:
+            result.time_s = np.arange(options.samples) * options.sample_period_s
+            result.excitation, result.vehicle, result.driver = excitation, motion, series
+        results.append(result)
+    return results
 
 
 @dataclass
@@ -367,7 +473,8 @@ def simulate(design: HumpDesign, speeds_mps, vehicle: VehicleParams | None = Non
     vehicle = vehicle or VehicleParams()
     driver = driver or DriverParams()
     options = options or RunOptions()
-    runs = [run(design, v, vehicle, driver, options, keep_series, surface) for v in speeds]
+    runs = run_many([(design, v) for v in speeds], vehicle, driver, options, keep_series,
+                    surface)
     return _assemble(design, options, runs)
 
 
@@ -394,8 +501,8 @@ def simulate_batch(designs, speeds_mps, vehicle: VehicleParams | None = None,
                    surface: iso8608.RoadSurface | None = None) -> list[SimulationResult]:
     """Many designs, each at the same speeds (a GA population, a sweep).
 
-    ``workers`` > 1 runs the independent runs on threads: the compiled
-    kernels release the GIL, so two cores give close to twice the rate.
+    ``workers`` > 1 runs groups of ``kernels.LANES`` runs on threads: the
+    compiled kernels release the GIL.
     """
     speeds = [check_speed(f"speeds_mps[{i}]", v) for i, v in enumerate(np.atleast_1d(speeds_mps))]
     if not speeds:
@@ -409,11 +516,13 @@ def simulate_batch(designs, speeds_mps, vehicle: VehicleParams | None = None,
                 for d in designs]
     from concurrent.futures import ThreadPoolExecutor
 
-    # The runs, not the designs, are the units of work: one design at 11
-    # speeds keeps two threads busy too.
+    # Groups of LANES runs, not designs, are the units of work: one design
+    # at 11 speeds keeps two threads busy too.
     pairs = [(d, v) for d in designs for v in speeds]
+    groups = [pairs[i:i + kernels.LANES] for i in range(0, len(pairs), kernels.LANES)]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        runs = list(pool.map(lambda dv: run(dv[0], dv[1], vehicle, driver, options, keep_series,
-                                            surface), pairs))
+        runs = [r for group in pool.map(
+            lambda g: run_many(g, vehicle, driver, options, keep_series, surface), groups)
+            for r in group]
     n = len(speeds)
     return [_assemble(d, options, runs[i * n:(i + 1) * n]) for i, d in enumerate(designs)]

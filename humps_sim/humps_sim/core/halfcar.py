@@ -193,30 +193,60 @@ def integrate(vehicle: VehicleParams, road_half: np.ndarray, sample_period_s: fl
         ``pack_parameters(vehicle)``, to skip repacking in batch loops.
     """
     road_half = np.ascontiguousarray(road_half, dtype=float)
-    if road_half.ndim != 2 or road_half.shape[0] != 4 or road_half.shape[1] % 2 != 1:
+    if road_half.ndim != 2:
         raise ValueError("road_half must have shape (4, 2 n - 1), sampled at h / 2")
-    n_out = (road_half.shape[1] + 1) // 2
+    return integrate_lanes(vehicle, road_half[None], sample_period_s, unilateral_tyre, packed)[0]
+
+
+def integrate_lanes(vehicle: VehicleParams, roads: np.ndarray, sample_period_s: float,
+                    unilateral_tyre: bool = False, packed: np.ndarray | None = None,
+                    out: tuple | None = None) -> list[HalfCarResponse]:
+    """``integrate`` of 1 or ``kernels.LANES`` runs of one car at once (SIMD lock-step).
+
+    ``roads`` (lanes, 4, 2 n - 1): each lane's road as ``integrate`` takes it.
+    Each lane's numbers are the same, bit for bit, as its run alone.
+    ``out``: (states (lanes, 8, n), accelerations (lanes, 4, n), tyre forces
+    (lanes, 2, n)) to write into, or None for new arrays.
+    """
+    roads = np.ascontiguousarray(roads, dtype=float)
+    if roads.ndim != 3 or roads.shape[1] != 4 or roads.shape[2] % 2 != 1:
+        raise ValueError("road_half must have shape (4, 2 n - 1), sampled at h / 2")
+    lanes = roads.shape[0]
+    if lanes not in (1, kernels.LANES):
+        raise ValueError(f"integrate_lanes takes 1 or {kernels.LANES} runs, not {lanes}")
     p = pack_parameters(vehicle) if packed is None else packed
-    # Allocated one row per quantity and handed over transposed: the kernel
-    # writes (n, 8) as documented, and every column the chain takes out
-    # (states[:, 0], ...) is then a contiguous array, not a strided view.
+    codes = kernels.spring_codes(p[_P_NF1:_P_NR2 + 1])
+    if lanes > 1 and np.any(codes == kernels.SPRING_POWER):
+        # A general exponent needs pow, which does not vectorise: one at a time.
+        return [integrate_lanes(vehicle, roads[lane:lane + 1], sample_period_s, unilateral_tyre,
+                                p, None if out is None else tuple(a[lane:lane + 1] for a in out)
+                                )[0] for lane in range(lanes)]
+    n_out = (roads.shape[2] + 1) // 2
+    # One row per quantity and lane: each lane's (8, n) handed over
+    # transposed, so that the kernel's (n, 8) as documented has every column
+    # the chain takes out (states[:, 0], ...) contiguous, not strided.
     # Uninitialised (the kernel writes every sample; zeroing 1.8 MB per run
     # first cost about a tenth of the integration): a run that diverges is
     # filled with NaN from the sample where it stopped.
-    states = np.empty((8, n_out)).T
-    accelerations = np.empty((4, n_out)).T
-    tyre_forces = np.empty((2, n_out)).T
-    ok = kernels.rk4_halfcar(road_half, float(sample_period_s), p, bool(unilateral_tyre),
-                             states, accelerations, tyre_forces)
-    if not ok:
-        # The kernel stopped at the first sample whose state or acceleration is
-        # not finite; every sample before it is written and finite.
-        bad = ~(np.all(np.isfinite(states), axis=1) & np.all(np.isfinite(accelerations), axis=1))
-        stopped = int(np.argmax(bad))
-        for array in (states, accelerations, tyre_forces):
-            array[stopped + 1:] = np.nan
-    message = "ok" if ok else "half-car integration diverged (non-finite state)"
-    return HalfCarResponse(states, accelerations, tyre_forces, bool(ok), message)
+    if out is None:
+        out = (np.empty((lanes, 8, n_out)), np.empty((lanes, 4, n_out)),
+               np.empty((lanes, 2, n_out)))
+    states, accelerations, tyre_forces = out
+    stopped = np.empty(lanes, dtype=np.int64)
+    kernel = kernels.rk4_halfcar if lanes == 1 else kernels.rk4_halfcar_lanes
+    kernel(roads, float(sample_period_s), p, codes, bool(unilateral_tyre), states, accelerations,
+           tyre_forces, stopped)
+    responses = []
+    for lane in range(lanes):
+        arrays = (states[lane].T, accelerations[lane].T, tyre_forces[lane].T)
+        ok = stopped[lane] < 0
+        if not ok:
+            # Every sample before the first non-finite one is written and finite.
+            for array in arrays:
+                array[stopped[lane] + 1:] = np.nan
+        message = "ok" if ok else "half-car integration diverged (non-finite state)"
+        responses.append(HalfCarResponse(*arrays, bool(ok), message))
+    return responses
 
 
 def derivative(vehicle: VehicleParams, x, road, unilateral_tyre: bool = False,

@@ -12,7 +12,8 @@ Kernels (all ``nogil``: callers run independent runs on threads):
 - ``road_inputs``: the wheels' inputs on the run's half-step grid
   (``road.wheel_inputs_on_steps``);
 - ``rk4_halfcar``: the non-linear half-car, classical RK4 on a road input
-  sampled at the half step (``halfcar.integrate``);
+  sampled at the half step, one run or LANES runs in lock-step (SIMD)
+  (``halfcar.integrate_lanes``);
 - ``head_outputs``: the seated driver's head (and seat) accelerations from the
   body motion, the exact first-order-hold recursion of the two blocks that
   reach the head, in one pass (``driver.head_accelerations``);
@@ -28,7 +29,7 @@ Kernels (all ``nogil``: callers run independent runs on threads):
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import literally, njit
 
 # Reassociation and contraction (FMA) only: no assumption that values are
 # finite, so a diverged run still shows as NaN or inf in the outputs.
@@ -198,60 +199,222 @@ def halfcar_derivative_once(x, zf_road, vf_road, zr_road, vr_road, p, unilateral
     halfcar_derivative(x, zf_road, vf_road, zr_road, vr_road, p, unilateral, dx, tyre)
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
-def rk4_halfcar(road_half, h, p, unilateral, states, accelerations, tyre_forces):
-    """RK4 over the grid; road_half[:, j] is the road at t = j h / 2.
+# --- half-car over lanes -----------------------------------------------------------------------
+# ``rk4_halfcar`` integrates LANES runs (the same car, each on its own road)
+# in lock-step: every per-step quantity is a row of LANES contiguous values
+# in one scratch buffer, so the compiled loop over the lanes is SIMD (4
+# doubles on AVX2) and needs no run-time alias checks (one buffer, constant
+# offsets).  The same source compiled for one lane serves a single run.  It
+# is built without fast-math flags on purpose: plain IEEE operations give
+# each lane the same bits whether it ran in a vector register or alone, so a
+# run's numbers do not depend on which runs shared its batch (the pipeline,
+# one run per message, equals the core's batches exactly).
+LANES = 4
 
-    Writes ``states`` (n, 8), ``accelerations`` (n, 4) and ``tyre_forces``
-    (n, 2) at the output samples.  Returns False (and stops) as soon as a
-    state is not finite.
+# Spring laws: linear, the paper's 1.25 and 1.5 (a sqrt, not a pow), any other.
+SPRING_LINEAR, SPRING_1_25, SPRING_1_5, SPRING_POWER = 0, 1, 2, 3
+
+# Rows of the scratch buffer (each LANES wide): the stage state, the road at
+# the stage time, the four stages' derivatives and contact forces, the state.
+_R_STAGE, _R_ROAD, _R_K1, _R_K2, _R_K3, _R_K4, _R_X, _R_ROWS = 0, 8, 12, 22, 32, 42, 52, 60
+
+
+def spring_codes(exponents) -> np.ndarray:
+    """The spring-law code of each exponent (front tyre, rear tyre, front, rear spring)."""
+    table = {1.0: SPRING_LINEAR, 1.25: SPRING_1_25, 1.5: SPRING_1_5}
+    return np.array([table.get(float(n), SPRING_POWER) for n in exponents], dtype=np.int64)
+
+
+@njit(cache=True, inline="always")
+def _lane_spring(k_eff, code, n, e, any_law):
+    """_power_spring with the law chosen by code: selects, no branch, for codes 0-2.
+
+    ``any_law`` False (a constant at the call) leaves ``pow`` out, so that the
+    loop over lanes vectorises; both roots are taken for every law (a select
+    of values, not a branch).
     """
-    n_out = states.shape[0]
-    x = np.zeros(8)
-    xs = np.zeros(8)
-    k1 = np.zeros(8)
-    k2 = np.zeros(8)
-    k3 = np.zeros(8)
-    k4 = np.zeros(8)
-    tyre = np.zeros(2)
-    dummy = np.zeros(2)
+    a = abs(e)
+    root = np.sqrt(a)
+    p = a * root if code == SPRING_1_5 else (a * np.sqrt(root) if code == SPRING_1_25 else a)
+    if any_law and code == SPRING_POWER:
+        p = a ** n
+    return k_eff * p if e >= 0.0 else -k_eff * p
+
+
+@njit(cache=True, inline="always")
+def _lane_sincos(x):
+    """sincos with the quadrant chosen by selects (vectorises across lanes)."""
+    n = np.floor(x * _TWO_OVER_PI + 0.5)
+    r = (x - n * _PIO2_1) - n * _PIO2_1T
+    z = r * r
+    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz)
+             + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    q = n - 4.0 * np.floor(0.25 * n)
+    sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
+    cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
+    return sin_x, cos_x
+
+
+@njit(cache=True, inline="always")
+def _lane_derivative(W, b, out, any_law, unilateral, q, codes):
+    """Rows out..out+9 of b <- f(stage state, road) of every lane: 8 derivatives, 2 contact forces.
+
+    ``q``: the parameters as a tuple of scalars, read once per run (loads
+    from the parameter array inside the loop could alias the buffer, for
+    the compiler); ``codes``: the four spring laws, a tuple.
+    """
+    (lf, lr, g, kf1, kr1, kf2, kr2, nf1, nr1, nf2, nr2, cf1, cr1, cf2u, cf2d, cr2u, cr2d,
+     sf1, sr1, sf2, sr2, inv_mb, inv_mf, inv_mr, inv_ib) = q
+    code_f1, code_r1, code_f2, code_r2 = codes
+    for lane in range(W):
+        zb, vb = b[0 * W + lane], b[1 * W + lane]
+        th, om = b[2 * W + lane], b[3 * W + lane]
+        zf, vf = b[4 * W + lane], b[5 * W + lane]
+        zr, vr = b[6 * W + lane], b[7 * W + lane]
+        s, c = _lane_sincos(th)
+        # Tyres: elongation from the unloaded length (tension positive).
+        e_f1 = zf - b[(_R_ROAD + 0) * W + lane] - sf1
+        e_r1 = zr - b[(_R_ROAD + 2) * W + lane] - sr1
+        tension_f1 = (_lane_spring(kf1, code_f1, nf1, e_f1, any_law)
+                      + cf1 * (vf - b[(_R_ROAD + 1) * W + lane]))
+        tension_r1 = (_lane_spring(kr1, code_r1, nr1, e_r1, any_law)
+                      + cr1 * (vr - b[(_R_ROAD + 3) * W + lane]))
+        contact_f = -tension_f1
+        contact_r = -tension_r1
+        if unilateral:
+            # A tyre pushes on the road but cannot pull on it.
+            contact_f = contact_f if contact_f >= 0.0 else 0.0
+            contact_r = contact_r if contact_r >= 0.0 else 0.0
+        # Suspensions: front attachment moves z_b - l_f sin(theta), rear z_b + l_r sin(theta).
+        e_f2 = zb - zf - lf * s - sf2
+        e_r2 = zb - zr + lr * s - sr2
+        rate_f2 = vb - vf - lf * om * c
+        rate_r2 = vb - vr + lr * om * c
+        c_f2 = cf2u if rate_f2 >= 0.0 else cf2d
+        c_r2 = cr2u if rate_r2 >= 0.0 else cr2d
+        tension_f2 = _lane_spring(kf2, code_f2, nf2, e_f2, any_law) + c_f2 * rate_f2
+        tension_r2 = _lane_spring(kr2, code_r2, nr2, e_r2, any_law) + c_r2 * rate_r2
+        b[(out + 0) * W + lane] = vb
+        b[(out + 1) * W + lane] = -(tension_f2 + tension_r2) * inv_mb - g
+        b[(out + 2) * W + lane] = om
+        b[(out + 3) * W + lane] = c * (tension_f2 * lf - tension_r2 * lr) * inv_ib
+        b[(out + 4) * W + lane] = vf
+        b[(out + 5) * W + lane] = (tension_f2 + contact_f) * inv_mf - g
+        b[(out + 6) * W + lane] = vr
+        b[(out + 7) * W + lane] = (tension_r2 + contact_r) * inv_mr - g
+        b[(out + 8) * W + lane] = contact_f
+        b[(out + 9) * W + lane] = contact_r
+
+
+@njit(cache=True, nogil=True)
+def _rk4_lanes(W, any_law, road, h, p, codes, unilateral, states, accelerations, tyre_forces,
+               stopped):
+    # Compiled once per lane count and law set, each a constant: the lane
+    # loops get a known trip count and vectorise.
+    literally(W)
+    literally(any_law)
+    lf, lr, g = p[_P_LF], p[_P_LR], p[_P_G]
+    kf1, kr1, kf2, kr2 = p[_P_KF1], p[_P_KR1], p[_P_KF2], p[_P_KR2]
+    nf1, nr1, nf2, nr2 = p[_P_NF1], p[_P_NR1], p[_P_NF2], p[_P_NR2]
+    cf1, cr1 = p[_P_CF1], p[_P_CR1]
+    cf2u, cf2d, cr2u, cr2d = p[_P_CF2U], p[_P_CF2D], p[_P_CR2U], p[_P_CR2D]
+    sf1, sr1, sf2, sr2 = p[_P_SF1], p[_P_SR1], p[_P_SF2], p[_P_SR2]
+    inv_mb, inv_mf, inv_mr, inv_ib = p[_P_INV_MB], p[_P_INV_MF], p[_P_INV_MR], p[_P_INV_IB]
+    q = (lf, lr, g, kf1, kr1, kf2, kr2, nf1, nr1, nf2, nr2, cf1, cr1, cf2u, cf2d, cr2u, cr2d,
+         sf1, sr1, sf2, sr2, inv_mb, inv_mf, inv_mr, inv_ib)
+    laws = (codes[0], codes[1], codes[2], codes[3])
+    n_out = states.shape[2]
+    b = np.zeros(_R_ROWS * W)
     half = 0.5 * h
     sixth = h / 6.0
+    running = W
+    for lane in range(W):
+        stopped[lane] = -1
     for i in range(n_out):
         j = 2 * i
-        halfcar_derivative(x, road_half[0, j], road_half[1, j], road_half[2, j],
-                           road_half[3, j], p, unilateral, k1, tyre)
         for m in range(8):
-            states[i, m] = x[m]
-        accelerations[i, 0] = k1[1]
-        accelerations[i, 1] = k1[3]
-        accelerations[i, 2] = k1[5]
-        accelerations[i, 3] = k1[7]
-        tyre_forces[i, 0] = tyre[0]
-        tyre_forces[i, 1] = tyre[1]
-        finite = True
-        for m in range(8):
-            if not np.isfinite(k1[m]) or not np.isfinite(x[m]):
-                finite = False
-        if not finite:
-            return False
-        if i == n_out - 1:
+            for lane in range(W):
+                b[(_R_STAGE + m) * W + lane] = b[(_R_X + m) * W + lane]
+        for r in range(4):
+            for lane in range(W):
+                b[(_R_ROAD + r) * W + lane] = road[lane, r, j]
+        _lane_derivative(W, b, _R_K1, any_law, unilateral, q, laws)
+        for lane in range(W):
+            for m in range(8):
+                states[lane, m, i] = b[(_R_X + m) * W + lane]
+            accelerations[lane, 0, i] = b[(_R_K1 + 1) * W + lane]
+            accelerations[lane, 1, i] = b[(_R_K1 + 3) * W + lane]
+            accelerations[lane, 2, i] = b[(_R_K1 + 5) * W + lane]
+            accelerations[lane, 3, i] = b[(_R_K1 + 7) * W + lane]
+            tyre_forces[lane, 0, i] = b[(_R_K1 + 8) * W + lane]
+            tyre_forces[lane, 1, i] = b[(_R_K1 + 9) * W + lane]
+            if stopped[lane] < 0:
+                # v * 0 is 0 for a finite v and NaN otherwise: one sum tells.
+                probe = 0.0
+                for m in range(8):
+                    probe += b[(_R_X + m) * W + lane] * 0.0 + b[(_R_K1 + m) * W + lane] * 0.0
+                if probe != 0.0:
+                    stopped[lane] = i
+                    running -= 1
+        if running == 0 or i == n_out - 1:
             break
         for m in range(8):
-            xs[m] = x[m] + half * k1[m]
-        halfcar_derivative(xs, road_half[0, j + 1], road_half[1, j + 1], road_half[2, j + 1],
-                           road_half[3, j + 1], p, unilateral, k2, dummy)
+            for lane in range(W):
+                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
+                                                    + half * b[(_R_K1 + m) * W + lane])
+        for r in range(4):
+            for lane in range(W):
+                b[(_R_ROAD + r) * W + lane] = road[lane, r, j + 1]
+        _lane_derivative(W, b, _R_K2, any_law, unilateral, q, laws)
         for m in range(8):
-            xs[m] = x[m] + half * k2[m]
-        halfcar_derivative(xs, road_half[0, j + 1], road_half[1, j + 1], road_half[2, j + 1],
-                           road_half[3, j + 1], p, unilateral, k3, dummy)
+            for lane in range(W):
+                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
+                                                    + half * b[(_R_K2 + m) * W + lane])
+        _lane_derivative(W, b, _R_K3, any_law, unilateral, q, laws)
         for m in range(8):
-            xs[m] = x[m] + h * k3[m]
-        halfcar_derivative(xs, road_half[0, j + 2], road_half[1, j + 2], road_half[2, j + 2],
-                           road_half[3, j + 2], p, unilateral, k4, dummy)
+            for lane in range(W):
+                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
+                                                    + h * b[(_R_K3 + m) * W + lane])
+        for r in range(4):
+            for lane in range(W):
+                b[(_R_ROAD + r) * W + lane] = road[lane, r, j + 2]
+        _lane_derivative(W, b, _R_K4, any_law, unilateral, q, laws)
         for m in range(8):
-            x[m] = x[m] + sixth * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
-    return True
+            for lane in range(W):
+                b[(_R_X + m) * W + lane] = b[(_R_X + m) * W + lane] + sixth * (
+                    b[(_R_K1 + m) * W + lane] + 2.0 * b[(_R_K2 + m) * W + lane]
+                    + 2.0 * b[(_R_K3 + m) * W + lane] + b[(_R_K4 + m) * W + lane])
+
+
+@njit(cache=True, nogil=True)
+def rk4_halfcar(road, h, p, codes, unilateral, states, accelerations, tyre_forces, stopped):
+    """RK4 of one run of a car; road[0, :, j] is its road at t = j h / 2.
+
+    ``road`` (1, 4, 2 n - 1); writes ``states`` (1, 8, n),
+    ``accelerations`` (1, 4, n) and ``tyre_forces`` (1, 2, n) at the output
+    samples; ``stopped[0]`` is the first sample whose state or derivative is
+    not finite (-1: none), where the integration stops.  ``codes``:
+    ``spring_codes`` of p's exponents, any law.
+    """
+    _rk4_lanes(1, True, road, h, p, codes, unilateral, states, accelerations, tyre_forces,
+               stopped)
+
+
+@njit(cache=True, nogil=True)
+def rk4_halfcar_lanes(road, h, p, codes, unilateral, states, accelerations, tyre_forces,
+                      stopped):
+    """``rk4_halfcar`` of LANES runs of one car in lock-step (arrays LANES long in front).
+
+    The spring laws must be codes 0-2 (no ``SPRING_POWER``).  A lane that
+    stopped runs on with the others (its later samples are the caller's to
+    discard); all stop when every lane has.  Each lane's numbers equal
+    ``rk4_halfcar``'s for its run alone, bit for bit.
+    """
+    _rk4_lanes(LANES, False, road, h, p, codes, unilateral, states, accelerations, tyre_forces,
+               stopped)
 
 
 # --- driver ---------------------------------------------------------------------------------------
