@@ -1,0 +1,108 @@
+"""The half-car's lock-step lanes: batching changes the time, never a number.
+
+``kernels.rk4_halfcar_lanes`` integrates ``kernels.LANES`` runs at once in
+SIMD; the pipeline's nodes integrate one run per message with
+``kernels.rk4_halfcar``.  The pipeline tests compare their metrics with the
+core's by ``==``, so every lane must equal its run alone bit for bit, for
+every spring law the kernel distinguishes, with and without the unilateral
+tyre, for a short last group (padded) and for a lane that diverges.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from humps_sim.core import chain, halfcar, kernels, vehicles
+from humps_sim.core.params import HumpDesign, RunOptions, VehicleParams
+
+OPTIONS = RunOptions(duration_s=2.0)
+SPEEDS_MPS = [12 / 3.6, 27 / 3.6, 41 / 3.6, 58 / 3.6]
+
+CARS = {
+    "paper (1.25 tyres, 1.5 springs)": VehicleParams(),
+    "linear (golden car)": vehicles.get_vehicle("golden_car").params,
+    # An exponent the kernel has no root for: pow, one run at a time.
+    "general exponent 1.3": VehicleParams(front_spring_exponent=1.3),
+    # Mixed laws: 1.5 on the tyres, linear springs (the vector path, codes as data).
+    "mixed laws": VehicleParams(front_tyre_exponent=1.5, rear_tyre_exponent=1.0,
+                                front_spring_exponent=1.25, rear_spring_exponent=1.0),
+}
+
+
+def _roads(vehicle: VehicleParams, design: HumpDesign, speeds) -> np.ndarray:
+    return np.stack([chain.road_excitation(design, v, OPTIONS, vehicle.wheelbase_m).inputs
+                     for v in speeds])
+
+
+def _assert_same(a: halfcar.HalfCarResponse, b: halfcar.HalfCarResponse):
+    assert a.success == b.success and a.message == b.message
+    for x, y in ((a.states, b.states), (a.accelerations, b.accelerations),
+                 (a.tyre_forces_n, b.tyre_forces_n)):
+        np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("unilateral", [False, True])
+@pytest.mark.parametrize("car", list(CARS))
+def test_each_lane_equals_its_run_alone(car, unilateral):
+    vehicle = CARS[car]
+    design = HumpDesign("half_sine", 3.5, 0.12)
+    roads = _roads(vehicle, design, SPEEDS_MPS)
+    h = OPTIONS.sample_period_s
+    many = halfcar.integrate_lanes(vehicle, roads, h, unilateral)
+    assert len(many) == kernels.LANES
+    for lane, response in enumerate(many):
+        assert response.success
+        _assert_same(response, halfcar.integrate(vehicle, roads[lane], h, unilateral))
+    # A lane's numbers do not depend on its neighbours: the same run among others.
+    shuffled = halfcar.integrate_lanes(vehicle, roads[::-1].copy(), h, unilateral)
+    _assert_same(shuffled[0], many[-1])
+
+
+def test_a_diverging_lane_stops_alone():
+    vehicle = VehicleParams()
+    roads = _roads(vehicle, HumpDesign("circular", 3.0), SPEEDS_MPS)
+    # A non-finite road sample in lane 1 from 0.5 s on: that run diverges there.
+    bad_from = int(round(0.5 / (0.5 * OPTIONS.sample_period_s)))
+    roads[1, 0, bad_from:] = np.inf
+    h = OPTIONS.sample_period_s
+    many = halfcar.integrate_lanes(vehicle, roads, h)
+    assert [r.success for r in many] == [True, False, True, True]
+    alone = halfcar.integrate(vehicle, roads[1], h)
+    _assert_same(many[1], alone)
+    stopped = int(np.argmax(~np.isfinite(alone.states[:, 0])))
+    assert 0 < stopped and np.all(np.isnan(alone.states[stopped:]))
+    for lane in (0, 2, 3):
+        _assert_same(many[lane], halfcar.integrate(vehicle, roads[lane], h))
+
+
+def test_only_one_or_lanes_runs():
+    roads = _roads(VehicleParams(), HumpDesign("half_sine", 3.5), SPEEDS_MPS[:2])
+    with pytest.raises(ValueError, match="1 or 4 runs, not 2"):
+        halfcar.integrate_lanes(VehicleParams(), roads, OPTIONS.sample_period_s)
+
+
+@pytest.mark.parametrize("speeds", [1, 3, 5, 11], ids=lambda n: f"{n} speeds")
+def test_simulate_in_groups_equals_runs_alone(speeds):
+    """simulate groups its runs by LANES (a short last group padded, a single
+    run alone); every run's metrics equal ``run``'s, by ==, kept series or not."""
+    design = HumpDesign("trapezoidal", 4.0, 0.1, 0.25)
+    options = dataclasses.replace(OPTIONS, seat_dof=True)
+    all_speeds = np.linspace(10, 60, 11) / 3.6
+    chosen = list(all_speeds[:speeds])
+    alone = [chain.run(design, v, options=options, keep_series=False).metrics for v in chosen]
+    for keep in (False, True):
+        grouped = chain.simulate(design, chosen, options=options, keep_series=keep)
+        assert [r.metrics for r in grouped.runs] == alone
+
+
+def test_batch_on_threads_equals_one_thread():
+    designs = [HumpDesign("half_sine", L) for L in (3.0, 3.5, 4.0)]
+    speeds = [15 / 3.6, 30 / 3.6, 45 / 3.6]
+    one = chain.simulate_batch(designs, speeds, options=OPTIONS, workers=1)
+    two = chain.simulate_batch(designs, speeds, options=OPTIONS, workers=2)
+    assert [[r.metrics for r in s.runs] for s in one] == [[r.metrics for r in s.runs]
+                                                          for s in two]
+    assert [s.objective for s in one] == [s.objective for s in two]
