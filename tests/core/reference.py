@@ -67,7 +67,16 @@ def reference_run(design: HumpDesign, speed_mps: float, vehicle: VehicleParams |
             raise RuntimeError(sol.message)
         states[inside] = sol.y.T[np.isin(times, t_eval[inside])]
         y = sol.y[:, -1]
-    accelerations = np.array([rhs(t, s)[8 + n:] for t, s in zip(t_eval, states)])
+    # The driver's accelerations at the samples: rhs's last n rows, for all
+    # samples at once (they depend on the states only, not on the road).
+    zb, vb, th, om = (states[:, i:i + 1] for i in range(4))
+    s, c = np.sin(th), np.cos(th)
+    u = np.hstack([zb + levers * s, levers * (1.0 - c)])
+    udot = np.hstack([vb + levers * om * c, levers * om * s])
+    q, qdot = states[:, 8:8 + n], states[:, 8 + n:]
+    force = (u @ matrices.input_stiffness.T + udot @ matrices.input_damping.T
+             - q @ matrices.stiffness.T - qdot @ matrices.damping.T)
+    accelerations = force @ mass_inv.T
     lh = driver.head_lever_m
     head_az = accelerations[:, 8]
     head_ax = lh * accelerations[:, 9]
