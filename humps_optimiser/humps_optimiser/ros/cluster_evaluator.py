@@ -482,6 +482,10 @@ class ClusterEvaluator:
                                   f"{address} within {self._fetch_timeout():g} s",
                                   "PIPELINE_TIMEOUT") from None
         except Exception as exc:   # noqa: BLE001 - raised by the task on its worker
+            if isinstance(exc, OSError) or client.status != "running":
+                # The connection to the scheduler broke while fetching (distributed's
+                # CommClosedError is an OSError): the cluster went away, the task did not fail.
+                raise self._went_away(address, client.status, runs) from None
             hint = ("; is the humps workspace installed and its env.sh sourced on every worker "
                     "host?" if isinstance(exc, ImportError) else "")
             raise EvaluationError(f"{what} failed on its worker: {type(exc).__name__}: "
