@@ -8,6 +8,7 @@ The chain is split into the same four pure steps that the ROS nodes run
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import threading
@@ -409,15 +410,87 @@ def run_many(pairs, vehicle: VehicleParams | None = None, driver: DriverParams |
     results: list[RunResult] = []
     workspace = None if keep_series or len(pairs) == 1 else _Workspace.of_this_thread()
     for first in range(0, len(pairs), kernels.LANES):
-        group = pairs[first:first + kernels.LANES]
-        roads = None
-        if workspace is not None and len(group) > 1:
-            roads = workspace.arrays((4, 2 * options.samples - 1))[0]
-        excitations = [road_excitation(design, speed, options, vehicle.wheelbase_m, surface,
-                                       None if roads is None else roads[lane])
-                       for lane, (design, speed) in enumerate(group)]
-        motions = vehicle_responses(vehicle, excitations, options.unilateral_tyre, workspace)
+        excitations, motions = _half_car_group(pairs[first:first + kernels.LANES], vehicle,
+                                               options, surface, workspace)
         results += _finish_runs(vehicle, driver, options, keep_series, excitations, motions)
+    return results
+
+
+def _half_car_group(group, vehicle, options, surface, workspace):
+    """Road and half-car of up to LANES (design, speed) pairs: (excitations, motions)."""
+    roads = None
+    if workspace is not None and len(group) > 1:
+        roads = workspace.arrays((4, 2 * options.samples - 1))[0]
+    excitations = [road_excitation(design, speed, options, vehicle.wheelbase_m, surface,
+                                   None if roads is None else roads[lane])
+                   for lane, (design, speed) in enumerate(group)]
+    return excitations, vehicle_responses(vehicle, excitations, options.unilateral_tyre,
+                                          workspace)
+
+
+def _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surface
+                    ) -> list[RunResult]:
+    """``run_many`` on ``workers`` threads, balanced: a thread that is free finishes
+    (driver and metrics) any run whose half-car group is done before it starts
+    the next group, so the last group does not leave a thread idle.
+
+    A group's workspace is reused only once all its runs are finished (they are
+    views into it); at most about 2 x ``workers`` are alive at once.
+    """
+    groups = [pairs[i:i + kernels.LANES] for i in range(0, len(pairs), kernels.LANES)]
+    results: list[RunResult | None] = [None] * len(pairs)
+    lock = threading.Lock()
+    ready: collections.deque = collections.deque()   # runs whose half-car is done
+    idle_workspaces: list[_Workspace] = []
+    state = {"next_group": 0}
+    errors: list[BaseException] = []
+
+    def take():
+        with lock:
+            if errors:
+                return None
+            if ready:
+                return ready.popleft()
+            if state["next_group"] < len(groups):
+                index = state["next_group"]
+                state["next_group"] += 1
+                workspace = None
+                if not keep_series:
+                    workspace = idle_workspaces.pop() if idle_workspaces else _Workspace()
+                return index, workspace
+            return None
+
+    def work():
+        while (item := take()) is not None:
+            try:
+                if len(item) == 2:
+                    index, workspace = item
+                    excitations, motions = _half_car_group(groups[index], vehicle, options,
+                                                           surface, workspace)
+                    left = {"runs": len(excitations), "workspace": workspace}
+                    with lock:
+                        ready.extend((index * kernels.LANES + lane, e, m, left) for lane, (e, m)
+                                     in enumerate(zip(excitations, motions)))
+                else:
+                    position, excitation, motion, left = item
+                    results[position] = _finish_runs(vehicle, driver, options, keep_series,
+                                                     [excitation], [motion])[0]
+                    with lock:
+                        left["runs"] -= 1
+                        if left["runs"] == 0 and left["workspace"] is not None:
+                            idle_workspaces.append(left["workspace"])
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller below
+                with lock:
+                    errors.append(exc)
+                return
+
+    threads = [threading.Thread(target=work, name=f"humps-run-{i}") for i in range(workers)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    if errors:
+        raise errors[0]
     return results
 
 
@@ -501,8 +574,8 @@ def simulate_batch(designs, speeds_mps, vehicle: VehicleParams | None = None,
                    surface: iso8608.RoadSurface | None = None) -> list[SimulationResult]:
     """Many designs, each at the same speeds (a GA population, a sweep).
 
-    ``workers`` > 1 runs groups of ``kernels.LANES`` runs on threads: the
-    compiled kernels release the GIL.
+    ``workers`` > 1 runs the half-car groups and the runs' driver and metrics
+    on threads (``_run_on_threads``): the compiled kernels release the GIL.
     """
     speeds = [check_speed(f"speeds_mps[{i}]", v) for i, v in enumerate(np.atleast_1d(speeds_mps))]
     if not speeds:
@@ -514,15 +587,9 @@ def simulate_batch(designs, speeds_mps, vehicle: VehicleParams | None = None,
     if workers <= 1:
         return [simulate(d, speeds, vehicle, driver, options, keep_series, surface)
                 for d in designs]
-    from concurrent.futures import ThreadPoolExecutor
-
-    # Groups of LANES runs, not designs, are the units of work: one design
-    # at 11 speeds keeps two threads busy too.
-    pairs = [(d, v) for d in designs for v in speeds]
-    groups = [pairs[i:i + kernels.LANES] for i in range(0, len(pairs), kernels.LANES)]
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        runs = [r for group in pool.map(
-            lambda g: run_many(g, vehicle, driver, options, keep_series, surface), groups)
-            for r in group]
+    # Runs, not designs, are the units of work: one design at 11 speeds
+    # keeps two threads busy too.
+    runs = _run_on_threads([(d, v) for d in designs for v in speeds], workers, vehicle, driver,
+                           options, keep_series, surface)
     n = len(speeds)
     return [_assemble(d, options, runs[i * n:(i + 1) * n]) for i, d in enumerate(designs)]

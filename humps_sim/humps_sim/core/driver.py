@@ -497,6 +497,8 @@ def _modal_form(disc: _Discretisation, wanted: tuple, levers: tuple):
         rows_all += rows
         row += len(rows)
     lam = np.concatenate(lams)
+    if lam.size > kernels.MODAL_MAX_MODES or len(rows_all) > kernels.MODAL_MAX_OUTPUTS:
+        return None
     b = np.concatenate(inputs).T
     g = np.concatenate(starts).T
     c = np.concatenate(outputs, axis=1)

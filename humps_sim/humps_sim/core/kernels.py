@@ -213,6 +213,9 @@ LANES = 4
 
 # Spring laws: linear, the paper's 1.25 and 1.5 (a sqrt, not a pow), any other.
 SPRING_LINEAR, SPRING_1_25, SPRING_1_5, SPRING_POWER = 0, 1, 2, 3
+# For a build: the law of each spring read from the data, or the paper's
+# (1.25 on the tyres, 1.5 on the springs) known to it.
+SPRING_ANY, SPRING_PAPER = -1, -2
 
 # Rows of the scratch buffer (each LANES wide): the stage state, the road at
 # the stage time, the four stages' derivatives and contact forces, the state.
@@ -310,12 +313,13 @@ def _lane_derivative(W, b, out, any_law, unilateral, q, codes):
 
 
 @njit(cache=True, nogil=True)
-def _rk4_lanes(W, any_law, road, h, p, codes, unilateral, states, accelerations, tyre_forces,
-               stopped):
+def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, states, accelerations,
+               tyre_forces, stopped):
     # Compiled once per lane count and law set, each a constant: the lane
     # loops get a known trip count and vectorise.
     literally(W)
     literally(any_law)
+    literally(law)
     lf, lr, g = p[_P_LF], p[_P_LR], p[_P_G]
     kf1, kr1, kf2, kr2 = p[_P_KF1], p[_P_KR1], p[_P_KF2], p[_P_KR2]
     nf1, nr1, nf2, nr2 = p[_P_NF1], p[_P_NR1], p[_P_NF2], p[_P_NR2]
@@ -325,7 +329,14 @@ def _rk4_lanes(W, any_law, road, h, p, codes, unilateral, states, accelerations,
     inv_mb, inv_mf, inv_mr, inv_ib = p[_P_INV_MB], p[_P_INV_MF], p[_P_INV_MR], p[_P_INV_IB]
     q = (lf, lr, g, kf1, kr1, kf2, kr2, nf1, nr1, nf2, nr2, cf1, cr1, cf2u, cf2d, cr2u, cr2d,
          sf1, sr1, sf2, sr2, inv_mb, inv_mf, inv_mr, inv_ib)
-    laws = (codes[0], codes[1], codes[2], codes[3])
+    # ``law``: one spring law for all four springs, known to the build (the
+    # others' roots drop out of the loop), or SPRING_ANY: each from ``codes``.
+    if law == SPRING_ANY:
+        laws = (codes[0], codes[1], codes[2], codes[3])
+    elif law == SPRING_PAPER:
+        laws = (SPRING_1_25, SPRING_1_25, SPRING_1_5, SPRING_1_5)
+    else:
+        laws = (law, law, law, law)
     n_out = states.shape[2]
     b = np.zeros(_R_ROWS * W)
     half = 0.5 * h
@@ -399,8 +410,8 @@ def rk4_halfcar(road, h, p, codes, unilateral, states, accelerations, tyre_force
     not finite (-1: none), where the integration stops.  ``codes``:
     ``spring_codes`` of p's exponents, any law.
     """
-    _rk4_lanes(1, True, road, h, p, codes, unilateral, states, accelerations, tyre_forces,
-               stopped)
+    _rk4_lanes(1, True, SPRING_ANY, road, h, p, codes, unilateral, states, accelerations,
+               tyre_forces, stopped)
 
 
 @njit(cache=True, nogil=True)
@@ -413,8 +424,16 @@ def rk4_halfcar_lanes(road, h, p, codes, unilateral, states, accelerations, tyre
     discard); all stop when every lane has.  Each lane's numbers equal
     ``rk4_halfcar``'s for its run alone, bit for bit.
     """
-    _rk4_lanes(LANES, False, road, h, p, codes, unilateral, states, accelerations, tyre_forces,
-               stopped)
+    if codes[0] == codes[1] == codes[2] == codes[3] == SPRING_LINEAR:
+        # The fleet's cars: linear springs, no root at all.
+        _rk4_lanes(LANES, False, SPRING_LINEAR, road, h, p, codes, unilateral, states,
+                   accelerations, tyre_forces, stopped)
+    elif (codes[0] == codes[1] == SPRING_1_25) and (codes[2] == codes[3] == SPRING_1_5):
+        _rk4_lanes(LANES, False, SPRING_PAPER, road, h, p, codes, unilateral, states,
+                   accelerations, tyre_forces, stopped)
+    else:
+        _rk4_lanes(LANES, False, SPRING_ANY, road, h, p, codes, unilateral, states,
+                   accelerations, tyre_forces, stopped)
 
 
 # --- driver ---------------------------------------------------------------------------------------
@@ -541,7 +560,16 @@ def _basis(zb, vb, s, c, om, y):
     y[5] = om * s
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+# Mode and output counts the modal pass is compiled for (padded with zero
+# modes and outputs up to the next): the paper's driver (9 modes, 3
+# outputs), with the seat (11, 4), and any other (the head blocks hold at
+# most 16 states and 4 outputs).
+_PAPER_MODES, _PAPER_OUTPUTS = 9, 3
+_SEAT_MODES, _SEAT_OUTPUTS = 11, 4
+MODAL_MAX_MODES, MODAL_MAX_OUTPUTS = 16, 4
+
+
+@njit(cache=True, nogil=True)
 def modal_head_outputs(lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough, start_re,
                        start_im, zb, vb, th, om, out):
     """The head's output accelerations in modal form, from rest, in one pass.
@@ -557,44 +585,101 @@ def modal_head_outputs(lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough
         xi_0 = -G y_0.
 
     ``in_*`` is B^T (basis, modes), ``out_*`` C (outputs, modes),
-    ``feedthrough`` D (outputs, basis), ``start_*`` G^T (basis, modes).
+    ``feedthrough`` D (outputs, basis), ``start_*`` G^T (basis, modes).  At
+    most ``MODAL_MODES_SIZES[-1]`` modes and ``MODAL_MAX_OUTPUTS`` outputs.
     """
-    n = zb.shape[0]
+    modes, rows = lam_re.shape[0], out.shape[0]
+    if rows > MODAL_MAX_OUTPUTS or modes > MODAL_MAX_MODES:
+        raise ValueError("modal_head_outputs: too many modes or outputs")
+    arrays = (lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough, start_re, start_im, zb,
+              vb, th, om, out)
+    if modes <= _PAPER_MODES and rows <= _PAPER_OUTPUTS:
+        _modal_pass(_PAPER_MODES, _PAPER_OUTPUTS, arrays)
+    elif modes <= _SEAT_MODES and rows <= _SEAT_OUTPUTS:
+        _modal_pass(_SEAT_MODES, _SEAT_OUTPUTS, arrays)
+    else:
+        _modal_pass(MODAL_MAX_MODES, MODAL_MAX_OUTPUTS, arrays)
+
+
+@njit(cache=True, nogil=True)
+def _modal_pass(M, R, arrays):
+    """``modal_head_outputs`` for M modes and R outputs, constants of the build.
+
+    With both counts known the compiler unrolls the loops over modes and
+    outputs (0.73 against 1.13 ms per run for loops over run-time counts
+    with fast-math; padded to the next build's counts, 0.97);
+    modes and outputs beyond the data's are zero.  The modal state and every
+    coefficient sit at constant offsets of one buffer.  Plain IEEE order (no
+    fast-math): the numbers do not depend on the build's vector width.
+    """
+    literally(M)
+    literally(R)
+    (lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough, start_re, start_im, zb, vb, th,
+     om, out) = arrays
     modes = lam_re.shape[0]
-    xr = np.zeros(modes)
-    xi = np.zeros(modes)
-    nr = np.zeros(modes)
-    ni = np.zeros(modes)
-    y = np.zeros(N_BASIS)
+    rows = out.shape[0]
+    n = zb.shape[0]
+    xr_at, xi_at, acc_at = 0, M, 2 * M
+    lr_at = 2 * M + R
+    li_at = lr_at + M
+    br_at = li_at + M
+    bi_at = br_at + N_BASIS * M
+    or_at = bi_at + N_BASIS * M
+    oi_at = or_at + R * M
+    d_at = oi_at + R * M
+    b = np.zeros(d_at + R * N_BASIS)
+    for m in range(modes):
+        b[lr_at + m] = lam_re[m]
+        b[li_at + m] = lam_im[m]
+        for j in range(N_BASIS):
+            b[br_at + j * M + m] = in_re[j, m]
+            b[bi_at + j * M + m] = in_im[j, m]
+        for r in range(rows):
+            b[or_at + r * M + m] = out_re[r, m]
+            b[oi_at + r * M + m] = out_im[r, m]
+    for r in range(rows):
+        for j in range(N_BASIS):
+            b[d_at + r * N_BASIS + j] = feedthrough[r, j]
     if n == 0:
         return
-    s, c = sincos(th[0])
-    _basis(zb[0], vb[0], s, c, om[0], y)
-    for j in range(N_BASIS):
-        for m in range(modes):
-            xr[m] -= start_re[j, m] * y[j]
-            xi[m] -= start_im[j, m] * y[j]
+    s, c = _lane_sincos(th[0])
+    y0, y1, y2, y3, y4, y5 = zb[0], vb[0], s, 1.0 - c, om[0] * c, om[0] * s
+    for m in range(modes):
+        xr = 0.0
+        xi = 0.0
+        for j, yj in enumerate((y0, y1, y2, y3, y4, y5)):
+            xr -= start_re[j, m] * yj
+            xi -= start_im[j, m] * yj
+        b[xr_at + m] = xr
+        b[xi_at + m] = xi
     for k in range(n):
-        s, c = sincos(th[k])
-        _basis(zb[k], vb[k], s, c, om[k], y)
-        for r in range(out.shape[0]):
+        s, c = _lane_sincos(th[k])
+        w = om[k]
+        y0, y1, y2, y3, y4, y5 = zb[k], vb[k], s, 1.0 - c, w * c, w * s
+        for r in range(R):
             acc = 0.0
-            for m in range(modes):
-                acc += out_re[r, m] * xr[m] - out_im[r, m] * xi[m]
-            for j in range(N_BASIS):
-                acc += feedthrough[r, j] * y[j]
-            out[r, k] = acc
-        for m in range(modes):
-            nr[m] = lam_re[m] * xr[m] - lam_im[m] * xi[m]
-            ni[m] = lam_re[m] * xi[m] + lam_im[m] * xr[m]
-        for j in range(N_BASIS):
-            yj = y[j]
-            for m in range(modes):
-                nr[m] += in_re[j, m] * yj
-                ni[m] += in_im[j, m] * yj
-        for m in range(modes):
-            xr[m] = nr[m]
-            xi[m] = ni[m]
+            for m in range(M):
+                acc += (b[or_at + r * M + m] * b[xr_at + m]
+                        - b[oi_at + r * M + m] * b[xi_at + m])
+            d = d_at + r * N_BASIS
+            acc += (b[d] * y0 + b[d + 1] * y1 + b[d + 2] * y2 + b[d + 3] * y3 + b[d + 4] * y4
+                    + b[d + 5] * y5)
+            b[acc_at + r] = acc
+        for m in range(M):
+            xr = b[xr_at + m]
+            xi = b[xi_at + m]
+            lr = b[lr_at + m]
+            li = b[li_at + m]
+            b[xr_at + m] = (lr * xr - li * xi
+                            + (b[br_at + m] * y0 + b[br_at + M + m] * y1
+                               + b[br_at + 2 * M + m] * y2 + b[br_at + 3 * M + m] * y3
+                               + b[br_at + 4 * M + m] * y4 + b[br_at + 5 * M + m] * y5))
+            b[xi_at + m] = (lr * xi + li * xr
+                            + (b[bi_at + m] * y0 + b[bi_at + M + m] * y1
+                               + b[bi_at + 2 * M + m] * y2 + b[bi_at + 3 * M + m] * y3
+                               + b[bi_at + 4 * M + m] * y4 + b[bi_at + 5 * M + m] * y5))
+        for r in range(rows):
+            out[r, k] = b[acc_at + r]
 
 
 @njit(cache=True, nogil=True)
