@@ -11,6 +11,7 @@ tyre, for a short last group (padded) and for a lane that diverges.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -106,3 +107,41 @@ def test_batch_on_threads_equals_one_thread():
     assert [[r.metrics for r in s.runs] for s in one] == [[r.metrics for r in s.runs]
                                                           for s in two]
     assert [s.objective for s in one] == [s.objective for s in two]
+
+
+@pytest.mark.parametrize("workers", [2, 3])
+@pytest.mark.parametrize("keep_series", [False, True])
+def test_threads_with_more_groups_than_threads(workers, keep_series):
+    """20 runs = 5 groups on 2 or 3 threads: a group's reused arrays are not
+    overwritten before its runs are finished (the metrics would differ)."""
+    designs = [HumpDesign("circular", L, 0.08) for L in (3.0, 3.4, 3.8, 4.2)]
+    speeds = [v / 3.6 for v in (10, 22, 34, 46, 58)]
+    one = chain.simulate_batch(designs, speeds, options=OPTIONS, workers=1)
+    many = chain.simulate_batch(designs, speeds, options=OPTIONS, workers=workers,
+                                keep_series=keep_series)
+    assert [[r.metrics for r in s.runs] for s in many] == [[r.metrics for r in s.runs]
+                                                           for s in one]
+    if keep_series:
+        for s in many:
+            for r in s.runs:
+                assert r.driver is not None and r.vehicle.body_heave_m.size == OPTIONS.samples
+
+
+def test_an_error_on_a_thread_reaches_the_caller(monkeypatch):
+    """A run that raises on a worker thread raises from simulate_batch (no hang, no
+    result silently missing)."""
+    real = chain.driver_response
+
+    calls = itertools.count()
+
+    def failing(vehicle, driver, motion, *args):
+        # next() on a count is atomic under the GIL: runs from the sixth on fail.
+        if next(calls) >= 5:
+            raise RuntimeError("the sixth run fails")
+        return real(vehicle, driver, motion, *args)
+
+    monkeypatch.setattr(chain, "driver_response", failing)
+    designs = [HumpDesign("half_sine", L) for L in (3.0, 3.5, 4.0)]
+    with pytest.raises(RuntimeError, match="the sixth run fails"):
+        chain.simulate_batch(designs, [15 / 3.6, 30 / 3.6, 45 / 3.6], options=OPTIONS,
+                             workers=2)

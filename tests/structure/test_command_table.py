@@ -45,6 +45,27 @@ def test_evaluate_imports_neither_ros_nor_the_report_nor_the_optimiser():
     assert heavy == []
 
 
+def test_help_lists_every_command_without_numba_scipy_or_ros():
+    """`humps --help` builds every command's parser: none may load the numerics (numba
+    and scipy cost 0.4 s before the list prints) or rclpy."""
+    code = ("import sys, json, contextlib, io\n"
+            "from humps_sim.cli.main import main\n"
+            "out = io.StringIO()\n"
+            "with contextlib.redirect_stdout(out):\n"
+            "    try:\n"
+            "        main(['--help'])\n"
+            "    except SystemExit as done:\n"
+            "        code = done.code\n"
+            "heavy = ('numba', 'scipy', 'rclpy', 'matplotlib')\n"
+            "print(json.dumps([code, 'optimise' in out.getvalue(), sorted(m for m in "
+            "sys.modules if m.split('.')[0] in heavy)]))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120).stdout
+    code, listed, heavy = json.loads(out.strip().splitlines()[-1])
+    assert code == 0 and listed
+    assert heavy == []
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["evaluat"], "invalid choice: 'evaluat'"),          # a typo: the full parser names it
     (["--bogus"], "the following arguments are required"),

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from humps_sim.core import iso2631
+from humps_sim.core.iso2631_limits import VDV_COMFORTABLE_MPS175, VDV_HEALTH_CAUTION_MPS175
 from humps_sim.core.params import ParameterError
 
 OBJECTIVES = ("paper", "limit", "goal")
@@ -48,7 +48,7 @@ DEFAULT_THRESHOLDS = {
     "head_rms": (0.8, 1.25),
     # VDV: BS 6841 / ISO 2631-1 give 8.5 m/s^1.75 as the lower edge of the
     # health guidance caution zone; half of it for "comfortable".
-    "vdv": (iso2631.VDV_COMFORTABLE_MPS175, iso2631.VDV_HEALTH_CAUTION_MPS175),
+    "vdv": (VDV_COMFORTABLE_MPS175, VDV_HEALTH_CAUTION_MPS175),
     # Peak: 0.5 g and 1 g (a common rule of thumb for hump design: no
     # standard gives peak comfort limits).
     "peak": (4.9, 9.81),

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 from humps_sim.apps.report.formatting import height_value, length_text, length_value
 from humps_sim.apps.study_results import limit_goal_misses
-from humps_sim.core import iso2631
+from humps_sim.core.iso2631_limits import COMFORT_REACTIONS, comfort_reaction
 from humps_sim.core.speed_range import speed_ranges
 
 DASH = "–"
@@ -51,7 +51,7 @@ class ComfortLevel:
 
 def comfort_levels() -> dict:
     """Annex C's reactions as levels: 'at most X' = below the start of the next reaction."""
-    reactions = iso2631.COMFORT_REACTIONS
+    reactions = COMFORT_REACTIONS
     out = {}
     for (_, _, label), (low_next, _, label_next) in zip(reactions[:-1], reactions[1:]):
         name = label.replace(" ", "_")
@@ -300,7 +300,7 @@ def iso_tables(study: dict, level: ComfortLevel) -> list:
         for r in rows:
             value = r.get("iso_awz_wk")
             iso.rows.append([label, f"{r['speed_kmh']:g}", num(value), num(r.get("iso_vdv_z")),
-                             iso2631.comfort_reaction(value) if value is not None else DASH])
+                             comfort_reaction(value) if value is not None else DASH])
         if len(rows) >= 2 and all(r.get("iso_awz_wk") is not None for r in rows):
             found = speed_ranges([r["speed_kmh"] for r in rows],
                                  [r["iso_awz_wk"] for r in rows], level.threshold_mps2)
