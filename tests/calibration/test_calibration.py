@@ -210,7 +210,8 @@ def test_fitted_yaml_round_trips_into_an_evaluation(work):
 @pytest.mark.parametrize("case,expected", [
     ("no_crossing", "no crossing found"),
     ("cut_off", "cut off by the end of the log"),
-    ("wrong_units", "the at-rest level"),
+    # The CSV readers' shared gravity check (cli.imu.gravity_verdict), before the fit's own.
+    ("wrong_units", "the data look like g: give --units g; nothing fitted"),
 ])
 def test_bad_input_is_one_line_exit_1(work, case, expected):
     series = truth_series(work, ROUND_TOP, 20.0)

@@ -1,5 +1,5 @@
 """The at-rest gravity check is one policy for every command that reads an IMU CSV in the units
-given: imu-import, imu-analyze and imu-play refuse (exit 1, one line, naming the file, the
+given: imu-import, imu-analyze, imu-play and calibrate refuse (exit 1, one line, naming the file, the
 magnitude and --force) when the mean acceleration is far from 9.81 m/s^2, and with --force go
 on with one warning line (issue 17: the README's `--units g` on m/s^2 data gave 10x results).
 
@@ -40,6 +40,9 @@ COMMANDS = {
     "imu-import": lambda csv, tmp: ["imu-import", csv, "--out", tmp / "x.mcap"],
     "imu-analyze": lambda csv, tmp: ["imu-analyze", csv],
     "imu-play": lambda csv, tmp: ["imu-play", csv, "--wait", "0"],
+    "calibrate": lambda csv, tmp: ["calibrate", csv, "--shape", "half_sine", "--length", "3.5",
+                                   "--start-vehicle", "golden_car", "--imu-position-m", "0.3", "--speed-kmh", "20",
+                                   "--out", tmp / "fitted.yaml"],
 }
 
 
@@ -52,7 +55,7 @@ def test_g_on_mps2_data_is_refused_by_every_csv_reader(command, mps2_csv, tmp_pa
                                "is 96.2 m/s^2 in the units given (g)"), lines[0]
     assert "drop 'g' from --units" in lines[0] and "--force" in lines[0]
     assert "Traceback" not in err and "published" not in out and "ISO" not in out
-    assert not (tmp_path / "x.mcap").exists()
+    assert not (tmp_path / "x.mcap").exists() and not (tmp_path / "fitted.yaml").exists()
 
 
 @pytest.mark.parametrize("command", ["imu-import", "imu-analyze"])  # imu-play would play
@@ -90,3 +93,13 @@ def test_a_log_is_not_checked(mps2_csv, tmp_path):
     assert code == 0 and log.is_file(), err
     code, _, err = run(["imu-analyze", log])
     assert code == 0 and "mean acceleration" not in err, err
+
+
+def test_calibrate_with_force_warns_once_and_goes_on(mps2_csv, tmp_path):
+    # At rest there is no crossing to fit: past the warning, the fit's own one-line error.
+    code, _, err = run(COMMANDS["calibrate"](mps2_csv, tmp_path) + ["--units", "g", "--force"])
+    warnings = [line for line in err.splitlines() if "mean acceleration" in line]
+    assert len(warnings) == 1 and warnings[0].startswith(f"humps calibrate: warning: {mps2_csv}")
+    assert warnings[0].endswith("(fitted anyway: --force)")
+    # --force also lets the fit's own at-rest check through: what stops it is the data.
+    assert code == 1 and "no crossing found" in err.splitlines()[-1] and "Traceback" not in err

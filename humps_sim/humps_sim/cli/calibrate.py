@@ -32,7 +32,13 @@ from humps_sim.cli.common import (
     positive_int,
     positive_number,
 )
-from humps_sim.cli.imu import _add_csv_arguments, _csv_options
+from humps_sim.cli.imu import (
+    _add_csv_arguments,
+    _add_force_argument,
+    _csv_options,
+    _warn,
+    gravity_verdict,
+)
 
 
 def _known_errors():
@@ -98,19 +104,27 @@ def _crossings(args, design, speeds, start, config):
     """Every crossing of every input, as the fit's CrossingData."""
     from dataclasses import replace
 
-    from humps_sim.apps.imu_offline import load_imu
+    from humps_sim.apps.imu_offline import is_csv, load_imu
     from humps_sim.core import calibration as cal
+    from humps_sim.io.imu_csv import mean_acceleration_mps2
 
     found = []
     for path in args.inputs:
         data = load_imu(path, args.topic_in, _csv_options(args))
         if len(data) == 0:
             raise cal.CalibrationError(f"{path}: no samples")
+        if is_csv(path) and args.gravity != "none":
+            # The check imu-import, imu-play and imu-analyze make: wrong --units would fit
+            # the car to readings 10x off.
+            _warn("calibrate", gravity_verdict(path, mean_acceleration_mps2([data]), args,
+                                               "nothing fitted", "fits"), "fitted")
         series = cal.seat_series(data.stamps_ns, data.acceleration, data.angular_velocity,
                                  data.orientation, config)
         try:
+            # --force: the user vouches for the units (a CSV was checked above, with a warning).
             crossings = cal.detect_crossings(series, threshold_sigma=args.threshold_sigma,
-                                             min_level_mps2=args.min_level)
+                                             min_level_mps2=args.min_level,
+                                             check_units=not args.force)
         except cal.CalibrationError as exc:
             raise cal.CalibrationError(f"{path}: {exc}") from None
         name = Path(path).name
@@ -288,5 +302,6 @@ def add_commands(sub) -> None:
     g.add_argument("--rotation", type=float, nargs=3, default=(0.0, 0.0, 0.0),
                    metavar=("ROLL", "PITCH", "YAW"), help="then rotated by these [deg]")
     _add_csv_arguments(p, "DATA.csv")
+    _add_force_argument(p, "fit to")
     p.set_defaults(func=_guard(cmd_calibrate))
 
