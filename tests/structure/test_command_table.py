@@ -30,6 +30,13 @@ def test_every_command_of_every_package_is_still_listed():
     assert {"optimise", "study", "evaluate-remote"} <= listed
 
 
+def in_fresh_python(code: str) -> list:
+    """Run ``code`` in a new interpreter; its last stdout line, as JSON."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def test_evaluate_imports_neither_ros_nor_the_report_nor_the_optimiser():
     code = ("import sys, json\n"
             "from humps_sim.cli.main import main\n"
@@ -38,9 +45,7 @@ def test_evaluate_imports_neither_ros_nor_the_report_nor_the_optimiser():
             "heavy = ('rclpy', 'humps_sim.apps.report', 'matplotlib', 'humps_optimiser')\n"
             "print(json.dumps([code, sorted(m for m in sys.modules "
             "if any(m == h or m.startswith(h + '.') for h in heavy))]))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=120).stdout
-    code, heavy = json.loads(out.strip().splitlines()[-1])
+    code, heavy = in_fresh_python(code)
     assert code == 0
     assert heavy == []
 
@@ -59,9 +64,7 @@ def test_help_lists_every_command_without_numba_scipy_or_ros():
             "heavy = ('numba', 'scipy', 'rclpy', 'matplotlib')\n"
             "print(json.dumps([code, 'optimise' in out.getvalue(), sorted(m for m in "
             "sys.modules if m.split('.')[0] in heavy)]))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, timeout=120).stdout
-    code, listed, heavy = json.loads(out.strip().splitlines()[-1])
+    code, listed, heavy = in_fresh_python(code)
     assert code == 0 and listed
     assert heavy == []
 

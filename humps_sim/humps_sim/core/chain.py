@@ -158,7 +158,7 @@ def vehicle_responses(vehicle: VehicleParams, excitations, unilateral_tyre: bool
             roads = np.empty((kernels.LANES,) + shape) if buffers is None else buffers[0]
             for lane in range(kernels.LANES):
                 source = group[min(lane, len(group) - 1)].inputs
-                if not np.shares_memory(source, roads[lane]):
+                if not np.may_share_memory(source, roads[lane]):   # written in place
                     roads[lane] = source
             responses = halfcar.integrate_lanes(
                 vehicle, roads, h, unilateral_tyre, packed,
@@ -446,25 +446,26 @@ def _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surfa
     errors: list[BaseException] = []
 
     def take():
+        """The next piece of work: ("finish", run) before ("group", index, workspace)."""
         with lock:
             if errors:
                 return None
             if ready:
-                return ready.popleft()
+                return ("finish",) + ready.popleft()
             if state["next_group"] < len(groups):
                 index = state["next_group"]
                 state["next_group"] += 1
                 workspace = None
                 if not keep_series:
                     workspace = idle_workspaces.pop() if idle_workspaces else _Workspace()
-                return index, workspace
+                return "group", index, workspace
             return None
 
     def work():
         while (item := take()) is not None:
             try:
-                if len(item) == 2:
-                    index, workspace = item
+                if item[0] == "group":
+                    _, index, workspace = item
                     excitations, motions = _half_car_group(groups[index], vehicle, options,
                                                            surface, workspace)
                     left = {"runs": len(excitations), "workspace": workspace}
@@ -472,7 +473,7 @@ def _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surfa
                         ready.extend((index * kernels.LANES + lane, e, m, left) for lane, (e, m)
                                      in enumerate(zip(excitations, motions)))
                 else:
-                    position, excitation, motion, left = item
+                    _, position, excitation, motion, left = item
                     results[position] = _finish_runs(vehicle, driver, options, keep_series,
                                                      [excitation], [motion])[0]
                     with lock:

@@ -259,6 +259,7 @@ def derivative(vehicle: VehicleParams, x, road, unilateral_tyre: bool = False,
     dx = np.zeros(8)
     tyre = np.zeros(2)
     kernels.halfcar_derivative_once(np.asarray(x, dtype=float), float(road[0]), float(road[1]),
-                                    float(road[2]), float(road[3]), p, bool(unilateral_tyre),
-                                    dx, tyre)
+                                    float(road[2]), float(road[3]), p,
+                                    kernels.spring_codes(p[_P_NF1:_P_NR2 + 1]),
+                                    bool(unilateral_tyre), dx, tyre)
     return dx, tyre

@@ -11,6 +11,8 @@ Kernels (all ``nogil``: callers run independent runs on threads):
 
 - ``road_inputs``: the wheels' inputs on the run's half-step grid
   (``road.wheel_inputs_on_steps``);
+- ``halfcar_derivative_once``: the half-car's right-hand side at one state
+  (the integrator's own, for tests and the reference integration);
 - ``rk4_halfcar``: the non-linear half-car, classical RK4 on a road input
   sampled at the half step, one run or LANES runs in lock-step (SIMD)
   (``halfcar.integrate_lanes``);
@@ -52,7 +54,7 @@ _PIO2_1T = 6.07710050650619224932e-11
 
 @njit(cache=True, inline="always")
 def sincos(x):
-    """(sin x, cos x)."""
+    """(sin x, cos x); the quadrant chosen by selects, so loops over lanes vectorise."""
     n = np.floor(x * _TWO_OVER_PI + 0.5)
     r = (x - n * _PIO2_1) - n * _PIO2_1T
     z = r * r
@@ -61,16 +63,10 @@ def sincos(x):
     w = 1.0 - hz
     c = w + (((1.0 - w) - hz)
              + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
-    if n == 0.0:
-        return s, c
     q = n - 4.0 * np.floor(0.25 * n)
-    if q == 1.0:
-        return c, -s
-    if q == 2.0:
-        return -s, -c
-    if q == 3.0:
-        return -c, s
-    return s, c
+    sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
+    cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
+    return sin_x, cos_x
 
 
 # --- road -----------------------------------------------------------------------------------------
@@ -135,70 +131,6 @@ _P_SF1, _P_SR1, _P_SF2, _P_SR2, _P_G = 20, 21, 22, 23, 24
 _P_INV_MB, _P_INV_MF, _P_INV_MR, _P_INV_IB = 25, 26, 27, 28
 
 
-@njit(cache=True, inline="always")
-def _power_spring(k_eff, n, e):
-    a = abs(e)
-    # sqrt is several times cheaper than pow, and the paper's exponents are
-    # exactly 1.5 and 1.25.
-    if n == 1.5:
-        p = a * np.sqrt(a)
-    elif n == 1.25:
-        p = a * np.sqrt(np.sqrt(a))
-    elif n == 1.0:
-        p = a
-    else:
-        p = a ** n
-    return k_eff * p if e >= 0.0 else -k_eff * p
-
-
-@njit(cache=True, inline="always", fastmath=_FAST)
-def halfcar_derivative(x, zf_road, vf_road, zr_road, vr_road, p, unilateral, dx, tyre):
-    """dx <- f(x, road); tyre <- contact forces (N, compression positive)."""
-    zb, vb, th, om, zf, vf, zr, vr = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
-    lf = p[_P_LF]
-    lr = p[_P_LR]
-    s, c = sincos(th)
-    # Tyres: elongation from the unloaded length (tension positive).
-    e_f1 = zf - zf_road - p[_P_SF1]
-    e_r1 = zr - zr_road - p[_P_SR1]
-    tension_f1 = _power_spring(p[_P_KF1], p[_P_NF1], e_f1) + p[_P_CF1] * (vf - vf_road)
-    tension_r1 = _power_spring(p[_P_KR1], p[_P_NR1], e_r1) + p[_P_CR1] * (vr - vr_road)
-    contact_f = -tension_f1
-    contact_r = -tension_r1
-    if unilateral:
-        # A tyre pushes on the road but cannot pull on it.
-        if contact_f < 0.0:
-            contact_f = 0.0
-        if contact_r < 0.0:
-            contact_r = 0.0
-    # Suspensions: front attachment moves z_b - l_f sin(theta), rear z_b + l_r sin(theta).
-    e_f2 = zb - zf - lf * s - p[_P_SF2]
-    e_r2 = zb - zr + lr * s - p[_P_SR2]
-    rate_f2 = vb - vf - lf * om * c
-    rate_r2 = vb - vr + lr * om * c
-    c_f2 = p[_P_CF2U] if rate_f2 >= 0.0 else p[_P_CF2D]
-    c_r2 = p[_P_CR2U] if rate_r2 >= 0.0 else p[_P_CR2D]
-    tension_f2 = _power_spring(p[_P_KF2], p[_P_NF2], e_f2) + c_f2 * rate_f2
-    tension_r2 = _power_spring(p[_P_KR2], p[_P_NR2], e_r2) + c_r2 * rate_r2
-    g = p[_P_G]
-    dx[0] = vb
-    dx[1] = -(tension_f2 + tension_r2) * p[_P_INV_MB] - g
-    dx[2] = om
-    dx[3] = c * (tension_f2 * lf - tension_r2 * lr) * p[_P_INV_IB]
-    dx[4] = vf
-    dx[5] = (tension_f2 + contact_f) * p[_P_INV_MF] - g
-    dx[6] = vr
-    dx[7] = (tension_r2 + contact_r) * p[_P_INV_MR] - g
-    tyre[0] = contact_f
-    tyre[1] = contact_r
-
-
-@njit(cache=True, nogil=True)
-def halfcar_derivative_once(x, zf_road, vf_road, zr_road, vr_road, p, unilateral, dx, tyre):
-    """halfcar_derivative as a callable kernel (tests, the reference integration)."""
-    halfcar_derivative(x, zf_road, vf_road, zr_road, vr_road, p, unilateral, dx, tyre)
-
-
 # --- half-car over lanes -----------------------------------------------------------------------
 # ``rk4_halfcar`` integrates LANES runs (the same car, each on its own road)
 # in lock-step: every per-step quantity is a row of LANES contiguous values
@@ -230,7 +162,7 @@ def spring_codes(exponents) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def _lane_spring(k_eff, code, n, e, any_law):
-    """_power_spring with the law chosen by code: selects, no branch, for codes 0-2.
+    """A spring's force k_eff |e|^n sign(e), its law by code: selects, no branch, for 0-2.
 
     ``any_law`` False (a constant at the call) leaves ``pow`` out, so that the
     loop over lanes vectorises; both roots are taken for every law (a select
@@ -242,23 +174,6 @@ def _lane_spring(k_eff, code, n, e, any_law):
     if any_law and code == SPRING_POWER:
         p = a ** n
     return k_eff * p if e >= 0.0 else -k_eff * p
-
-
-@njit(cache=True, inline="always")
-def _lane_sincos(x):
-    """sincos with the quadrant chosen by selects (vectorises across lanes)."""
-    n = np.floor(x * _TWO_OVER_PI + 0.5)
-    r = (x - n * _PIO2_1) - n * _PIO2_1T
-    z = r * r
-    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
-    hz = 0.5 * z
-    w = 1.0 - hz
-    c = w + (((1.0 - w) - hz)
-             + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
-    q = n - 4.0 * np.floor(0.25 * n)
-    sin_x = s if q == 0.0 else (c if q == 1.0 else (-s if q == 2.0 else -c))
-    cos_x = c if q == 0.0 else (-s if q == 1.0 else (-c if q == 2.0 else s))
-    return sin_x, cos_x
 
 
 @njit(cache=True, inline="always")
@@ -277,7 +192,7 @@ def _lane_derivative(W, b, out, any_law, unilateral, q, codes):
         th, om = b[2 * W + lane], b[3 * W + lane]
         zf, vf = b[4 * W + lane], b[5 * W + lane]
         zr, vr = b[6 * W + lane], b[7 * W + lane]
-        s, c = _lane_sincos(th)
+        s, c = sincos(th)
         # Tyres: elongation from the unloaded length (tension positive).
         e_f1 = zf - b[(_R_ROAD + 0) * W + lane] - sf1
         e_r1 = zr - b[(_R_ROAD + 2) * W + lane] - sr1
@@ -312,6 +227,37 @@ def _lane_derivative(W, b, out, any_law, unilateral, q, codes):
         b[(out + 9) * W + lane] = contact_r
 
 
+@njit(cache=True, inline="always")
+def _parameters(p):
+    """The packed parameters as the tuple of scalars ``_lane_derivative`` reads."""
+    return (p[_P_LF], p[_P_LR], p[_P_G], p[_P_KF1], p[_P_KR1], p[_P_KF2], p[_P_KR2],
+            p[_P_NF1], p[_P_NR1], p[_P_NF2], p[_P_NR2], p[_P_CF1], p[_P_CR1], p[_P_CF2U],
+            p[_P_CF2D], p[_P_CR2U], p[_P_CR2D], p[_P_SF1], p[_P_SR1], p[_P_SF2], p[_P_SR2],
+            p[_P_INV_MB], p[_P_INV_MF], p[_P_INV_MR], p[_P_INV_IB])
+
+
+@njit(cache=True, nogil=True)
+def halfcar_derivative_once(x, zf_road, vf_road, zr_road, vr_road, p, codes, unilateral, dx,
+                            tyre):
+    """dx <- f(x, road), tyre <- contact forces (N, compression positive), for one state.
+
+    The integrator's own right-hand side (one lane, any spring law), for the
+    tests and the reference integration: they check the integration, not a
+    second copy of the model.
+    """
+    b = np.zeros(_R_ROWS)
+    for m in range(8):
+        b[_R_STAGE + m] = x[m]
+    b[_R_ROAD + 0], b[_R_ROAD + 1], b[_R_ROAD + 2], b[_R_ROAD + 3] = (zf_road, vf_road, zr_road,
+                                                                      vr_road)
+    _lane_derivative(1, b, _R_K1, True, unilateral, _parameters(p),
+                     (codes[0], codes[1], codes[2], codes[3]))
+    for m in range(8):
+        dx[m] = b[_R_K1 + m]
+    tyre[0] = b[_R_K1 + 8]
+    tyre[1] = b[_R_K1 + 9]
+
+
 @njit(cache=True, nogil=True)
 def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, states, accelerations,
                tyre_forces, stopped):
@@ -320,15 +266,7 @@ def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, states, accelerat
     literally(W)
     literally(any_law)
     literally(law)
-    lf, lr, g = p[_P_LF], p[_P_LR], p[_P_G]
-    kf1, kr1, kf2, kr2 = p[_P_KF1], p[_P_KR1], p[_P_KF2], p[_P_KR2]
-    nf1, nr1, nf2, nr2 = p[_P_NF1], p[_P_NR1], p[_P_NF2], p[_P_NR2]
-    cf1, cr1 = p[_P_CF1], p[_P_CR1]
-    cf2u, cf2d, cr2u, cr2d = p[_P_CF2U], p[_P_CF2D], p[_P_CR2U], p[_P_CR2D]
-    sf1, sr1, sf2, sr2 = p[_P_SF1], p[_P_SR1], p[_P_SF2], p[_P_SR2]
-    inv_mb, inv_mf, inv_mr, inv_ib = p[_P_INV_MB], p[_P_INV_MF], p[_P_INV_MR], p[_P_INV_IB]
-    q = (lf, lr, g, kf1, kr1, kf2, kr2, nf1, nr1, nf2, nr2, cf1, cr1, cf2u, cf2d, cr2u, cr2d,
-         sf1, sr1, sf2, sr2, inv_mb, inv_mf, inv_mr, inv_ib)
+    q = _parameters(p)
     # ``law``: one spring law for all four springs, known to the build (the
     # others' roots drop out of the loop), or SPRING_ANY: each from ``codes``.
     if law == SPRING_ANY:
@@ -642,7 +580,7 @@ def _modal_pass(M, R, arrays):
             b[d_at + r * N_BASIS + j] = feedthrough[r, j]
     if n == 0:
         return
-    s, c = _lane_sincos(th[0])
+    s, c = sincos(th[0])
     y0, y1, y2, y3, y4, y5 = zb[0], vb[0], s, 1.0 - c, om[0] * c, om[0] * s
     for m in range(modes):
         xr = 0.0
@@ -653,7 +591,7 @@ def _modal_pass(M, R, arrays):
         b[xr_at + m] = xr
         b[xi_at + m] = xi
     for k in range(n):
-        s, c = _lane_sincos(th[k])
+        s, c = sincos(th[k])
         w = om[k]
         y0, y1, y2, y3, y4, y5 = zb[k], vb[k], s, 1.0 - c, w * c, w * s
         for r in range(R):
