@@ -15,7 +15,7 @@ import time
 
 import pytest
 import yaml
-from waiting import wait_until
+from waiting import wait_for, wait_until
 
 from humps_msgs.msg import ComfortMetrics, RunRequest
 from humps_sim.core.params import HumpDesign
@@ -67,10 +67,22 @@ def test_a_burst_ten_times_the_queue_depth_is_answered_once_each_in_order(launch
     try:
         count = 10 * qos.PIPELINE_DEPTH
         ids = burst.send(count, 1_000_000)
-        wait_until(lambda: len(burst.answers) >= count, 900, f"{count} answers")
+        # Bounded twice: 900 s in all, and 120 s without a new answer (a lost
+        # answer shows in two minutes, not fifteen), then the count and the
+        # first missing ids are the failure.
+        deadline, seen, progress = time.monotonic() + 900, 0, time.monotonic()
+        while len(burst.answers) < count and time.monotonic() < deadline:
+            wait_for(lambda s=seen: len(burst.answers) > s, 5)
+            if len(burst.answers) > seen:
+                seen, progress = len(burst.answers), time.monotonic()
+            elif time.monotonic() - progress > 120:
+                break
         time.sleep(1.0)   # anything more would be a duplicate
         got = [m.run_id for m in burst.answers]
-        assert len(got) == count, f"{len(got)} answers to {count} requests"
+        missing = sorted(set(ids) - set(got))
+        assert len(got) == count, (f"{len(got)} answers to {count} requests; no new answer "
+                                   f"for {time.monotonic() - progress:.0f} s; {len(missing)} "
+                                   f"missing, the first {missing[:5]}")
         assert got == ids, "answers in the order the requests arrived"
         failed = [m.error_msg for m in burst.answers if not m.success]
         assert not failed, failed[:3]
