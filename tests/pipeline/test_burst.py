@@ -28,22 +28,27 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 class Burst:
     """A raw publisher of run_requests and a listener of comfort_metrics in ``namespace``."""
 
-    def __init__(self, ros_client, namespace):
+    def __init__(self, ros_client, namespace, stall=None):
         from rclpy.node import Node
 
         self.node = Node(f"burst_{os.getpid()}_{time.monotonic_ns()}", namespace=namespace)
         self.answers: list[ComfortMetrics] = []
         self.lock = threading.Lock()
+        # Called once, in the first answer's callback: a client whose executor stalls.
+        self.stall = stall
         self.publisher = self.node.create_publisher(RunRequest, qos.RUN_REQUESTS,
                                                     qos.RUN_REQUESTS_QOS)
         self.subscription = self.node.create_subscription(
-            ComfortMetrics, qos.COMFORT_METRICS, self._on_answer, qos.PIPELINE)
+            ComfortMetrics, qos.COMFORT_METRICS, self._on_answer, qos.ANSWERS_QOS)
         self.ros_client = ros_client
         ros_client.executor.add_node(self.node)
         wait_until(lambda: self.publisher.get_subscription_count() > 0
                    and self.subscription.get_publisher_count() > 0, 60, "the pipeline to match")
 
     def _on_answer(self, msg):
+        if self.stall is not None:
+            stall, self.stall = self.stall, None
+            stall()
         with self.lock:
             self.answers.append(msg)
 
@@ -90,6 +95,50 @@ def test_a_burst_ten_times_the_queue_depth_is_answered_once_each_in_order(launch
         burst.close()
 
 
+def test_a_client_that_stops_reading_while_1500_answers_go_by_loses_none(launch_pipeline,
+                                                                         ros_client):
+    """The gate bounds the runs inside the pipeline, not the answers a client has yet to read.
+
+    One client's callback blocks on its first answer until a second listener (its own
+    node, so the executor's other thread serves it) has seen 1500 answers go by, three
+    times the run topics' depth: a 500-deep answer history lost the oldest 1000 of them.
+    """
+    from rclpy.node import Node
+
+    _, namespace = launch_pipeline("--no-record", "--without", "optimiser")
+    seen = []
+    pace = Node(f"pace_{os.getpid()}_{time.monotonic_ns()}", namespace=namespace)
+    pace.create_subscription(ComfortMetrics, qos.COMFORT_METRICS,
+                             lambda m: seen.append(m.run_id), qos.ANSWERS_QOS)
+    ros_client.executor.add_node(pace)
+    stalled_for = []
+
+    def stall():
+        start = time.monotonic()
+        wait_for(lambda: len(seen) >= 1500, 240)
+        stalled_for.append((time.monotonic() - start, len(seen)))
+
+    burst = Burst(ros_client, namespace, stall=stall)
+    try:
+        wait_until(lambda: pace.count_publishers(
+            pace.resolve_topic_name(qos.COMFORT_METRICS)) > 0, 60, "the listener to match")
+        count = 2000
+        ids = burst.send(count, 3_000_000)
+        # The listener sees every answer go by; the stalled client then has a minute
+        # to read its backlog (seconds), so a lost answer fails in a minute, not at 400 s.
+        wait_until(lambda: len(seen) >= count, 400, f"{count} answers to the listener")
+        wait_for(lambda: len(burst.answers) >= count, 60)
+        time.sleep(1.0)
+        duration, went_by = stalled_for[0]
+        assert went_by >= 1500, f"the stall ended after {duration:.0f} s with {went_by} answers"
+        got = [m.run_id for m in burst.answers]
+        assert got == ids, f"{len(set(ids) - set(got))} of {count} answers lost"
+    finally:
+        burst.close()
+        ros_client.executor.remove_node(pace)
+        pace.destroy_node()
+
+
 @pytest.fixture(scope="module")
 def small_gate_config(tmp_path_factory):
     config = tmp_path_factory.mktemp("gate_config")
@@ -108,8 +157,10 @@ def test_requests_beyond_the_queue_limit_are_refused_as_busy_one_answer_each(
                                    "--config", str(small_gate_config))
     burst = Burst(ros_client, namespace)
     try:
-        ids = burst.send(400, 2_000_000)
-        wait_until(lambda: len(burst.answers) >= 400, 300, "400 answers")
+        # 1500: more refusals at once than a run topic holds (500), had they gone down
+        # the pipeline; they are answered straight on comfort_metrics.
+        ids = burst.send(1500, 2_000_000)
+        wait_until(lambda: len(burst.answers) >= 1500, 300, "1500 answers")
         time.sleep(1.0)
         assert sorted(m.run_id for m in burst.answers) == ids, "exactly one answer each"
         busy = [m for m in burst.answers if not m.success]

@@ -261,7 +261,7 @@ class OptimiserNode(Node):
         self.cluster_requests = self.create_publisher(RunRequest, CLUSTER_RUN_REQUESTS,
                                                       qos.PIPELINE)
         self.cluster_metrics = self.create_publisher(ComfortMetrics, CLUSTER_COMFORT_METRICS,
-                                                     qos.PIPELINE)
+                                                     qos.ANSWERS_QOS)
         self.ready = ReadyReporter(self, publishers=[self.client.publisher],
                                    subscriptions=[self.client.subscription],
                                    outputs=[self.cluster_requests, self.cluster_metrics])

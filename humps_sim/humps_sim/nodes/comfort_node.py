@@ -22,6 +22,7 @@ class ComfortNode(PipelineStage):
     output_type = ComfortMetrics
     input_topic = qos.DRIVER_RESPONSE
     output_topic = qos.COMFORT_METRICS
+    output_qos = qos.ANSWERS_QOS
     wait_for_output = False
 
     def __init__(self):

@@ -11,8 +11,10 @@ arrival, however many arrive at once:
   which this node watches), so no later stage's queue can overflow, however
   slow it is: a slow stage makes the others wait instead of dropping runs;
 - a request that finds ``max_queued_runs`` runs already waiting is answered
-  at once with a failure "busy: N runs queued, limit M", which travels down
-  the pipeline like any failure and reaches the requester as its one answer;
+  at once with a failure "busy: N runs queued, limit M", published straight
+  on ``comfort_metrics`` (the answers' deep history): sent down the pipeline,
+  a flood of refusals would overflow the 500-deep run topics the gate keeps
+  from filling, and a refusal has nothing for the later stages to compute;
 - a run whose arrays would exceed ``max_run_memory_mb`` is refused before
   anything is allocated (see humps_sim.core.params.run_memory_bytes).
 """
@@ -44,6 +46,9 @@ DEFAULT_MAX_QUEUED_RUNS = 20000
 # A run released but never answered (a later stage was restarted and lost
 # it) gives its place back after this long, so the gate cannot stay shut.
 LOST_RUN_AFTER_S = 300.0
+# How every refusal at the gate starts: the gate tells its own refusals on
+# comfort_metrics from answers to the runs it released.
+BUSY = "busy: "
 # Runs above this many samples ask glibc to give their freed memory back.
 LARGE_RUN_SAMPLES = 1_000_000
 
@@ -90,7 +95,9 @@ class RoadNode(PipelineStage):
                 integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)],
                 read_only=True)).value
         self._answers = self.create_subscription(ComfortMetrics, qos.COMFORT_METRICS,
-                                                 self._on_answer, qos.PIPELINE)
+                                                 self._on_answer, qos.ANSWERS_QOS)
+        self._refusals = self.create_publisher(ComfortMetrics, qos.COMFORT_METRICS,
+                                               qos.ANSWERS_QOS)
         # The readiness check waits for the comfort node too: without it no
         # run would ever be counted as answered.
         self.ready.watch(self._answers)
@@ -116,13 +123,18 @@ class RoadNode(PipelineStage):
                 self._lock.notify_all()
         if busy:
             self.refused_busy += 1
-            self.publish(self.failure(request, f"busy: {waiting} runs queued, limit "
-                                               f"{self.max_queued} (max_queued_runs)"))
+            refusal = conversions.failure_metrics(
+                request, f"{BUSY}{waiting} runs queued, limit {self.max_queued} "
+                         "(max_queued_runs)")
+            refusal.header.stamp = self.get_clock().now().to_msg()
+            self._refusals.publish(refusal)
             self.runs_failed += 1
 
     def _on_answer(self, msg: ComfortMetrics) -> None:
         if msg.source == ComfortMetrics.SOURCE_IMU:
             return
+        if not msg.success and msg.error_msg.startswith(BUSY):
+            return    # this node's own refusal: the run it answers was never released
         with self._lock:
             times = self._released.get(msg.run_id)
             if times:

@@ -31,10 +31,12 @@ class PipelineStage(Node):
     wait_for_output = True
 
     input_qos = qos.PIPELINE
+    output_qos = qos.PIPELINE
 
     def __init__(self, name: str):
         super().__init__(name)
-        self.publisher = self.create_publisher(self.output_type, self.output_topic, qos.PIPELINE)
+        self.publisher = self.create_publisher(self.output_type, self.output_topic,
+                                                self.output_qos)
         self.subscription = self.create_subscription(self.input_type, self.input_topic,
                                                      self._on_message, self.input_qos)
         self.ready = ReadyReporter(

@@ -49,7 +49,7 @@ class PipelineClient:
         self.node = node
         self.publisher = node.create_publisher(RunRequest, qos.RUN_REQUESTS, qos.RUN_REQUESTS_QOS)
         self.subscription = node.create_subscription(
-            ComfortMetrics, qos.COMFORT_METRICS, self._on_metrics, qos.PIPELINE,
+            ComfortMetrics, qos.COMFORT_METRICS, self._on_metrics, qos.ANSWERS_QOS,
             callback_group=callback_group)
         self.progress = node.create_subscription(
             RecorderProgress, qos.RECORDER_PROGRESS, self._on_progress,

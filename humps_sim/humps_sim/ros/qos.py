@@ -3,8 +3,9 @@
 Everything that feeds the metrics is reliable. Depth alone does not keep a
 burst from being dropped: the road node's gate (nodes/road_node.py) lets at
 most a few runs into the pipeline at a time, so the 500-deep histories of
-the run-sized topics never fill; requests, small, have a deep history of
-their own so that a burst of them is queued, not overwritten.  The IMU input
+the run-sized topics never fill; requests and answers, small, have deep
+histories of their own, so that a burst of requests is queued, not
+overwritten, and a requester that falls behind reading its answers loses none.  The IMU input
 is best effort, to match the sensor-data QoS that IMU drivers publish with
 (a reliable subscription would not match a best-effort publisher).
 """
@@ -37,6 +38,23 @@ RUN_REQUESTS_QOS = QoSProfile(
 """Run requests: small messages, so a deep history costs little and a burst of requests
 published at once is never overwritten before the road node has queued it (the road
 node's gate then holds them; see nodes/road_node.py)."""
+
+ANSWERS_DEPTH = RUN_REQUESTS_DEPTH
+ANSWERS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=ANSWERS_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""comfort_metrics, the answers: one small message a request, as deep as the requests.
+
+The road node's gate bounds what is inside the pipeline, not what a requester has yet to
+read: a requester that stops taking answers (a stalled executor, a slow callback) while
+the pipeline works through its burst falls behind by as many answers as the pipeline
+gives in that time, and a 500-deep history lost the oldest of them (tests/pipeline/
+test_burst.py, a client stalled while 1500 answers go by).  With the depth of the
+request history a subscriber may fall ANSWERS_DEPTH answers behind without losing one;
+writer and subscribers of the topic use this profile."""
 
 IMU_SENSOR_DATA = qos_profile_sensor_data
 """What IMU drivers publish with (best effort, keep last 5); recorded as the offered QoS of
