@@ -46,7 +46,9 @@ def test_list_shows_the_pipeline_topics_with_types_and_counts(pipeline, ros_env)
     verbose = humps(ros_env, "topics", "list", "-v", "--namespace", pipeline, "--spin-time", "5")
     assert verbose.returncode == 0, verbose.stderr
     published, subscribed = verbose.stdout.split("Subscribed topics:")
-    assert (f" * {pipeline}/comfort_metrics [humps_msgs/msg/ComfortMetrics] 1 publisher"
+    # Two: the comfort node, and the road node's gate, which answers a request refused as
+    # busy there directly.
+    assert (f" * {pipeline}/comfort_metrics [humps_msgs/msg/ComfortMetrics] 2 publishers"
             in published)
     assert f" * {pipeline}/run_requests [humps_msgs/msg/RunRequest] 1 subscriber" in subscribed
 

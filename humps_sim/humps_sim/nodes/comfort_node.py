@@ -41,6 +41,8 @@ class ComfortNode(PipelineStage):
             return self.failure(msg, msg.error_msg)
         # Every field checked (ParameterError naming it), nothing defaulted.
         series = conversions.series_from_msg(msg)
+        # Within the budget before computing (the message's arrays are views).
+        self.check_run_memory(msg.request, "driver_response.request")
         window = conversions.run_options_of(msg.request, "driver_response.request").window()
         metrics = chain.comfort_metrics(series, window)
         return conversions.metrics_to_msg(metrics, msg.request)

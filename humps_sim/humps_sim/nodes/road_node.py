@@ -31,7 +31,6 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from humps_msgs.msg import ComfortMetrics, RoadExcitation, RunRequest
 from humps_sim.core import chain
 from humps_sim.core.params import (
-    DEFAULT_RUN_MEMORY_BUDGET_MB,
     RunOptions,
     VehicleParams,
     check_run_memory,
@@ -87,12 +86,6 @@ class RoadNode(PipelineStage):
                 description="requests waiting at the gate before new ones are refused as "
                             "busy [1]",
                 integer_range=[IntegerRange(from_value=1, to_value=10_000_000, step=1)],
-                read_only=True)).value
-        self.max_run_memory_mb = self.declare_parameter(
-            "max_run_memory_mb", DEFAULT_RUN_MEMORY_BUDGET_MB, ParameterDescriptor(
-                description="largest run accepted, by the memory its arrays need in one "
-                            "stage [MB]",
-                integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)],
                 read_only=True)).value
         self._answers = self.create_subscription(ComfortMetrics, qos.COMFORT_METRICS,
                                                  self._on_answer, qos.ANSWERS_QOS)
