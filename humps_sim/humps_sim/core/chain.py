@@ -181,6 +181,14 @@ class _Workspace:
     """
 
     _local = threading.local()
+    # Workspaces the threaded batches gave back, for the next batch: fresh
+    # ones on every evaluation cost their page faults, and two threads
+    # faulting at once made each group three times slower (13-15 ms against
+    # 5 ms on 2026-12-22).  At most POOL_SIZE are kept (11 MB each for the
+    # paper's 8 s runs).
+    POOL_SIZE = 4
+    _pool: list = []
+    _pool_lock = threading.Lock()
 
     def __init__(self):
         self._arrays: dict[tuple, tuple] = {}
@@ -190,6 +198,20 @@ class _Workspace:
         if not hasattr(cls._local, "workspace"):
             cls._local.workspace = cls()
         return cls._local.workspace
+
+    @classmethod
+    def take(cls) -> _Workspace:
+        """A workspace from the pool, or a new one."""
+        with cls._pool_lock:
+            return cls._pool.pop() if cls._pool else cls()
+
+    @classmethod
+    def give_back(cls, workspaces) -> None:
+        """Workspaces no run refers to any more, into the pool (the extra ones dropped)."""
+        with cls._pool_lock:
+            for workspace in workspaces:
+                if len(cls._pool) < cls.POOL_SIZE:
+                    cls._pool.append(workspace)
 
     def arrays(self, road_shape: tuple) -> tuple:
         """(roads, states, accelerations, tyre forces) for LANES runs of this road shape."""
@@ -430,36 +452,48 @@ def _half_car_group(group, vehicle, options, surface, workspace):
 
 def _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surface
                     ) -> list[RunResult]:
-    """``run_many`` on ``workers`` threads, balanced: a thread that is free finishes
-    (driver and metrics) any run whose half-car group is done before it starts
-    the next group, so the last group does not leave a thread idle.
+    """``run_many`` on ``workers`` threads, balanced.
 
-    A group's workspace is reused only once all its runs are finished (they are
-    views into it); at most about 2 x ``workers`` are alive at once.
+    A free thread starts the next half-car group while fewer than
+    ``workers + 1`` groups have runs unfinished, and otherwise finishes (driver
+    and metrics) a run whose group is done; with nothing to take it waits
+    while a group is still being integrated, since that group's runs will
+    need it.  So the groups, the long pieces of work, start first and the
+    last runs' finishing is shared (one evaluation of 11 runs: groups of 4, 4
+    and 3), and at most ``workers + 1`` groups hold arrays at once (a
+    group's workspace is reused only when all its runs, views into it, are
+    finished).
     """
     groups = [pairs[i:i + kernels.LANES] for i in range(0, len(pairs), kernels.LANES)]
     results: list[RunResult | None] = [None] * len(pairs)
-    lock = threading.Lock()
+    changed = threading.Condition()
     ready: collections.deque = collections.deque()   # runs whose half-car is done
     idle_workspaces: list[_Workspace] = []
-    state = {"next_group": 0}
+    state = {"next_group": 0, "live": 0, "integrating": 0}
     errors: list[BaseException] = []
 
     def take():
-        """The next piece of work: ("finish", run) before ("group", index, workspace)."""
-        with lock:
-            if errors:
-                return None
-            if ready:
-                return ("finish",) + ready.popleft()
-            if state["next_group"] < len(groups):
-                index = state["next_group"]
-                state["next_group"] += 1
-                workspace = None
-                if not keep_series:
-                    workspace = idle_workspaces.pop() if idle_workspaces else _Workspace()
-                return "group", index, workspace
-            return None
+        """The next piece of work, ("group", index, workspace) or ("finish", run), or None."""
+        with changed:
+            while True:
+                if errors:
+                    return None
+                more_groups = state["next_group"] < len(groups)
+                if more_groups and (state["live"] < workers + 1 or not ready):
+                    index = state["next_group"]
+                    state["next_group"] += 1
+                    state["live"] += 1
+                    state["integrating"] += 1
+                    workspace = None
+                    if not keep_series:
+                        workspace = (idle_workspaces.pop() if idle_workspaces
+                                     else _Workspace.take())
+                    return "group", index, workspace
+                if ready:
+                    return ("finish",) + ready.popleft()
+                if state["integrating"] == 0:
+                    return None
+                changed.wait()
 
     def work():
         while (item := take()) is not None:
@@ -469,20 +503,26 @@ def _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surfa
                     excitations, motions = _half_car_group(groups[index], vehicle, options,
                                                            surface, workspace)
                     left = {"runs": len(excitations), "workspace": workspace}
-                    with lock:
+                    with changed:
                         ready.extend((index * kernels.LANES + lane, e, m, left) for lane, (e, m)
                                      in enumerate(zip(excitations, motions)))
+                        state["integrating"] -= 1
+                        changed.notify_all()
                 else:
                     _, position, excitation, motion, left = item
                     results[position] = _finish_runs(vehicle, driver, options, keep_series,
                                                      [excitation], [motion])[0]
-                    with lock:
+                    with changed:
                         left["runs"] -= 1
-                        if left["runs"] == 0 and left["workspace"] is not None:
-                            idle_workspaces.append(left["workspace"])
+                        if left["runs"] == 0:
+                            state["live"] -= 1
+                            if left["workspace"] is not None:
+                                idle_workspaces.append(left["workspace"])
+                            changed.notify_all()
             except BaseException as exc:  # noqa: BLE001 - handed to the caller below
-                with lock:
+                with changed:
                     errors.append(exc)
+                    changed.notify_all()
                 return
 
     threads = [threading.Thread(target=work, name=f"humps-run-{i}") for i in range(workers)]
@@ -492,6 +532,9 @@ def _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surfa
         thread.join()
     if errors:
         raise errors[0]
+    # Every run is finished and holds no view into them any more (the results
+    # keep metrics only): the workspaces serve the next batch.
+    _Workspace.give_back(idle_workspaces)
     return results
 
 

@@ -176,7 +176,8 @@ class HalfCarResponse:
 
 
 def integrate(vehicle: VehicleParams, road_half: np.ndarray, sample_period_s: float,
-              unilateral_tyre: bool = False, packed: np.ndarray | None = None) -> HalfCarResponse:
+              unilateral_tyre: bool = False, packed: np.ndarray | None = None,
+              coarse_after_road: bool = True) -> HalfCarResponse:
     """Integrate the half-car over a sampled road input.
 
     Parameters
@@ -191,22 +192,30 @@ def integrate(vehicle: VehicleParams, road_half: np.ndarray, sample_period_s: fl
         Tyres cannot pull on the road.
     packed : ndarray, optional
         ``pack_parameters(vehicle)``, to skip repacking in batch loops.
+    coarse_after_road : bool
+        Steps of 2 h where the road input is zero for good (``integrate_lanes``).
     """
     road_half = np.ascontiguousarray(road_half, dtype=float)
     if road_half.ndim != 2:
         raise ValueError("road_half must have shape (4, 2 n - 1), sampled at h / 2")
-    return integrate_lanes(vehicle, road_half[None], sample_period_s, unilateral_tyre, packed)[0]
+    return integrate_lanes(vehicle, road_half[None], sample_period_s, unilateral_tyre, packed,
+                           coarse_after_road=coarse_after_road)[0]
 
 
 def integrate_lanes(vehicle: VehicleParams, roads: np.ndarray, sample_period_s: float,
                     unilateral_tyre: bool = False, packed: np.ndarray | None = None,
-                    out: tuple | None = None) -> list[HalfCarResponse]:
+                    out: tuple | None = None, coarse_after_road: bool = True
+                    ) -> list[HalfCarResponse]:
     """``integrate`` of 1 or ``kernels.LANES`` runs of one car at once (SIMD lock-step).
 
     ``roads`` (lanes, 4, 2 n - 1): each lane's road as ``integrate`` takes it.
     Each lane's numbers are the same, bit for bit, as its run alone.
     ``out``: (states (lanes, 8, n), accelerations (lanes, 4, n), tyre forces
     (lanes, 2, n)) to write into, or None for new arrays.
+    ``coarse_after_road``: from the sample where a lane's road input is zero
+    for good (after the hump, on a smooth road), steps of 2 h, the mid
+    samples interpolated (``kernels._coarse_lanes``; doc/model.md); False:
+    steps of h throughout.
     """
     roads = np.ascontiguousarray(roads, dtype=float)
     if roads.ndim != 3 or roads.shape[1] != 4 or roads.shape[2] % 2 != 1:
@@ -219,8 +228,8 @@ def integrate_lanes(vehicle: VehicleParams, roads: np.ndarray, sample_period_s: 
     if lanes > 1 and np.any(codes == kernels.SPRING_POWER):
         # A general exponent needs pow, which does not vectorise: one at a time.
         return [integrate_lanes(vehicle, roads[lane:lane + 1], sample_period_s, unilateral_tyre,
-                                p, None if out is None else tuple(a[lane:lane + 1] for a in out)
-                                )[0] for lane in range(lanes)]
+                                p, None if out is None else tuple(a[lane:lane + 1] for a in out),
+                                coarse_after_road)[0] for lane in range(lanes)]
     n_out = (roads.shape[2] + 1) // 2
     # One row per quantity and lane: each lane's (8, n) handed over
     # transposed, so that the kernel's (n, 8) as documented has every column
@@ -233,9 +242,12 @@ def integrate_lanes(vehicle: VehicleParams, roads: np.ndarray, sample_period_s: 
                np.empty((lanes, 2, n_out)))
     states, accelerations, tyre_forces = out
     stopped = np.empty(lanes, dtype=np.int64)
+    quiet = np.full(lanes, n_out - 1, dtype=np.int64)
+    if coarse_after_road:
+        kernels.quiet_from(roads, quiet)
     kernel = kernels.rk4_halfcar if lanes == 1 else kernels.rk4_halfcar_lanes
-    kernel(roads, float(sample_period_s), p, codes, bool(unilateral_tyre), states, accelerations,
-           tyre_forces, stopped)
+    kernel(roads, float(sample_period_s), p, codes, bool(unilateral_tyre), quiet, states,
+           accelerations, tyre_forces, stopped)
     responses = []
     for lane in range(lanes):
         arrays = (states[lane].T, accelerations[lane].T, tyre_forces[lane].T)

@@ -258,30 +258,61 @@ def halfcar_derivative_once(x, zf_road, vf_road, zr_road, vr_road, p, codes, uni
     tyre[1] = b[_R_K1 + 9]
 
 
+@njit(cache=True, inline="always")
+def _laws(law, codes):
+    """``law``: one spring law for all four springs, known to the build (the
+    others' roots drop out of the loop), or SPRING_ANY: each from ``codes``."""
+    if law == SPRING_ANY:
+        return (codes[0], codes[1], codes[2], codes[3])
+    if law == SPRING_PAPER:
+        return (SPRING_1_25, SPRING_1_25, SPRING_1_5, SPRING_1_5)
+    return (law, law, law, law)
+
+
 @njit(cache=True, nogil=True)
-def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, states, accelerations,
+def quiet_from(roads, quiet):
+    """quiet[lane] <- the first output sample from which the lane's road is zero for good.
+
+    ``roads`` (lanes, 4, 2 n - 1) at the half step: every half-step sample
+    j >= 2 quiet[lane] is exactly zero in all four rows, so from that sample
+    on the half-car is autonomous (a smooth road after the hump); n - 1 when
+    the road is not zero at the end (an ISO 8608 road), 0 when it is zero
+    throughout.
+    """
+    n_half = roads.shape[2]
+    for lane in range(roads.shape[0]):
+        last = -1
+        for j in range(n_half - 1, -1, -1):
+            if (roads[lane, 0, j] != 0.0 or roads[lane, 1, j] != 0.0
+                    or roads[lane, 2, j] != 0.0 or roads[lane, 3, j] != 0.0):
+                last = j
+                break
+        n_out = (n_half + 1) // 2
+        quiet[lane] = min(last // 2 + 1, n_out - 1)
+
+
+@njit(cache=True, nogil=True)
+def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, quiet, states, accelerations,
                tyre_forces, stopped):
     # Compiled once per lane count and law set, each a constant: the lane
-    # loops get a known trip count and vectorise.
+    # loops get a known trip count and vectorise.  Each lane is integrated
+    # (and watched for divergence) up to its sample quiet[lane]; the lanes
+    # run on together up to the last of those, and ``_coarse_lanes`` then
+    # writes every lane's samples after its own.
     literally(W)
     literally(any_law)
     literally(law)
     q = _parameters(p)
-    # ``law``: one spring law for all four springs, known to the build (the
-    # others' roots drop out of the loop), or SPRING_ANY: each from ``codes``.
-    if law == SPRING_ANY:
-        laws = (codes[0], codes[1], codes[2], codes[3])
-    elif law == SPRING_PAPER:
-        laws = (SPRING_1_25, SPRING_1_25, SPRING_1_5, SPRING_1_5)
-    else:
-        laws = (law, law, law, law)
+    laws = _laws(law, codes)
     n_out = states.shape[2]
     b = np.zeros(_R_ROWS * W)
     half = 0.5 * h
     sixth = h / 6.0
     running = W
+    until = 0
     for lane in range(W):
         stopped[lane] = -1
+        until = max(until, quiet[lane])
     for i in range(n_out):
         j = 2 * i
         for m in range(8):
@@ -300,7 +331,7 @@ def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, states, accelerat
             accelerations[lane, 3, i] = b[(_R_K1 + 7) * W + lane]
             tyre_forces[lane, 0, i] = b[(_R_K1 + 8) * W + lane]
             tyre_forces[lane, 1, i] = b[(_R_K1 + 9) * W + lane]
-            if stopped[lane] < 0:
+            if stopped[lane] < 0 and i <= quiet[lane]:
                 # v * 0 is 0 for a finite v and NaN otherwise: one sum tells.
                 probe = 0.0
                 for m in range(8):
@@ -308,7 +339,7 @@ def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, states, accelerat
                 if probe != 0.0:
                     stopped[lane] = i
                     running -= 1
-        if running == 0 or i == n_out - 1:
+        if running == 0 or i == until:
             break
         for m in range(8):
             for lane in range(W):
@@ -338,22 +369,148 @@ def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, states, accelerat
                     + 2.0 * b[(_R_K3 + m) * W + lane] + b[(_R_K4 + m) * W + lane])
 
 
+# Rows of the coarse pass's buffer beyond _R_ROWS: the state at the step's
+# end, the derivative there, the derivative at an interpolated sample.
+_C_X1, _C_F1, _C_FM, _C_ROWS = 60, 68, 78, 88
+# Output samples a coarse step spans (its step is this many h).
+COARSE_SAMPLES = 4
+
+
+@njit(cache=True, inline="always")
+def _write_sample(W, b, x_at, f_at, lane, i, states, accelerations, tyre_forces, stopped):
+    """Sample i of ``lane`` <- the state at row x_at and its derivative at f_at;
+    stopped[lane] <- i when either is not finite."""
+    for m in range(8):
+        states[lane, m, i] = b[(x_at + m) * W + lane]
+    accelerations[lane, 0, i] = b[(f_at + 1) * W + lane]
+    accelerations[lane, 1, i] = b[(f_at + 3) * W + lane]
+    accelerations[lane, 2, i] = b[(f_at + 5) * W + lane]
+    accelerations[lane, 3, i] = b[(f_at + 7) * W + lane]
+    tyre_forces[lane, 0, i] = b[(f_at + 8) * W + lane]
+    tyre_forces[lane, 1, i] = b[(f_at + 9) * W + lane]
+    probe = 0.0
+    for m in range(8):
+        probe += b[(x_at + m) * W + lane] * 0.0 + b[(f_at + m) * W + lane] * 0.0
+    if probe != 0.0:
+        stopped[lane] = i
+
+
 @njit(cache=True, nogil=True)
-def rk4_halfcar(road, h, p, codes, unilateral, states, accelerations, tyre_forces, stopped):
+def _coarse_lanes(W, any_law, law, h, p, codes, unilateral, quiet, states, accelerations,
+                  tyre_forces, stopped):
+    """Every lane's samples after quiet[lane], where its road is zero: RK4 steps of S h.
+
+    S = COARSE_SAMPLES.  With no road input the half-car is autonomous, so
+    each lane goes on from its own state at its own sample, the lanes in
+    lock-step over the steps taken (not over time).  Each step gives S
+    samples: its end, and the S - 1 inside it by cubic Hermite interpolation
+    of the state between the ends (x and f(x) at both), whose accelerations
+    and tyre forces are f at the interpolated state: S + 3 derivative
+    evaluations per S samples instead of 4 S.  A lane that diverged before
+    its quiet sample is left alone.
+    """
+    literally(W)
+    literally(any_law)
+    literally(law)
+    q = _parameters(p)
+    laws = _laws(law, codes)
+    n_out = states.shape[2]
+    b = np.zeros(_C_ROWS * W)      # the road rows stay zero
+    S = COARSE_SAMPLES
+    step = S * h
+    half = 0.5 * step
+    sixth = step / 6.0
+    steps = 0
+    for lane in range(W):
+        if stopped[lane] < 0:
+            steps = max(steps, (n_out - quiet[lane] + S - 2) // S)
+        for m in range(8):
+            b[(_R_X + m) * W + lane] = states[lane, m, quiet[lane]]
+            b[(_R_STAGE + m) * W + lane] = states[lane, m, quiet[lane]]
+    _lane_derivative(W, b, _R_K1, any_law, unilateral, q, laws)
+    for k in range(steps):
+        for m in range(8):
+            for lane in range(W):
+                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
+                                                + half * b[(_R_K1 + m) * W + lane])
+        _lane_derivative(W, b, _R_K2, any_law, unilateral, q, laws)
+        for m in range(8):
+            for lane in range(W):
+                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
+                                                + half * b[(_R_K2 + m) * W + lane])
+        _lane_derivative(W, b, _R_K3, any_law, unilateral, q, laws)
+        for m in range(8):
+            for lane in range(W):
+                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
+                                                + step * b[(_R_K3 + m) * W + lane])
+        _lane_derivative(W, b, _R_K4, any_law, unilateral, q, laws)
+        for m in range(8):
+            for lane in range(W):
+                x1 = b[(_R_X + m) * W + lane] + sixth * (
+                    b[(_R_K1 + m) * W + lane] + 2.0 * b[(_R_K2 + m) * W + lane]
+                    + 2.0 * b[(_R_K3 + m) * W + lane] + b[(_R_K4 + m) * W + lane])
+                b[(_C_X1 + m) * W + lane] = x1
+                b[(_R_STAGE + m) * W + lane] = x1
+        _lane_derivative(W, b, _C_F1, any_law, unilateral, q, laws)
+        for r in range(1, S):
+            # Cubic Hermite basis at theta = r / S (the end derivatives scaled by the step).
+            t = r / S
+            h00 = (2.0 * t - 3.0) * t * t + 1.0
+            h01 = 1.0 - h00
+            h10 = ((t - 2.0) * t + 1.0) * t * step
+            h11 = (t - 1.0) * t * t * step
+            for m in range(8):
+                for lane in range(W):
+                    b[(_R_STAGE + m) * W + lane] = (
+                        h00 * b[(_R_X + m) * W + lane] + h01 * b[(_C_X1 + m) * W + lane]
+                        + h10 * b[(_R_K1 + m) * W + lane] + h11 * b[(_C_F1 + m) * W + lane])
+            _lane_derivative(W, b, _C_FM, any_law, unilateral, q, laws)
+            for lane in range(W):
+                i = quiet[lane] + S * k + r
+                if stopped[lane] < 0 and i < n_out:
+                    _write_sample(W, b, _R_STAGE, _C_FM, lane, i, states, accelerations,
+                                  tyre_forces, stopped)
+        for lane in range(W):
+            i = quiet[lane] + S * (k + 1)
+            if stopped[lane] < 0 and i < n_out:
+                _write_sample(W, b, _C_X1, _C_F1, lane, i, states, accelerations, tyre_forces,
+                              stopped)
+        for m in range(8):
+            for lane in range(W):
+                b[(_R_X + m) * W + lane] = b[(_C_X1 + m) * W + lane]
+        for m in range(10):
+            for lane in range(W):
+                b[(_R_K1 + m) * W + lane] = b[(_C_F1 + m) * W + lane]
+
+
+@njit(cache=True, nogil=True)
+def _halfcar(W, any_law, law, road, h, p, codes, unilateral, quiet, states, accelerations,
+             tyre_forces, stopped):
+    """Fine RK4 steps of h up to each lane's quiet sample, steps of COARSE_SAMPLES h after it."""
+    _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, quiet, states, accelerations,
+               tyre_forces, stopped)
+    _coarse_lanes(W, any_law, law, h, p, codes, unilateral, quiet, states, accelerations,
+                  tyre_forces, stopped)
+
+
+@njit(cache=True, nogil=True)
+def rk4_halfcar(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
+                stopped):
     """RK4 of one run of a car; road[0, :, j] is its road at t = j h / 2.
 
     ``road`` (1, 4, 2 n - 1); writes ``states`` (1, 8, n),
     ``accelerations`` (1, 4, n) and ``tyre_forces`` (1, 2, n) at the output
     samples; ``stopped[0]`` is the first sample whose state or derivative is
     not finite (-1: none), where the integration stops.  ``codes``:
-    ``spring_codes`` of p's exponents, any law.
+    ``spring_codes`` of p's exponents, any law.  ``quiet``: ``quiet_from``
+    of the road, or n - 1 for steps of h throughout.
     """
-    _rk4_lanes(1, True, SPRING_ANY, road, h, p, codes, unilateral, states, accelerations,
-               tyre_forces, stopped)
+    _halfcar(1, True, SPRING_ANY, road, h, p, codes, unilateral, quiet, states, accelerations,
+             tyre_forces, stopped)
 
 
 @njit(cache=True, nogil=True)
-def rk4_halfcar_lanes(road, h, p, codes, unilateral, states, accelerations, tyre_forces,
+def rk4_halfcar_lanes(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
                       stopped):
     """``rk4_halfcar`` of LANES runs of one car in lock-step (arrays LANES long in front).
 
@@ -364,14 +521,14 @@ def rk4_halfcar_lanes(road, h, p, codes, unilateral, states, accelerations, tyre
     """
     if codes[0] == codes[1] == codes[2] == codes[3] == SPRING_LINEAR:
         # The fleet's cars: linear springs, no root at all.
-        _rk4_lanes(LANES, False, SPRING_LINEAR, road, h, p, codes, unilateral, states,
-                   accelerations, tyre_forces, stopped)
+        _halfcar(LANES, False, SPRING_LINEAR, road, h, p, codes, unilateral, quiet, states,
+                 accelerations, tyre_forces, stopped)
     elif (codes[0] == codes[1] == SPRING_1_25) and (codes[2] == codes[3] == SPRING_1_5):
-        _rk4_lanes(LANES, False, SPRING_PAPER, road, h, p, codes, unilateral, states,
-                   accelerations, tyre_forces, stopped)
+        _halfcar(LANES, False, SPRING_PAPER, road, h, p, codes, unilateral, quiet, states,
+                 accelerations, tyre_forces, stopped)
     else:
-        _rk4_lanes(LANES, False, SPRING_ANY, road, h, p, codes, unilateral, states,
-                   accelerations, tyre_forces, stopped)
+        _halfcar(LANES, False, SPRING_ANY, road, h, p, codes, unilateral, quiet, states,
+                 accelerations, tyre_forces, stopped)
 
 
 # --- driver ---------------------------------------------------------------------------------------
