@@ -10,9 +10,10 @@ The integrator is classical RK4 at the run's output step h, fed with the road
 input sampled on the half-step grid (t = j h / 2), i.e. exactly at the RK4
 stage times; where the road input is zero for good (after the hump on a
 smooth road) the half-car is autonomous and takes steps of 4 h, the samples
-inside each step interpolated (``kernels._coarse_lanes``, doc/model.md).  That makes the half-car a function of the sampled road
-excitation alone, so a node that receives the excitation over a topic
-computes the same numbers as the in-process core.  The inner loop is compiled
+inside each step interpolated (``kernels._coarse_lanes``; doc/model.md).
+That makes the half-car a function of the sampled road excitation alone, so
+a node that receives the excitation over a topic computes the same numbers
+as the in-process core.  The inner loop is compiled
 with numba and lives in ``kernels.py`` (cached on disk, so only the first call
 after an install pays the compile, and edits here do not invalidate it).
 """
