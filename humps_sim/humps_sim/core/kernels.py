@@ -509,7 +509,6 @@ def rk4_halfcar(road, h, p, codes, unilateral, quiet, states, accelerations, tyr
              tyre_forces, stopped)
 
 
-@njit(cache=True, nogil=True)
 def rk4_halfcar_lanes(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
                       stopped):
     """``rk4_halfcar`` of LANES runs of one car in lock-step (arrays LANES long in front).
@@ -517,18 +516,38 @@ def rk4_halfcar_lanes(road, h, p, codes, unilateral, quiet, states, acceleration
     The spring laws must be codes 0-2 (no ``SPRING_POWER``).  A lane that
     stopped runs on with the others (its later samples are the caller's to
     discard); all stop when every lane has.  Each lane's numbers equal
-    ``rk4_halfcar``'s for its run alone, bit for bit.
+    ``rk4_halfcar``'s for its run alone, bit for bit.  The build is chosen
+    here, in Python, so that only the spring laws a process uses are ever
+    compiled (each build is a minute of compilation on a cold cache).
     """
     if codes[0] == codes[1] == codes[2] == codes[3] == SPRING_LINEAR:
-        # The fleet's cars: linear springs, no root at all.
-        _halfcar(LANES, False, SPRING_LINEAR, road, h, p, codes, unilateral, quiet, states,
-                 accelerations, tyre_forces, stopped)
-    elif (codes[0] == codes[1] == SPRING_1_25) and (codes[2] == codes[3] == SPRING_1_5):
-        _halfcar(LANES, False, SPRING_PAPER, road, h, p, codes, unilateral, quiet, states,
-                 accelerations, tyre_forces, stopped)
+        build = _lanes_linear      # the fleet's cars: linear springs, no root at all
+    elif codes[0] == codes[1] == SPRING_1_25 and codes[2] == codes[3] == SPRING_1_5:
+        build = _lanes_paper
     else:
-        _halfcar(LANES, False, SPRING_ANY, road, h, p, codes, unilateral, quiet, states,
-                 accelerations, tyre_forces, stopped)
+        build = _lanes_any
+    build(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces, stopped)
+
+
+@njit(cache=True, nogil=True)
+def _lanes_linear(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
+                  stopped):
+    _halfcar(LANES, False, SPRING_LINEAR, road, h, p, codes, unilateral, quiet, states,
+             accelerations, tyre_forces, stopped)
+
+
+@njit(cache=True, nogil=True)
+def _lanes_paper(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
+                 stopped):
+    _halfcar(LANES, False, SPRING_PAPER, road, h, p, codes, unilateral, quiet, states,
+             accelerations, tyre_forces, stopped)
+
+
+@njit(cache=True, nogil=True)
+def _lanes_any(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
+               stopped):
+    _halfcar(LANES, False, SPRING_ANY, road, h, p, codes, unilateral, quiet, states,
+             accelerations, tyre_forces, stopped)
 
 
 # --- driver ---------------------------------------------------------------------------------------
