@@ -228,14 +228,30 @@ def ros_client(ros_env):
     os.environ['ROS_DOMAIN_ID'] = ros_env['ROS_DOMAIN_ID']
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     import rclpy
-    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, ShutdownException
+    from rclpy.impl.implementation_singleton import rclpy_implementation
     from rclpy.node import Node
 
     rclpy.init()
     node = Node(f'test_client_{os.getpid()}')
     executor = MultiThreadedExecutor(num_threads=2)
     executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
+
+    def spin():
+        # A test that removes its node and destroys it can race the executor,
+        # which may still be adding that node's entities to its wait set: one
+        # InvalidHandle, after which the node is gone. executor.spin() would
+        # die of it and leave every later test of the session without
+        # answers (a clean clone once lost 15 tests that way), so go on.
+        while rclpy.ok():
+            try:
+                executor.spin_once(timeout_sec=0.2)
+            except rclpy_implementation.InvalidHandle:
+                continue
+            except (ShutdownException, ExternalShutdownException):
+                return
+
+    thread = threading.Thread(target=spin, daemon=True)
     thread.start()
 
     class Client:
