@@ -196,7 +196,8 @@ def integrate(vehicle: VehicleParams, road_half: np.ndarray, sample_period_s: fl
     packed : ndarray, optional
         ``pack_parameters(vehicle)``, to skip repacking in batch loops.
     coarse_after_road : bool
-        Steps of 2 h where the road input is zero for good (``integrate_lanes``).
+        Steps of 4 h (``kernels.COARSE_SAMPLES``) where the road input is zero for
+        good (``integrate_lanes``).
     """
     road_half = np.ascontiguousarray(road_half, dtype=float)
     if road_half.ndim != 2:
@@ -216,8 +217,8 @@ def integrate_lanes(vehicle: VehicleParams, roads: np.ndarray, sample_period_s: 
     ``out``: (states (lanes, 8, n), accelerations (lanes, 4, n), tyre forces
     (lanes, 2, n)) to write into, or None for new arrays.
     ``coarse_after_road``: from the sample where a lane's road input is zero
-    for good (after the hump, on a smooth road), steps of 2 h, the mid
-    samples interpolated (``kernels._coarse_lanes``; doc/model.md); False:
+    for good (after the hump, on a smooth road), steps of 4 h
+    (``kernels.COARSE_SAMPLES``), the samples inside them interpolated (``kernels._coarse_lanes``; doc/model.md); False:
     steps of h throughout.
     """
     roads = np.ascontiguousarray(roads, dtype=float)

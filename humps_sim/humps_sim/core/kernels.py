@@ -291,6 +291,48 @@ def quiet_from(roads, quiet):
         quiet[lane] = min(last // 2 + 1, n_out - 1)
 
 
+@njit(cache=True, inline="always")
+def _stage(W, b, k_at, scale):
+    """The stage state of every lane <- x + scale * (the derivative rows at k_at)."""
+    for m in range(8):
+        for lane in range(W):
+            b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
+                                            + scale * b[(k_at + m) * W + lane])
+
+
+@njit(cache=True, inline="always")
+def _rk4_end(W, b, sixth, out_at):
+    """Rows out_at..+7 <- x + sixth (k1 + 2 k2 + 2 k3 + k4), the RK4 step's end state."""
+    for m in range(8):
+        for lane in range(W):
+            b[(out_at + m) * W + lane] = b[(_R_X + m) * W + lane] + sixth * (
+                b[(_R_K1 + m) * W + lane] + 2.0 * b[(_R_K2 + m) * W + lane]
+                + 2.0 * b[(_R_K3 + m) * W + lane] + b[(_R_K4 + m) * W + lane])
+
+
+@njit(cache=True, inline="always")
+def _write_sample(W, b, x_at, f_at, lane, i, states, accelerations, tyre_forces):
+    """Sample i of ``lane`` <- the state at rows x_at and its derivative at f_at."""
+    for m in range(8):
+        states[lane, m, i] = b[(x_at + m) * W + lane]
+    accelerations[lane, 0, i] = b[(f_at + 1) * W + lane]
+    accelerations[lane, 1, i] = b[(f_at + 3) * W + lane]
+    accelerations[lane, 2, i] = b[(f_at + 5) * W + lane]
+    accelerations[lane, 3, i] = b[(f_at + 7) * W + lane]
+    tyre_forces[lane, 0, i] = b[(f_at + 8) * W + lane]
+    tyre_forces[lane, 1, i] = b[(f_at + 9) * W + lane]
+
+
+@njit(cache=True, inline="always")
+def _not_finite(W, b, x_at, f_at, lane):
+    """The lane's state at x_at or its derivative at f_at holds a NaN or an infinity."""
+    # v * 0 is 0 for a finite v and NaN otherwise: one sum tells.
+    probe = 0.0
+    for m in range(8):
+        probe += b[(x_at + m) * W + lane] * 0.0 + b[(f_at + m) * W + lane] * 0.0
+    return probe != 0.0
+
+
 @njit(cache=True, nogil=True)
 def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, quiet, states, accelerations,
                tyre_forces, stopped):
@@ -323,50 +365,25 @@ def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, quiet, states, ac
                 b[(_R_ROAD + r) * W + lane] = road[lane, r, j]
         _lane_derivative(W, b, _R_K1, any_law, unilateral, q, laws)
         for lane in range(W):
-            for m in range(8):
-                states[lane, m, i] = b[(_R_X + m) * W + lane]
-            accelerations[lane, 0, i] = b[(_R_K1 + 1) * W + lane]
-            accelerations[lane, 1, i] = b[(_R_K1 + 3) * W + lane]
-            accelerations[lane, 2, i] = b[(_R_K1 + 5) * W + lane]
-            accelerations[lane, 3, i] = b[(_R_K1 + 7) * W + lane]
-            tyre_forces[lane, 0, i] = b[(_R_K1 + 8) * W + lane]
-            tyre_forces[lane, 1, i] = b[(_R_K1 + 9) * W + lane]
-            if stopped[lane] < 0 and i <= quiet[lane]:
-                # v * 0 is 0 for a finite v and NaN otherwise: one sum tells.
-                probe = 0.0
-                for m in range(8):
-                    probe += b[(_R_X + m) * W + lane] * 0.0 + b[(_R_K1 + m) * W + lane] * 0.0
-                if probe != 0.0:
-                    stopped[lane] = i
-                    running -= 1
+            _write_sample(W, b, _R_X, _R_K1, lane, i, states, accelerations, tyre_forces)
+            if stopped[lane] < 0 and i <= quiet[lane] and _not_finite(W, b, _R_X, _R_K1, lane):
+                stopped[lane] = i
+                running -= 1
         if running == 0 or i == until:
             break
-        for m in range(8):
-            for lane in range(W):
-                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
-                                                    + half * b[(_R_K1 + m) * W + lane])
+        _stage(W, b, _R_K1, half)
         for r in range(4):
             for lane in range(W):
                 b[(_R_ROAD + r) * W + lane] = road[lane, r, j + 1]
         _lane_derivative(W, b, _R_K2, any_law, unilateral, q, laws)
-        for m in range(8):
-            for lane in range(W):
-                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
-                                                    + half * b[(_R_K2 + m) * W + lane])
+        _stage(W, b, _R_K2, half)
         _lane_derivative(W, b, _R_K3, any_law, unilateral, q, laws)
-        for m in range(8):
-            for lane in range(W):
-                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
-                                                    + h * b[(_R_K3 + m) * W + lane])
+        _stage(W, b, _R_K3, h)
         for r in range(4):
             for lane in range(W):
                 b[(_R_ROAD + r) * W + lane] = road[lane, r, j + 2]
         _lane_derivative(W, b, _R_K4, any_law, unilateral, q, laws)
-        for m in range(8):
-            for lane in range(W):
-                b[(_R_X + m) * W + lane] = b[(_R_X + m) * W + lane] + sixth * (
-                    b[(_R_K1 + m) * W + lane] + 2.0 * b[(_R_K2 + m) * W + lane]
-                    + 2.0 * b[(_R_K3 + m) * W + lane] + b[(_R_K4 + m) * W + lane])
+        _rk4_end(W, b, sixth, _R_X)
 
 
 # Rows of the coarse pass's buffer beyond _R_ROWS: the state at the step's
@@ -374,25 +391,6 @@ def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, quiet, states, ac
 _C_X1, _C_F1, _C_FM, _C_ROWS = 60, 68, 78, 88
 # Output samples a coarse step spans (its step is this many h).
 COARSE_SAMPLES = 4
-
-
-@njit(cache=True, inline="always")
-def _write_sample(W, b, x_at, f_at, lane, i, states, accelerations, tyre_forces, stopped):
-    """Sample i of ``lane`` <- the state at row x_at and its derivative at f_at;
-    stopped[lane] <- i when either is not finite."""
-    for m in range(8):
-        states[lane, m, i] = b[(x_at + m) * W + lane]
-    accelerations[lane, 0, i] = b[(f_at + 1) * W + lane]
-    accelerations[lane, 1, i] = b[(f_at + 3) * W + lane]
-    accelerations[lane, 2, i] = b[(f_at + 5) * W + lane]
-    accelerations[lane, 3, i] = b[(f_at + 7) * W + lane]
-    tyre_forces[lane, 0, i] = b[(f_at + 8) * W + lane]
-    tyre_forces[lane, 1, i] = b[(f_at + 9) * W + lane]
-    probe = 0.0
-    for m in range(8):
-        probe += b[(x_at + m) * W + lane] * 0.0 + b[(f_at + m) * W + lane] * 0.0
-    if probe != 0.0:
-        stopped[lane] = i
 
 
 @njit(cache=True, nogil=True)
@@ -429,28 +427,16 @@ def _coarse_lanes(W, any_law, law, h, p, codes, unilateral, quiet, states, accel
             b[(_R_STAGE + m) * W + lane] = states[lane, m, quiet[lane]]
     _lane_derivative(W, b, _R_K1, any_law, unilateral, q, laws)
     for k in range(steps):
-        for m in range(8):
-            for lane in range(W):
-                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
-                                                + half * b[(_R_K1 + m) * W + lane])
+        _stage(W, b, _R_K1, half)
         _lane_derivative(W, b, _R_K2, any_law, unilateral, q, laws)
-        for m in range(8):
-            for lane in range(W):
-                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
-                                                + half * b[(_R_K2 + m) * W + lane])
+        _stage(W, b, _R_K2, half)
         _lane_derivative(W, b, _R_K3, any_law, unilateral, q, laws)
-        for m in range(8):
-            for lane in range(W):
-                b[(_R_STAGE + m) * W + lane] = (b[(_R_X + m) * W + lane]
-                                                + step * b[(_R_K3 + m) * W + lane])
+        _stage(W, b, _R_K3, step)
         _lane_derivative(W, b, _R_K4, any_law, unilateral, q, laws)
+        _rk4_end(W, b, sixth, _C_X1)
         for m in range(8):
             for lane in range(W):
-                x1 = b[(_R_X + m) * W + lane] + sixth * (
-                    b[(_R_K1 + m) * W + lane] + 2.0 * b[(_R_K2 + m) * W + lane]
-                    + 2.0 * b[(_R_K3 + m) * W + lane] + b[(_R_K4 + m) * W + lane])
-                b[(_C_X1 + m) * W + lane] = x1
-                b[(_R_STAGE + m) * W + lane] = x1
+                b[(_R_STAGE + m) * W + lane] = b[(_C_X1 + m) * W + lane]
         _lane_derivative(W, b, _C_F1, any_law, unilateral, q, laws)
         for r in range(1, S):
             # Cubic Hermite basis at theta = r / S (the end derivatives scaled by the step).
@@ -469,12 +455,15 @@ def _coarse_lanes(W, any_law, law, h, p, codes, unilateral, quiet, states, accel
                 i = quiet[lane] + S * k + r
                 if stopped[lane] < 0 and i < n_out:
                     _write_sample(W, b, _R_STAGE, _C_FM, lane, i, states, accelerations,
-                                  tyre_forces, stopped)
+                                  tyre_forces)
+                    if _not_finite(W, b, _R_STAGE, _C_FM, lane):
+                        stopped[lane] = i
         for lane in range(W):
             i = quiet[lane] + S * (k + 1)
             if stopped[lane] < 0 and i < n_out:
-                _write_sample(W, b, _C_X1, _C_F1, lane, i, states, accelerations, tyre_forces,
-                              stopped)
+                _write_sample(W, b, _C_X1, _C_F1, lane, i, states, accelerations, tyre_forces)
+                if _not_finite(W, b, _C_X1, _C_F1, lane):
+                    stopped[lane] = i
         for m in range(8):
             for lane in range(W):
                 b[(_R_X + m) * W + lane] = b[(_C_X1 + m) * W + lane]
