@@ -275,9 +275,9 @@ while :; do
     if ! kill -0 "$p" 2>/dev/null; then
       wait "$p"; rc=$?
       dead="${name_of[$p]}"; unset "name_of[$p]"
-      if [ "$dead" = foxglove ] && grep -q '^foxglove bridge: error:' "$log_dir/$dead.log"; then
-        # Its own one line (the port is taken, say) says it all.
-        echo "launch.sh: $(grep -m1 '^foxglove bridge: error:' "$log_dir/$dead.log")" >&2
+      if grep -qE '^[a-z_ ]+: error: ' "$log_dir/$dead.log"; then
+        # A node's own one line (a bad parameter value, the port taken) says it all.
+        echo "launch.sh: $(grep -m1 -E '^[a-z_ ]+: error: ' "$log_dir/$dead.log")" >&2
       else
         echo "launch.sh: node '$dead' died during start-up (exit $rc); see $log_dir/$dead.log" >&2
         tail -n 5 "$log_dir/$dead.log" >&2

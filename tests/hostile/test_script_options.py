@@ -41,3 +41,31 @@ def test_run_sh_checks_options_and_leaves_no_results_folder(ros_env, tmp_path, a
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert not out.exists(), "a bad invocation leaves no results folder"
     assert "starting the pipeline" not in proc.stdout
+
+
+@pytest.mark.parametrize("name, value, allowed", [
+    ("max_run_memory_mb", 0, "an integer in [1, 1000000]"),
+    ("max_run_memory_mb", 2.5, "an integer in [1, 1000000]"),
+    ("max_queued_runs", "many", "an integer in [1, 10000000]"),
+    ("max_runs_in_flight", 501, "an integer in [1, 500]"),
+])
+def test_a_bad_gate_or_budget_value_in_the_config_is_one_line(ros_env, tmp_path, name, value,
+                                                              allowed):
+    """run.yaml's integer limits: a node that refuses one says so in one line, naming the
+    parameter, the value and the range, and launch.sh stops everything with exit 1."""
+    import shutil
+
+    import yaml
+
+    for file in ("vehicle.yaml", "driver.yaml", "run.yaml", "imu.yaml"):
+        shutil.copy(os.path.join(REPO, "ros_ws", "config", file), tmp_path / file)
+    run = yaml.safe_load((tmp_path / "run.yaml").read_text())
+    run["/**"]["ros__parameters"][name] = value
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(run))
+    proc = script("launch.sh", "--no-record", "--without", "optimiser", "--config",
+                  str(tmp_path), "--namespace", f"/bad_config_{os.getpid()}", env=ros_env)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert f"error: {name} = {value!r} is invalid: allowed {allowed}" in proc.stderr
+    assert "pipeline ready" not in proc.stdout

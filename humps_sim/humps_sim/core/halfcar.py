@@ -218,8 +218,8 @@ def integrate_lanes(vehicle: VehicleParams, roads: np.ndarray, sample_period_s: 
     (lanes, 2, n)) to write into, or None for new arrays.
     ``coarse_after_road``: from the sample where a lane's road input is zero
     for good (after the hump, on a smooth road), steps of 4 h
-    (``kernels.COARSE_SAMPLES``), the samples inside them interpolated (``kernels._coarse_lanes``; doc/model.md); False:
-    steps of h throughout.
+    (``kernels.COARSE_SAMPLES``), the samples inside them interpolated
+    (``kernels._coarse_lanes``; doc/model.md); False: steps of h throughout.
     """
     roads = np.ascontiguousarray(roads, dtype=float)
     if roads.ndim != 3 or roads.shape[1] != 4 or roads.shape[2] % 2 != 1:

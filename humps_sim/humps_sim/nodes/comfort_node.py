@@ -41,10 +41,10 @@ class ComfortNode(PipelineStage):
             return self.failure(msg, msg.error_msg)
         # Every field checked (ParameterError naming it), nothing defaulted.
         series = conversions.series_from_msg(msg)
+        options = conversions.run_options_of(msg.request, "driver_response.request")
         # Within the budget before computing (the message's arrays are views).
-        self.check_run_memory(msg.request, "driver_response.request")
-        window = conversions.run_options_of(msg.request, "driver_response.request").window()
-        metrics = chain.comfort_metrics(series, window)
+        self.check_run_memory(options)
+        metrics = chain.comfort_metrics(series, options.window())
         return conversions.metrics_to_msg(metrics, msg.request)
 
     def failure(self, msg: DriverResponse, reason: str) -> ComfortMetrics:

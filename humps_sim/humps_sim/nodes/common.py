@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import sys
 import threading
 import time
@@ -13,10 +14,12 @@ from pathlib import Path
 import rclpy
 from rcl_interfaces.msg import (
     FloatingPointRange,
+    IntegerRange,
     ParameterDescriptor,
     ParameterType,
     SetParametersResult,
 )
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -196,16 +199,51 @@ class ReadyReporter:
                                                else ""))
 
 
+def declare_count(node: Node, name: str, default: int, low: int, high: int,
+                  description: str) -> int:
+    """A read-only integer parameter in [low, high] [1]; its value.
+
+    A value from a parameter file outside the range, or not an integer, is a
+    ParameterError naming the parameter and the range (rclpy's own refusal
+    is a traceback).
+    """
+    try:
+        return node.declare_parameter(name, default, ParameterDescriptor(
+            description=description,
+            integer_range=[IntegerRange(from_value=low, to_value=high, step=1)],
+            read_only=True)).value
+    except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+        # rclpy's exceptions carry the value in their text only.
+        found = re.search(r"value \((.*)\) for parameter|to '(.*)' of type", str(exc))
+        given = next((g for g in found.groups() if g is not None), "?") if found else "?"
+        value = given
+        for kind in (int, float):
+            try:
+                value = kind(given)
+                break
+            except ValueError:
+                pass
+        raise ParameterError(name, value, f"an integer in [{low}, {high}]") from None
+
+
 def run_node(node_class, args=None, executor_factory=None) -> int:
     """Own the process with Jazzy's idiom; exit 0 on Ctrl-C or SIGTERM.
 
     ``executor_factory()`` gives the executor to spin (default: rclpy's
-    single-threaded one); the optimiser needs a multi-threaded one.
+    single-threaded one); the optimiser needs a multi-threaded one.  A
+    parameter the node refuses at start-up (a bad value in a parameter file)
+    is one line, "<executable>: error: <parameter> = <value> is invalid:
+    allowed ...", and exit status 2.
     """
     rclpy.init(args=args)
     node = None
     try:
-        node = node_class()
+        try:
+            node = node_class()
+        except (ParameterError, InvalidParameterValueException,
+                InvalidParameterTypeException) as exc:
+            print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
+            return 2
         if executor_factory is None:
             rclpy.spin(node)
         else:

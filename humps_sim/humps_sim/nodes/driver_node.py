@@ -33,7 +33,7 @@ class DriverNode(PipelineStage):
         # Every field checked (ParameterError naming it), nothing defaulted.
         motion = conversions.motion_from_msg(msg)
         # Within the budget before computing (the message's arrays are views).
-        self.check_run_memory(msg.request, "vehicle_response.request")
+        self.check_run_memory(conversions.run_options_of(msg.request, "vehicle_response.request"))
         series = chain.driver_response(self.vehicle.snapshot(), self.driver.snapshot(), motion,
                                        msg.request.seat_dof,
                                        self.run_defaults.snapshot().head_gravity)

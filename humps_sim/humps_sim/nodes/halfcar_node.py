@@ -33,7 +33,7 @@ class HalfCarNode(PipelineStage):
         # Every field checked (ParameterError naming it), nothing defaulted.
         excitation = conversions.excitation_from_msg(msg, vehicle.wheelbase_m)
         # Within the budget before computing (the message's arrays are views).
-        self.check_run_memory(msg.request, "road_excitation.request")
+        self.check_run_memory(conversions.run_options_of(msg.request, "road_excitation.request"))
         motion = chain.vehicle_response(vehicle, excitation, msg.request.unilateral_tyre)
         if not motion.success:
             self.get_logger().warning(f"run {msg.run_id}: {motion.message}")

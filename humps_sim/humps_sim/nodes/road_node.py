@@ -26,8 +26,6 @@ import ctypes
 import threading
 import time
 
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-
 from humps_msgs.msg import ComfortMetrics, RoadExcitation, RunRequest
 from humps_sim.core import chain
 from humps_sim.core.params import (
@@ -36,7 +34,12 @@ from humps_sim.core.params import (
     check_run_memory,
     check_speed,
 )
-from humps_sim.nodes.common import DataclassParameters, declare_vehicle_name, main_for
+from humps_sim.nodes.common import (
+    DataclassParameters,
+    declare_count,
+    declare_vehicle_name,
+    main_for,
+)
 from humps_sim.nodes.stage import PipelineStage
 from humps_sim.ros import conversions, qos
 
@@ -76,17 +79,12 @@ class RoadNode(PipelineStage):
         super().__init__("road")
         self.run_defaults = DataclassParameters(self, "run", RunOptions)
         self.vehicle = DataclassParameters(self, "vehicle", VehicleParams)
-        self.max_in_flight = self.declare_parameter(
-            "max_runs_in_flight", DEFAULT_MAX_RUNS_IN_FLIGHT, ParameterDescriptor(
-                description="runs inside the pipeline at once (released, not yet answered) [1]",
-                integer_range=[IntegerRange(from_value=1, to_value=qos.PIPELINE_DEPTH, step=1)],
-                read_only=True)).value
-        self.max_queued = self.declare_parameter(
-            "max_queued_runs", DEFAULT_MAX_QUEUED_RUNS, ParameterDescriptor(
-                description="requests waiting at the gate before new ones are refused as "
-                            "busy [1]",
-                integer_range=[IntegerRange(from_value=1, to_value=10_000_000, step=1)],
-                read_only=True)).value
+        self.max_in_flight = declare_count(
+            self, "max_runs_in_flight", DEFAULT_MAX_RUNS_IN_FLIGHT, 1, qos.PIPELINE_DEPTH,
+            "runs inside the pipeline at once (released, not yet answered) [1]")
+        self.max_queued = declare_count(
+            self, "max_queued_runs", DEFAULT_MAX_QUEUED_RUNS, 1, 10_000_000,
+            "requests waiting at the gate before new ones are refused as busy [1]")
         self._answers = self.create_subscription(ComfortMetrics, qos.COMFORT_METRICS,
                                                  self._on_answer, qos.ANSWERS_QOS)
         self._refusals = self.create_publisher(ComfortMetrics, qos.COMFORT_METRICS,

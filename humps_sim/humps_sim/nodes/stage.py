@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import time
 
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
 from humps_sim.core.params import DEFAULT_RUN_MEMORY_BUDGET_MB, ParameterError, check_run_memory
-from humps_sim.nodes.common import ReadyReporter
-from humps_sim.ros import conversions, qos
+from humps_sim.nodes.common import ReadyReporter, declare_count
+from humps_sim.ros import qos
 
 
 class PipelineStage(Node):
@@ -50,18 +49,14 @@ class PipelineStage(Node):
             outputs=[] if self.wait_for_output else [self.publisher])
         self.runs_done = 0
         self.runs_failed = 0
-        self.max_run_memory_mb = self.declare_parameter(
-            "max_run_memory_mb", DEFAULT_RUN_MEMORY_BUDGET_MB, ParameterDescriptor(
-                description="largest run accepted, by the memory its arrays need in one "
-                            "stage [MB]",
-                integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)],
-                read_only=True)).value
+        self.max_run_memory_mb = declare_count(
+            self, "max_run_memory_mb", DEFAULT_RUN_MEMORY_BUDGET_MB, 1, 1_000_000,
+            "largest run accepted, by the memory its arrays need in one stage [MB]")
 
-    def check_run_memory(self, request, prefix: str) -> None:
-        """ParameterError naming ``max_run_memory_mb`` when the run of an echoed request
-        would need more memory in this stage than the budget, before anything is computed."""
-        check_run_memory(conversions.run_options_of(request, prefix),
-                         self.max_run_memory_mb * 1_000_000, "max_run_memory_mb")
+    def check_run_memory(self, options) -> None:
+        """ParameterError naming ``max_run_memory_mb`` when a run with ``options`` would
+        need more memory in this stage than the budget, before anything is computed."""
+        check_run_memory(options, self.max_run_memory_mb * 1_000_000, "max_run_memory_mb")
 
     def _on_message(self, msg) -> None:
         self.run_one(msg)
