@@ -8,7 +8,9 @@
 #   3. points the wheels' rosidl CMake exports at this Python (inside the
 #      venv only; see tools/fix_rosidl_cmake_paths.py);
 #   4. builds every package of the repository (the top-level directories
-#      with a package.xml) with colcon into ros_ws/build, install and log.
+#      with a package.xml) with colcon into ros_ws/build, install and log;
+#   5. compiles the core's kernels ahead of time for this CPU
+#      (tools/build_kernels.py; 2-4 minutes, skipped while current).
 #
 # Idempotent: steps 2 and 4 are skipped while their stamp matches (the lock
 # file, the interpreter and the venv path for 2; the package sources that a
@@ -258,6 +260,17 @@ else
   }
   echo "$build_want" >"$BUILD_STAMP"
   say "built in $((SECONDS - t0)) s"
+fi
+
+# ------------------------------------------------ 5. kernels ahead of time
+# The core's numba kernels compiled into an extension module for this CPU
+# (tools/build_kernels.py; humps_sim/core/compiled.py): a fresh process then
+# never imports numba. Rebuilt when the kernel source, CPU, Python, numpy or
+# numba changed. Without it the core still works, compiling with numba.
+kernel_args=(--if-stale)
+[ "$FORCE" = 1 ] && kernel_args=()
+if ! "$VENV/bin/python" "$WS/tools/build_kernels.py" "${kernel_args[@]}" 2>&1 | sed 's/^/setup: /'; then
+  echo "setup.sh: warning: the ahead-of-time kernel build failed (above); the core will compile its kernels with numba on first use instead (first calls 1-2 s slower)" >&2
 fi
 
 say "ready in $((SECONDS - START)) s; now: source ros_ws/env.sh"

@@ -10,11 +10,11 @@ Prints medians of repeated timings (the machine is noisy: 2 shared cores;
 the load average is printed with the figures), the core's ratio against both
 baselines (best of 1 and 2 threads), everyone's agreement with the
 reference, the time per run of a whole GA population (20 designs x 11
-speeds) on 1 and 2 threads, the cost of a first call in a fresh process
-(a whole ``humps evaluate --json``, numba's on-disk cache) against a bare
-``python -c 'import numpy, numba'``, and peak memory.  The core and the
-scipy baseline are timed in interleaved rounds, so a change of load during
-the run falls on both.
+speeds) on 1 and 2 threads, the cost of a first call in a fresh process (a
+whole ``humps evaluate --json`` with the kernels' ahead-of-time build, and
+with numba's on-disk cache) against a bare ``python -c 'import numpy,
+numba'``, and peak memory.  The core and the scipy baseline are timed in
+interleaved rounds, so a change of load during the run falls on both.
 
     python tests/bench/bench_core.py [--repeats 7] [--ref-repeats 3] [--scipy-repeats 3]
 """
@@ -39,14 +39,14 @@ sys.path.insert(0, str(HERE.parent / "core"))
 from reference import reference_run  # noqa: E402
 from scipy_baseline import scipy_batch  # noqa: E402
 
-from humps_sim.core import chain  # noqa: E402
+from humps_sim.core import chain, compiled, kernels  # noqa: E402
 from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign  # noqa: E402
 
 
-def wall_time(command) -> float:
+def wall_time(command, env=None) -> float:
     """Wall time of a whole fresh process (s)."""
     start = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, env=env)
     return time.perf_counter() - start
 
 
@@ -76,6 +76,9 @@ def main():
     chain.simulate(design, speeds)  # load the compiled kernels once
 
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores)   {time.strftime('%H:%M')}")
+    current, why = compiled.build_status(vars(kernels))
+    kernel_source = "built ahead of time" if current else f"JIT ({why})"
+    print(f"kernels: {kernel_source}")
     # Rounds interleave the core and the scipy baseline, so that a change of
     # the machine's load during the run (2 shared cores) falls on both.
     core_times, core2_times, sci_times = [], [], []
@@ -131,7 +134,8 @@ def main():
 
     # The first call as a user makes it: a fresh `humps evaluate --json` at
     # the paper's 11 speeds, the whole process (interpreter, imports, the
-    # cached kernels loaded, the runs), against a bare `import numpy, numba`.
+    # kernels' ahead-of-time build or numba's cache loaded, the runs),
+    # against a bare `import numpy, numba`.
     humps = shutil.which("humps")
     if humps is None:
         print("first call: `humps` is not on PATH (source ros_ws/env.sh); not measured")
@@ -140,20 +144,25 @@ def main():
         bare = [sys.executable, "-c", "import numpy, numba"]
         # numba's first call of any function, cached or not, initialises its
         # CPU target (importing scipy.linalg and cffi when installed): a cost
-        # every numba program pays once, measured apart.
+        # every numba program pays once, and the floor of the JIT's first call.
         one_call = [sys.executable, str(HERE / "numba_first_call.py")]
         subprocess.run(one_call, check=True)  # its cache written
-        first, imports, numba_call = [], [], []
+        jit_env = dict(os.environ, HUMPS_KERNELS="jit")
+        subprocess.run(evaluate, check=True, stdout=subprocess.DEVNULL, env=jit_env)  # cached
+        first, imports, numba_call, first_jit = [], [], [], []
         for _ in range(7):
             first.append(wall_time(evaluate))
             imports.append(wall_time(bare))
             numba_call.append(wall_time(one_call))
-        med_first, med_import, med_call = (statistics.median(x)
-                                           for x in (first, imports, numba_call))
-        print(f"first call, fresh `humps evaluate --json` (11 speeds), whole process: median "
-              f"{med_first:.2f} s; `python -c 'import numpy, numba'`: median {med_import:.2f} s "
-              f"(ratio {med_first / med_import:.2f}, goal <= 1.5); import numpy, numba and one "
-              f"cached njit call: median {med_call:.2f} s (ratio {med_first / med_call:.2f})")
+            first_jit.append(wall_time(evaluate, jit_env))
+        med_first, med_import, med_call, med_jit = (statistics.median(x) for x in
+                                                    (first, imports, numba_call, first_jit))
+        print(f"first call, fresh `humps evaluate --json` (11 speeds), whole process, kernels "
+              f"{kernel_source}: median {med_first:.2f} s; `python -c 'import numpy, numba'`: "
+              f"median {med_import:.2f} s (ratio {med_first / med_import:.2f}, goal <= 1.5)")
+        print(f"  the same with HUMPS_KERNELS=jit (numba's on-disk cache): median {med_jit:.2f} s "
+              f"(ratio {med_jit / med_import:.2f}); import numpy, numba and one cached njit "
+              f"call: median {med_call:.2f} s")
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory (max RSS of this process): {peak_mib:.0f} MiB")
     print(f"load average at end: {os.getloadavg()[0]:.2f}   {time.strftime('%H:%M')}")

@@ -1,7 +1,7 @@
 """General streaming signal processing used by the ISO 2631-1 weightings and the IMU path.
 
 Biquad cascades (design by the bilinear transform with pre-warping, a
-streaming transposed direct-form-II filter compiled with numba, steady
+streaming transposed direct-form-II filter (``kernels.sos_filter``), steady
 states) and band-limited polyphase interpolation by an integer factor. Pure
 functions and small streaming classes, no ROS; ``scipy.signal`` is avoided
 on purpose (0.65 s to import, which every ``humps simulate`` would pay).
@@ -13,7 +13,8 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
+
+from . import kernels
 
 
 def bilinear_section(b, a, warp_hz: float, rate_hz: float) -> np.ndarray:
@@ -76,25 +77,11 @@ def interpolator_phases(factor: int):
 
 # --- streaming filters -----------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
-def _sos_kernel(sos, x, state, y):
-    """Cascade of biquads, transposed direct form II, state (n_sections, 2) updated in place."""
-    n_sec = sos.shape[0]
-    for k in range(x.shape[0]):
-        v = x[k]
-        for s in range(n_sec):
-            out = sos[s, 0] * v + state[s, 0]
-            state[s, 0] = sos[s, 1] * v - sos[s, 4] * out + state[s, 1]
-            state[s, 1] = sos[s, 2] * v - sos[s, 5] * out
-            v = out
-        y[k] = v
-
-
 def sos_filter(sos: np.ndarray, x, state: np.ndarray) -> np.ndarray:
     """Run the biquad cascade ``sos`` over ``x`` from ``state`` (updated in place)."""
     x = np.ascontiguousarray(x, dtype=float)
     y = np.empty(x.size)
-    _sos_kernel(sos, x, state, y)
+    kernels.sos_filter(sos, x, state, y)
     return y
 
 

@@ -1,11 +1,16 @@
-"""The core's compiled kernels, all in one module (numba, cached on disk).
+"""The core's compiled kernels, all in one module.
 
-numba's on-disk cache is keyed on the source file of each function: a
-kernel living in ``halfcar.py`` was recompiled (about 1 s) after any edit to
-that module's Python code.  Here they sit apart from the code that calls
-them, import nothing but numpy and numba, and so stay cached across edits to
-the rest of the package.  Nothing in this module knows about parameters
-objects: arrays and floats in, arrays out.
+Compiled with numba, ahead of time for this machine when ``ros_ws/setup.sh``
+has built them (every kernel with ``export=``: ``compiled.py`` says how a
+call reaches the build, and why a fresh process should not import numba),
+else just in time and cached on disk.  numba's on-disk cache is keyed on
+the source file of each function: a kernel living in ``halfcar.py`` was
+recompiled (about 1 s) after any edit to that module's Python code.  Here
+they sit apart from the code that calls them, import nothing but numpy (and
+numba when the JIT is needed), and so stay cached across edits to the rest
+of the package; an edit here makes the build stale until setup rebuilds it.
+Nothing in this module knows about parameters objects: arrays and floats
+in, arrays out.
 
 Kernels (all ``nogil``: callers run independent runs on threads):
 
@@ -25,13 +30,19 @@ Kernels (all ``nogil``: callers run independent runs on threads):
   ``driver.respond`` and ``imu_head.HeadStream``;
 - ``run_metrics``: every per-run sum the comfort metrics need (r.m.s. sums,
   peaks, the ISO 2631 weightings and their r.m.s., VDV and MTVV sums) in one
-  pass over the series (``chain.comfort_metrics``).
+  pass over the series (``chain.comfort_metrics``);
+- ``sos_filter``: a biquad cascade over a signal (``dsp.sos_filter``).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import literally, njit
+
+from .compiled import literally, njit
+
+# Argument types of the kernels built ahead of time (compiled.parse_argument).
+F1, F2, F3, I1 = "f8[::1]", "f8[:, ::1]", "f8[:, :, ::1]", "i8[::1]"
+_HALFCAR_ARGS = (F3, "f8", F1, I1, "b1", I1, F3, F3, F3, I1)
 
 # Reassociation and contraction (FMA) only: no assumption that values are
 # finite, so a diverged run still shows as NaN or inf in the outputs.
@@ -97,7 +108,8 @@ def _on_hump(shape, length, height, ramp_ratio, radius, v, duration, tau):
     return root - (radius - height), -v * x / root
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=("i8", "f8", "f8", "f8", "f8", "f8", "f8", "f8", F2))
 def road_inputs(shape, length, height, ramp_ratio, radius, v, step, rear_delay, out):
     """out (4, n): front z, z', rear z, z' at t_j = j step (road.wheel_inputs_on_steps).
 
@@ -236,7 +248,8 @@ def _parameters(p):
             p[_P_INV_MB], p[_P_INV_MF], p[_P_INV_MR], p[_P_INV_IB])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=(F1, "f8", "f8", "f8", "f8", F1, I1, "b1", F1, F1))
 def halfcar_derivative_once(x, zf_road, vf_road, zr_road, vr_road, p, codes, unilateral, dx,
                             tyre):
     """dx <- f(x, road), tyre <- contact forces (N, compression positive), for one state.
@@ -269,7 +282,8 @@ def _laws(law, codes):
     return (law, law, law, law)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=(F3, I1))
 def quiet_from(roads, quiet):
     """quiet[lane] <- the first output sample from which the lane's road is zero for good.
 
@@ -482,7 +496,8 @@ def _halfcar(W, any_law, law, road, h, p, codes, unilateral, quiet, states, acce
                   tyre_forces, stopped)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=_HALFCAR_ARGS)
 def rk4_halfcar(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
                 stopped):
     """RK4 of one run of a car; road[0, :, j] is its road at t = j h / 2.
@@ -518,21 +533,24 @@ def rk4_halfcar_lanes(road, h, p, codes, unilateral, quiet, states, acceleration
     build(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces, stopped)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=_HALFCAR_ARGS)
 def _lanes_linear(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
                   stopped):
     _halfcar(LANES, False, SPRING_LINEAR, road, h, p, codes, unilateral, quiet, states,
              accelerations, tyre_forces, stopped)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=_HALFCAR_ARGS)
 def _lanes_paper(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
                  stopped):
     _halfcar(LANES, False, SPRING_PAPER, road, h, p, codes, unilateral, quiet, states,
              accelerations, tyre_forces, stopped)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=_HALFCAR_ARGS)
 def _lanes_any(road, h, p, codes, unilateral, quiet, states, accelerations, tyre_forces,
                stopped):
     _halfcar(LANES, False, SPRING_ANY, road, h, p, codes, unilateral, quiet, states,
@@ -541,7 +559,8 @@ def _lanes_any(road, h, p, codes, unilateral, quiet, states, accelerations, tyre
 
 # --- driver ---------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=(F2, F2, F1, F2))
 def recursion(phi, forcing, state, out):
     """out[k] = state after step k; state <- phi state + forcing[k] (updated in place).
 
@@ -605,7 +624,8 @@ def _block_sample(phi_t, forcing_t, out_state_t, out_input_t, input_ids, levers,
         state[i] = nxt[i]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=(F2, F2, F2, F2, F2, I1, F2, F2, F2, F2, F2, I1, F1, F1, F1, F1, F1, F2, F2))
 def head_outputs(a_phi_t, a_forcing_t, a_state_t, a_input_t, a_g2_t, a_ids,
                  b_phi_t, b_forcing_t, b_state_t, b_input_t, b_g2_t, b_ids,
                  levers, zb, vb, th, om, out_a, out_b):
@@ -672,7 +692,8 @@ _SEAT_MODES, _SEAT_OUTPUTS = 11, 4
 MODAL_MAX_MODES, MODAL_MAX_OUTPUTS = 16, 4
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=(F1, F1, F2, F2, F2, F2, F2, F2, F2, F1, F1, F1, F1, F2))
 def modal_head_outputs(lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough, start_re,
                        start_im, zb, vb, th, om, out):
     """The head's output accelerations in modal form, from rest, in one pass.
@@ -785,7 +806,8 @@ def _modal_pass(M, R, arrays):
             out[r, k] = b[acc_at + r]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True,
+      export=("f8", F1, F1, F1, F1, F1))
 def body_point_acceleration(lever, heave_acc, pitch_acc, th, om, out):
     """Vertical acceleration of the body point ``lever`` behind the CG."""
     for k in range(th.shape[0]):
@@ -826,7 +848,8 @@ def _biquads(sos, v, state):
     return v
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=_FAST,
+      export=(F1, F1, F1, F1, F1, "i8", "i8", F2, "f8", F2, "f8", "i8", F1))
 def run_metrics(az, ax, ax_abs, seat, body, start, stop, sos_z, gain_z, sos_x, gain_x, window,
                 result):
     """All per-run sums of the comfort metrics, in one pass.
@@ -903,3 +926,19 @@ def run_metrics(az, ax, ax_abs, seat, body, start, stop, sos_z, gain_z, sos_x, g
                 best_s = rs
     result[M_WZ_RUN] = best_z
     result[M_WS_RUN] = best_s
+
+
+# --- streaming filters -----------------------------------------------------------------------
+
+@njit(cache=True, nogil=True, export=(F2, F1, F2, F1))
+def sos_filter(sos, x, state, y):
+    """Cascade of biquads, transposed direct form II, state (n_sections, 2) updated in place."""
+    n_sec = sos.shape[0]
+    for k in range(x.shape[0]):
+        v = x[k]
+        for s in range(n_sec):
+            out = sos[s, 0] * v + state[s, 0]
+            state[s, 0] = sos[s, 1] * v - sos[s, 4] * out + state[s, 1]
+            state[s, 1] = sos[s, 2] * v - sos[s, 5] * out
+            v = out
+        y[k] = v

@@ -23,6 +23,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from humps_sim.core import compiled
 from humps_sim.core.params import ParameterError
 
 _UNITS = (("_kgm2", "kg m^2"), ("_kg", "kg"), ("_npm", "N/m"), ("_nspm", "N s/m"),
@@ -239,6 +240,7 @@ def run_node(node_class, args=None, executor_factory=None) -> int:
     node = None
     try:
         try:
+            compiled.check_environment()
             node = node_class()
         except (ParameterError, InvalidParameterValueException,
                 InvalidParameterTypeException) as exc:

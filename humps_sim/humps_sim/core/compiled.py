@@ -1,0 +1,317 @@
+"""The core's compiled kernels: an ahead-of-time build when it is current, numba's JIT otherwise.
+
+A kernel module (``kernels.py``) decorates its functions with ``njit`` from
+here instead of numba's.  Nothing is imported from numba until a kernel
+actually needs the JIT, because numba's first call of any function, even
+one loaded from its on-disk cache, costs more than the whole evaluation
+(importing numba and initialising its CPU target: 0.9-1.3 s on this
+machine, against about 0.5 s for the rest of a ``humps evaluate``).
+
+- **Ahead of time.** ``ros_ws/tools/build_kernels.py`` (run by
+  ``ros_ws/setup.sh``) compiles every kernel declared with ``export=`` into
+  one extension module beside the kernel module, ``_kernels_aot*.so``, with
+  numba's own compiler (``numba.pycc``) for this machine's CPU, and writes a
+  stamp beside it: the kernel source's SHA-256, the CPU, the interpreter and
+  numpy.  The build is current while all four match; a call then goes to it
+  and numba is never imported.
+- **Just in time.** Otherwise (no build, a stale one, an argument the build
+  was not made for, or a kernel not exported) the call goes to a numba
+  dispatcher of the same function, compiled and cached on disk as before.
+  The dispatchers live in a namespace of their own, a copy of the kernel
+  module's globals with every kernel replaced by its dispatcher, so that
+  numba sees dispatchers when it compiles one kernel calling another (and
+  inlines the ``inline="always"`` ones), while the module's own names stay
+  the objects defined here.
+
+Both paths run the same compiled code: the build calls each kernel's
+dispatcher from a trampoline, so every kernel is compiled with its own
+numba options, and the build takes the JIT's CPU features.  Their numbers
+are equal bit for bit (``tests/core/test_compiled.py``).
+
+An extension module built by numba.pycc does not check its arguments: an
+array of another dtype, layout or dimension is read as if it were the
+declared one (a wrong answer or a crash).  So a call reaches the build only
+if every argument is exactly of its declared type (a C-contiguous, aligned,
+writeable ndarray of the dtype and dimension, a Python or numpy float, int
+or bool); anything else goes to the JIT, which compiles for what it is given.
+
+``HUMPS_KERNELS`` chooses: ``auto`` (the default: the build if current, else
+the JIT), ``jit`` (never the build), ``aot`` (the build, or an error naming
+why it cannot be used).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import os
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from .params import ParameterError
+
+MODE_VARIABLE = "HUMPS_KERNELS"
+MODES = ("auto", "aot", "jit")
+STAMP_VERSION = 1
+
+_lock = threading.RLock()
+_jit_namespaces: dict[str, dict] = {}
+_builds: dict[str, object] = {}
+
+
+class KernelBuildError(ParameterError):
+    """HUMPS_KERNELS=aot and the ahead-of-time build cannot be used (the message says why)."""
+
+    def __init__(self, why: str):
+        super().__init__(MODE_VARIABLE, "aot", f"only with a current ahead-of-time build: {why}")
+
+
+def mode() -> str:
+    """The HUMPS_KERNELS choice; a value outside MODES is an error naming it."""
+    value = os.environ.get(MODE_VARIABLE, "auto")
+    if value.strip() == "":
+        return "auto"
+    if value not in MODES:
+        raise ParameterError(MODE_VARIABLE, value, f"one of {', '.join(MODES)}")
+    return value
+
+
+def check_environment() -> None:
+    """Refuse, at a process's start, a HUMPS_KERNELS the kernels would refuse at first use."""
+    if mode() == "aot":
+        from . import kernels
+        build_for(vars(kernels))
+
+
+def literally(value):
+    """numba.literally inside compiled code (the JIT namespace holds numba's own); the value."""
+    return value
+
+
+# --- argument checks for the ahead-of-time build -------------------------------------------
+
+_SCALARS = {"f8": (float, np.float64), "i8": (int, np.int64), "b1": (bool, np.bool_)}
+_DTYPES = {"f8": np.dtype(np.float64), "i8": np.dtype(np.int64)}
+
+
+def parse_argument(spec: str):
+    """(kind, dtype, ndim) of one exported argument type.
+
+    Scalars ``f8``, ``i8``, ``b1``; C-contiguous arrays ``f8[::1]``,
+    ``f8[:, ::1]``, ``f8[:, :, ::1]`` (and ``i8``).  The same text is the
+    numba type the build is compiled for.
+    """
+    text = spec.replace(" ", "")
+    if text in _SCALARS:
+        return "scalar", text, 0
+    base, _, dims = text.partition("[")
+    axes = dims[:-1].split(",") if dims.endswith("]") else []
+    if (base not in _DTYPES or not axes or axes[-1] != "::1"
+            or any(axis != ":" for axis in axes[:-1])):
+        raise ValueError(f"export type {spec!r} is not one of f8, i8, b1 or a C-contiguous "
+                         f"f8/i8 array such as f8[:, ::1]")
+    return "array", base, len(axes)
+
+
+def _argument_check(spec: str):
+    kind, base, ndim = parse_argument(spec)
+    if kind == "scalar":
+        types = _SCALARS[base]
+        return lambda value: type(value) in types
+    dtype = _DTYPES[base]
+
+    def check(value):
+        if type(value) is not np.ndarray or value.ndim != ndim or value.dtype != dtype:
+            return False
+        flags = value.flags
+        return flags.c_contiguous and flags.aligned and flags.writeable
+
+    return check
+
+
+# --- kernels -------------------------------------------------------------------------------
+
+class Kernel:
+    """A kernel of a kernel module: calls go to the ahead-of-time build or to numba's JIT."""
+
+    def __init__(self, py_func, options: dict, export):
+        self.py_func = py_func
+        self.options = dict(options)
+        self.export = tuple(export) if export is not None else None
+        self.__name__ = py_func.__name__
+        self.__qualname__ = py_func.__qualname__
+        self.__doc__ = py_func.__doc__
+        self.__module__ = py_func.__module__
+        self.__wrapped__ = py_func
+        self._target = None
+        self._checks = None
+        self._built = None
+        if self.export is not None:
+            self._checks = tuple(_argument_check(spec) for spec in self.export)
+
+    def __repr__(self):
+        return f"<kernel {self.__module__}.{self.__qualname__}>"
+
+    def __call__(self, *args):
+        target = self._target
+        if target is None:
+            target = self._resolve()
+        return target(*args)
+
+    def jit(self):
+        """This kernel's numba dispatcher (imports numba; compiles on first call)."""
+        return jit_namespace(self.py_func.__globals__)[self.__name__]
+
+    def _resolve(self):
+        with _lock:
+            if self._target is None:
+                built = None
+                if self.export is not None:
+                    module = build_for(self.py_func.__globals__)
+                    built = getattr(module, self.__name__, None) if module else None
+                self._built = built
+                self._target = self._call_built if built is not None else self.jit()
+            return self._target
+
+    def _call_built(self, *args):
+        checks = self._checks
+        if len(args) == len(checks) and all(ok(value) for ok, value in zip(checks, args)):
+            return self._built(*args)
+        return self.jit()(*args)
+
+    @property
+    def uses_build(self) -> bool:
+        """True when calls of exactly the exported types go to the ahead-of-time build."""
+        self._resolve()
+        return self._built is not None
+
+
+def njit(*, export=None, **options):
+    """numba.njit's options, kept for the JIT; ``export``: the argument types of the build."""
+    def decorate(py_func):
+        return Kernel(py_func, options, export)
+    return decorate
+
+
+def kernels_of(module_globals: dict) -> dict:
+    """name -> Kernel, for every kernel of a kernel module."""
+    return {name: value for name, value in module_globals.items() if isinstance(value, Kernel)}
+
+
+def jit_namespace(module_globals: dict) -> dict:
+    """The module's globals with every kernel replaced by its numba dispatcher."""
+    name = module_globals["__name__"]
+    with _lock:
+        namespace = _jit_namespaces.get(name)
+        if namespace is None:
+            import types
+
+            import numba
+
+            namespace = dict(module_globals)
+            namespace["literally"] = numba.literally
+            for kernel_name, kernel in kernels_of(module_globals).items():
+                source = kernel.py_func
+                # A copy of the function whose globals are the namespace; the
+                # same code object, so numba's cache (keyed on the source
+                # file and the function) is the one it always was.
+                function = types.FunctionType(source.__code__, namespace, source.__name__,
+                                              source.__defaults__, source.__closure__)
+                function.__qualname__ = source.__qualname__
+                function.__module__ = source.__module__
+                function.__doc__ = source.__doc__
+                namespace[kernel_name] = numba.njit(**kernel.options)(function)
+            _jit_namespaces[name] = namespace
+        return namespace
+
+
+# --- the ahead-of-time build -----------------------------------------------------------------
+
+def build_name(module_globals: dict) -> str:
+    """The extension module's name: ``_<kernel module>_aot`` in the same package."""
+    return "_" + module_globals["__name__"].rsplit(".", 1)[-1] + "_aot"
+
+
+def build_paths(module_globals: dict) -> tuple[Path, Path]:
+    """(folder of the build, its stamp file)."""
+    folder = Path(module_globals["__file__"]).resolve().parent
+    return folder, folder / (build_name(module_globals) + ".stamp")
+
+
+def cpu_fingerprint() -> str:
+    """The CPU's model and instruction-set flags (the build is for this CPU only)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        import platform
+        return platform.machine() or "unknown"
+    model = flags = ""
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        key = key.strip()
+        if key == "model name" and not model:
+            model = value.strip()
+        elif key == "flags" and not flags:
+            flags = " ".join(sorted(value.split()))
+        if model and flags:
+            break
+    return hashlib.sha256(f"{model}\n{flags}".encode()).hexdigest()[:16] + f" ({model})"
+
+
+def expected_stamp(module_globals: dict) -> dict:
+    """What a current build's stamp holds (numba's version is the build tool's to check)."""
+    source = Path(module_globals["__file__"]).read_bytes()
+    return {
+        "stamp_version": STAMP_VERSION,
+        "source_sha256": hashlib.sha256(source).hexdigest(),
+        "cpu": cpu_fingerprint(),
+        "python": sys.implementation.cache_tag,
+        "numpy": np.__version__,
+    }
+
+
+def build_status(module_globals: dict) -> tuple[bool, str]:
+    """(current, why): whether the module's ahead-of-time build can be used, and why not."""
+    folder, stamp_path = build_paths(module_globals)
+    try:
+        stamp = json.loads(stamp_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return False, f"no ahead-of-time build ({stamp_path.name} is missing; run ros_ws/setup.sh)"
+    except (OSError, ValueError) as error:
+        return False, f"{stamp_path} is unreadable ({error}); run ros_ws/setup.sh"
+    wanted = expected_stamp(module_globals)
+    for key, value in wanted.items():
+        if stamp.get(key) != value:
+            what = {"source_sha256": f"{Path(module_globals['__file__']).name} changed",
+                    "cpu": "another CPU", "python": "another Python",
+                    "numpy": "another numpy", "stamp_version": "an older build tool"}[key]
+            return False, f"the ahead-of-time build is stale ({what} since it was made; run " \
+                          f"ros_ws/setup.sh)"
+    module_file = stamp.get("module_file", "")
+    if not (folder / module_file).is_file() or "/" in module_file:
+        return False, f"the ahead-of-time build's module {module_file!r} is missing; run " \
+                      f"ros_ws/setup.sh"
+    return True, f"ahead-of-time build {module_file}"
+
+
+def build_for(module_globals: dict):
+    """The module's ahead-of-time build if HUMPS_KERNELS lets it be used and it is current."""
+    name = module_globals["__name__"]
+    with _lock:
+        if name in _builds:
+            return _builds[name]
+        choice = mode()
+        module = None
+        if choice != "jit":
+            current, why = build_status(module_globals)
+            if current:
+                package = name.rsplit(".", 1)[0]
+                module = importlib.import_module(f"{package}.{build_name(module_globals)}")
+            elif choice == "aot":
+                raise KernelBuildError(why)
+        _builds[name] = module
+        return module

@@ -1,0 +1,271 @@
+"""The kernels' ahead-of-time build (``core/compiled.py``, ``ros_ws/tools/build_kernels.py``).
+
+What a user relies on: after ``ros_ws/setup.sh`` the build is current and
+a fresh process computes without importing numba (the first call's cost);
+the build's numbers equal the JIT's bit for bit; an argument the build was
+not made for goes to the JIT and gets the right answer (an extension module
+of numba.pycc reads any array as the declared one: a wrong answer or a
+crash); a stale build (kernel source, CPU, Python, numpy) is never used; a
+bad ``HUMPS_KERNELS`` is one line naming it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from humps_sim.core import compiled, kernels
+
+KERNELS = vars(kernels)
+EXPORTED = sorted(name for name, k in compiled.kernels_of(KERNELS).items() if k.export)
+
+
+def _python(code: str, **env):
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                          text=True, timeout=600, env=dict(os.environ, **env))
+
+
+def test_setup_built_every_exported_kernel_and_the_build_is_current(repo_root):
+    current, why = compiled.build_status(KERNELS)
+    assert current, why
+    _, stamp_path = compiled.build_paths(KERNELS)
+    stamp = json.loads(stamp_path.read_text())
+    assert stamp["kernels"] == EXPORTED
+    # The evaluation's kernels at least: road, half-car builds, driver, metrics, filters.
+    assert {"road_inputs", "quiet_from", "rk4_halfcar", "_lanes_linear", "_lanes_paper",
+            "_lanes_any", "modal_head_outputs", "head_outputs", "recursion",
+            "body_point_acceleration", "run_metrics", "sos_filter",
+            "halfcar_derivative_once"} <= set(EXPORTED)
+    tool = repo_root / "ros_ws" / "tools" / "build_kernels.py"
+    check = subprocess.run([sys.executable, str(tool), "--check"], capture_output=True,
+                           text=True, timeout=120)
+    assert check.returncode == 0 and "kernels: current" in check.stdout, check.stdout
+
+
+def test_every_path_of_the_core_computes_without_importing_numba():
+    """Each spring-law build, the one-lane build, both tyre laws, the seat, gravity,
+    an ISO 8608 road, a run's series, the IMU path and the weightings."""
+    proc = _python("""
+        import sys
+        import numpy as np
+        from humps_sim.core import chain, halfcar, imu_head, iso2631, vehicles
+        from humps_sim.core.params import HumpDesign, RunOptions, VehicleParams
+        from humps_sim.core.iso8608 import road_surface
+        design = HumpDesign("half_sine", 3.5)
+        speeds = [10 / 3.6, 30 / 3.6, 45 / 3.6, 60 / 3.6, 25 / 3.6]
+        short = RunOptions(duration_s=2.0)
+        every = RunOptions(duration_s=2.0, unilateral_tyre=True, seat_dof=True, head_gravity=True)
+        cars = [VehicleParams(), vehicles.get_vehicle("golden_car").params,
+                VehicleParams(front_spring_exponent=1.3),
+                VehicleParams(front_tyre_exponent=1.5, rear_tyre_exponent=1.0,
+                              front_spring_exponent=1.25, rear_spring_exponent=1.0)]
+        for car in cars:
+            for options in (short, every):
+                result = chain.simulate(design, speeds, car, options=options)
+                assert all(run.metrics["rms_az_head"] > 0 for run in result.runs)
+        chain.simulate_batch([design, HumpDesign("circular", 3.0)], speeds, options=short,
+                             workers=2)
+        chain.simulate(design, speeds[:2], options=short,
+                       surface=road_surface("C", seed=3))
+        run = chain.run(design, 20 / 3.6, options=short)
+        halfcar.derivative(VehicleParams(), np.zeros(8), (0.0, 0.0, 0.0, 0.0))
+        rng = np.random.default_rng(1)
+        iso2631.weight(rng.normal(size=4000), 1000.0, "Wk")
+        imu_head.estimate_head(rng.normal(size=4000), rng.normal(size=4000) * 0.1, 1000.0)
+        print("numba imported:", "numba" in sys.modules)
+    """)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "numba imported: False" in proc.stdout, proc.stdout + proc.stderr[-3000:]
+
+
+def test_a_fresh_humps_evaluate_never_imports_numba():
+    proc = _python("""
+        import sys
+        from humps_sim.cli.main import main
+        code = main(["evaluate", "--shape", "half_sine", "--length", "3.5", "--json"])
+        print("exit", code, "numba imported:", "numba" in sys.modules, file=sys.stderr)
+    """)
+    assert "exit 0 numba imported: False" in proc.stderr, proc.stderr[-3000:]
+    assert json.loads(proc.stdout)["objective"] > 0
+
+
+# --- the build's numbers are the JIT's ---------------------------------------------------------
+
+def _arguments(rng):
+    """Arguments of the exported types for the small kernels (cheap to JIT-compile)."""
+    n = 257
+    sos = np.array([[0.2, 0.3, 0.1, 1.0, -0.5, 0.2], [1.0, -1.2, 0.4, 1.0, -0.9, 0.3]])
+    phi = np.ascontiguousarray(rng.normal(size=(6, 6)) * 0.3)
+    p = np.ascontiguousarray(kernels_params())
+    return {
+        "sos_filter": lambda: (sos, rng.normal(size=n), np.zeros((2, 2)), np.empty(n)),
+        "recursion": lambda: (phi, rng.normal(size=(n, 6)), rng.normal(size=6),
+                              np.empty((n, 6))),
+        "body_point_acceleration": lambda: (1.3, *(rng.normal(size=n) for _ in range(4)),
+                                            np.empty(n)),
+        "road_inputs": lambda: (kernels.SHAPE_HALF_SINE, 3.5, 0.1, 0.2, 0.0, 30 / 3.6, 2.5e-4,
+                                0.31, np.empty((4, 4001))),
+        "halfcar_derivative_once": lambda: (rng.normal(size=8) * 0.01, 0.01, 0.2, 0.0, -0.1, p,
+                                            np.array([1, 1, 2, 2], dtype=np.int64), True,
+                                            np.empty(8), np.empty(2)),
+    }
+
+
+def kernels_params():
+    from humps_sim.core import halfcar
+    from humps_sim.core.params import VehicleParams
+    return halfcar.pack_parameters(VehicleParams())
+
+
+@pytest.mark.parametrize("name", ["sos_filter", "recursion", "body_point_acceleration",
+                                  "road_inputs", "halfcar_derivative_once"])
+def test_the_build_equals_the_jit_bit_for_bit_kernel_by_kernel(name):
+    kernel = KERNELS[name]
+    assert kernel.uses_build
+    make = _arguments(np.random.default_rng(7))[name]
+    built_args = make()
+    jit_args = tuple(a.copy() if isinstance(a, np.ndarray) else a for a in built_args)
+    kernel(*built_args)
+    kernel.jit()(*jit_args)
+    for a, b in zip(built_args, jit_args):
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.slow
+def test_the_build_equals_the_jit_bit_for_bit_on_the_papers_evaluation():
+    """The whole default evaluation (half-car lanes, modal driver, metrics) in a process
+    using the JIT only: the same JSON, every digit."""
+    exe = shutil.which("humps")
+    command = [exe] if exe else [sys.executable, "-m", "humps_sim.cli"]
+    command += ["evaluate", "--shape", "half_sine", "--length", "3.5", "--unilateral-tyre",
+                "--json"]
+    outputs = {}
+    for choice in ("aot", "jit"):
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=900,
+                              env=dict(os.environ, HUMPS_KERNELS=choice))
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        outputs[choice] = proc.stdout
+    assert outputs["aot"] == outputs["jit"]
+
+
+# --- arguments the build was not made for go to the JIT ---------------------------------------
+
+def _expected_body_point(lever, heave, pitch, th, om):
+    return heave + lever * (pitch * np.cos(th) - om * om * np.sin(th))
+
+
+@pytest.mark.parametrize("case", ["strided", "float32", "read-only output", "int lever"])
+def test_an_argument_the_build_was_not_made_for_goes_to_the_jit(case):
+    rng = np.random.default_rng(3)
+    n = 64
+    heave, pitch, th, om = (rng.normal(size=2 * n)[::2].copy() for _ in range(4))
+    out = np.zeros(n)
+    lever = 0.7
+    args = [lever, heave, pitch, th, om, out]
+    if case == "strided":
+        args[1] = np.repeat(heave, 2)[::2]          # the same values, every other element
+        assert not args[1].flags.c_contiguous
+    elif case == "float32":
+        args[2] = pitch.astype(np.float32)
+    elif case == "read-only output":
+        out.flags.writeable = False
+    elif case == "int lever":
+        args[0] = 1
+        lever = 1
+    kernel = KERNELS["body_point_acceleration"]
+    if case == "read-only output":
+        from numba.core.errors import TypingError
+        with pytest.raises(TypingError, match="readonly"):   # the JIT refuses to write into it
+            kernel(*args)
+        assert not out.any()
+        return
+    kernel(*args)
+    np.testing.assert_allclose(out, _expected_body_point(lever, heave, pitch.astype(args[2].dtype)
+                                                         if case == "float32" else pitch, th, om),
+                               rtol=1e-6 if case == "float32" else 1e-12, atol=1e-12)
+
+
+# --- a stale build is never used ---------------------------------------------------------------
+
+@pytest.fixture()
+def fake_kernels(tmp_path):
+    """A kernel module's file, a current stamp and a module file, in a folder of their own."""
+    source = tmp_path / "kernels.py"
+    shutil.copyfile(kernels.__file__, source)
+    fake = {"__name__": "fake_package.kernels", "__file__": str(source)}
+    stamp = compiled.expected_stamp(fake)
+    stamp["module_file"] = "_kernels_aot.so"
+    (tmp_path / "_kernels_aot.so").write_bytes(b"")
+    (tmp_path / "_kernels_aot.stamp").write_text(json.dumps(stamp))
+    return fake, tmp_path
+
+
+def test_a_current_fake_build_is_current(fake_kernels):
+    fake, _ = fake_kernels
+    assert compiled.build_status(fake)[0]
+
+
+@pytest.mark.parametrize("change,reason", [
+    ("source", "kernels.py changed"),
+    ("cpu", "another CPU"),
+    ("python", "another Python"),
+    ("numpy", "another numpy"),
+    ("no stamp", "is missing"),
+    ("bad stamp", "unreadable"),
+    ("no module", "module '_kernels_aot.so' is missing"),
+    ("module elsewhere", "is missing"),
+])
+def test_a_stale_or_broken_build_is_refused_with_the_reason(fake_kernels, change, reason):
+    fake, folder = fake_kernels
+    stamp_path = folder / "_kernels_aot.stamp"
+    stamp = json.loads(stamp_path.read_text())
+    if change == "source":
+        with open(fake["__file__"], "a") as handle:
+            handle.write("\n# an edit\n")
+    elif change in ("cpu", "python", "numpy"):
+        stamp[change] = "something else"
+    elif change == "no stamp":
+        stamp_path.unlink()
+    elif change == "bad stamp":
+        stamp_path.write_text("{not json")
+    elif change == "no module":
+        (folder / "_kernels_aot.so").unlink()
+    elif change == "module elsewhere":
+        stamp["module_file"] = "../elsewhere/_kernels_aot.so"
+    if change in ("cpu", "python", "numpy", "module elsewhere"):
+        stamp_path.write_text(json.dumps(stamp))
+    current, why = compiled.build_status(fake)
+    assert not current
+    assert reason in why and "ros_ws/setup.sh" in why
+
+
+# --- HUMPS_KERNELS ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("value", ["bogus", "AOT", "jit ", "0"])
+def test_a_bad_humps_kernels_is_one_line_naming_it(value):
+    exe = shutil.which("humps")
+    command = [exe] if exe else [sys.executable, "-m", "humps_sim.cli"]
+    proc = subprocess.run(command + ["evaluate", "--shape", "half_sine", "--length", "3.5"],
+                          capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, HUMPS_KERNELS=value))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert lines == [f"humps evaluate: error: HUMPS_KERNELS = {value!r} is invalid: allowed one "
+                     f"of auto, aot, jit"], proc.stderr
+
+
+def test_jit_mode_never_uses_the_build():
+    proc = _python("""
+        from humps_sim.core import kernels
+        print(kernels.run_metrics.uses_build, kernels.road_inputs.uses_build)
+    """, HUMPS_KERNELS="jit")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["False", "False"]
