@@ -38,6 +38,7 @@ def test_setup_built_every_exported_kernel_and_the_build_is_current(repo_root):
     _, stamp_path = compiled.build_paths(KERNELS)
     stamp = json.loads(stamp_path.read_text())
     assert stamp["kernels"] == EXPORTED
+    assert sorted(k for names in stamp["modules"].values() for k in names) == EXPORTED
     # The evaluation's kernels at least: road, half-car builds, driver, metrics, filters.
     assert {"road_inputs", "quiet_from", "rk4_halfcar", "_lanes_linear", "_lanes_paper",
             "_lanes_any", "modal_head_outputs", "head_outputs", "recursion",
@@ -202,8 +203,9 @@ def fake_kernels(tmp_path):
     shutil.copyfile(kernels.__file__, source)
     fake = {"__name__": "fake_package.kernels", "__file__": str(source)}
     stamp = compiled.expected_stamp(fake)
-    stamp["module_file"] = "_kernels_aot.so"
-    (tmp_path / "_kernels_aot.so").write_bytes(b"")
+    stamp["modules"] = {"_kernels_aot_0.so": ["road_inputs"], "_kernels_aot_1.so": ["recursion"]}
+    (tmp_path / "_kernels_aot_0.so").write_bytes(b"")
+    (tmp_path / "_kernels_aot_1.so").write_bytes(b"")
     (tmp_path / "_kernels_aot.stamp").write_text(json.dumps(stamp))
     return fake, tmp_path
 
@@ -218,10 +220,12 @@ def test_a_current_fake_build_is_current(fake_kernels):
     ("cpu", "another CPU"),
     ("python", "another Python"),
     ("numpy", "another numpy"),
+    ("stamp_version", "an older build tool"),
     ("no stamp", "is missing"),
     ("bad stamp", "unreadable"),
-    ("no module", "module '_kernels_aot.so' is missing"),
+    ("no module", "module '_kernels_aot_1.so' is missing"),
     ("module elsewhere", "is missing"),
+    ("no modules listed", "unreadable"),
 ])
 def test_a_stale_or_broken_build_is_refused_with_the_reason(fake_kernels, change, reason):
     fake, folder = fake_kernels
@@ -230,17 +234,20 @@ def test_a_stale_or_broken_build_is_refused_with_the_reason(fake_kernels, change
     if change == "source":
         with open(fake["__file__"], "a") as handle:
             handle.write("\n# an edit\n")
-    elif change in ("cpu", "python", "numpy"):
+    elif change in ("cpu", "python", "numpy", "stamp_version"):
         stamp[change] = "something else"
     elif change == "no stamp":
         stamp_path.unlink()
     elif change == "bad stamp":
         stamp_path.write_text("{not json")
     elif change == "no module":
-        (folder / "_kernels_aot.so").unlink()
+        (folder / "_kernels_aot_1.so").unlink()
     elif change == "module elsewhere":
-        stamp["module_file"] = "../elsewhere/_kernels_aot.so"
-    if change in ("cpu", "python", "numpy", "module elsewhere"):
+        stamp["modules"] = {"../elsewhere/_kernels_aot_0.so": ["road_inputs"]}
+    elif change == "no modules listed":
+        stamp["modules"] = {}
+    if change in ("cpu", "python", "numpy", "stamp_version", "module elsewhere",
+                  "no modules listed"):
         stamp_path.write_text(json.dumps(stamp))
     current, why = compiled.build_status(fake)
     assert not current

@@ -9,11 +9,12 @@ machine, against about 0.5 s for the rest of a ``humps evaluate``).
 
 - **Ahead of time.** ``ros_ws/tools/build_kernels.py`` (run by
   ``ros_ws/setup.sh``) compiles every kernel declared with ``export=`` into
-  one extension module beside the kernel module, ``_kernels_aot*.so``, with
-  numba's own compiler (``numba.pycc``) for this machine's CPU, and writes a
-  stamp beside it: the kernel source's SHA-256, the CPU, the interpreter and
-  numpy.  The build is current while all four match; a call then goes to it
-  and numba is never imported.
+  extension modules beside the kernel module, ``_kernels_aot_<i>.so`` (one
+  per core, compiled at once), with numba's own compiler (``numba.pycc``)
+  for this machine's CPU, and writes a stamp beside them: the kernel
+  source's SHA-256, the CPU, the interpreter, numpy, and which module holds
+  which kernel.  The build is current while the four match and the modules
+  exist; a call then goes to it and numba is never imported.
 - **Just in time.** Otherwise (no build, a stale one, an argument the build
   was not made for, or a kernel not exported) the call goes to a numba
   dispatcher of the same function, compiled and cached on disk as before.
@@ -56,7 +57,7 @@ from .params import ParameterError
 
 MODE_VARIABLE = "HUMPS_KERNELS"
 MODES = ("auto", "aot", "jit")
-STAMP_VERSION = 1
+STAMP_VERSION = 2
 
 _lock = threading.RLock()
 _jit_namespaces: dict[str, dict] = {}
@@ -171,8 +172,7 @@ class Kernel:
             if self._target is None:
                 built = None
                 if self.export is not None:
-                    module = build_for(self.py_func.__globals__)
-                    built = getattr(module, self.__name__, None) if module else None
+                    built = build_for(self.py_func.__globals__).get(self.__name__)
                 self._built = built
                 self._target = self._call_built if built is not None else self.jit()
             return self._target
@@ -232,7 +232,7 @@ def jit_namespace(module_globals: dict) -> dict:
 # --- the ahead-of-time build -----------------------------------------------------------------
 
 def build_name(module_globals: dict) -> str:
-    """The extension module's name: ``_<kernel module>_aot`` in the same package."""
+    """The stem of the build's files: ``_<kernel module>_aot`` in the same package."""
     return "_" + module_globals["__name__"].rsplit(".", 1)[-1] + "_aot"
 
 
@@ -274,44 +274,59 @@ def expected_stamp(module_globals: dict) -> dict:
     }
 
 
-def build_status(module_globals: dict) -> tuple[bool, str]:
-    """(current, why): whether the module's ahead-of-time build can be used, and why not."""
+def _read_stamp(module_globals: dict):
+    """(stamp, None) or (None, why the build cannot be used)."""
     folder, stamp_path = build_paths(module_globals)
     try:
         stamp = json.loads(stamp_path.read_text(encoding="utf-8"))
+        modules = stamp.get("modules")
+        if stamp.get("stamp_version") == STAMP_VERSION and (not isinstance(modules, dict)
+                                                            or not modules):
+            raise ValueError("no modules listed")
     except FileNotFoundError:
-        return False, f"no ahead-of-time build ({stamp_path.name} is missing; run ros_ws/setup.sh)"
-    except (OSError, ValueError) as error:
-        return False, f"{stamp_path} is unreadable ({error}); run ros_ws/setup.sh"
+        return None, f"no ahead-of-time build ({stamp_path.name} is missing; run ros_ws/setup.sh)"
+    except (OSError, ValueError, AttributeError) as error:
+        return None, f"{stamp_path} is unreadable ({error}); run ros_ws/setup.sh"
     wanted = expected_stamp(module_globals)
     for key, value in wanted.items():
         if stamp.get(key) != value:
             what = {"source_sha256": f"{Path(module_globals['__file__']).name} changed",
                     "cpu": "another CPU", "python": "another Python",
                     "numpy": "another numpy", "stamp_version": "an older build tool"}[key]
-            return False, f"the ahead-of-time build is stale ({what} since it was made; run " \
-                          f"ros_ws/setup.sh)"
-    module_file = stamp.get("module_file", "")
-    if not (folder / module_file).is_file() or "/" in module_file:
-        return False, f"the ahead-of-time build's module {module_file!r} is missing; run " \
-                      f"ros_ws/setup.sh"
-    return True, f"ahead-of-time build {module_file}"
+            return None, f"the ahead-of-time build is stale ({what} since it was made; run " \
+                         f"ros_ws/setup.sh)"
+    for module_file in modules:
+        if "/" in module_file or not (folder / module_file).is_file():
+            return None, f"the ahead-of-time build's module {module_file!r} is missing; run " \
+                         f"ros_ws/setup.sh"
+    return stamp, None
 
 
-def build_for(module_globals: dict):
-    """The module's ahead-of-time build if HUMPS_KERNELS lets it be used and it is current."""
+def build_status(module_globals: dict) -> tuple[bool, str]:
+    """(current, why): whether the module's ahead-of-time build can be used, and why not."""
+    stamp, why = _read_stamp(module_globals)
+    if stamp is None:
+        return False, why
+    return True, f"ahead-of-time build {', '.join(sorted(stamp['modules']))}"
+
+
+def build_for(module_globals: dict) -> dict:
+    """name -> compiled function of the module's ahead-of-time build; empty if HUMPS_KERNELS
+    is ``jit`` or the build is not current (an error for ``aot``)."""
     name = module_globals["__name__"]
     with _lock:
         if name in _builds:
             return _builds[name]
         choice = mode()
-        module = None
+        functions = {}
         if choice != "jit":
-            current, why = build_status(module_globals)
-            if current:
+            stamp, why = _read_stamp(module_globals)
+            if stamp is not None:
                 package = name.rsplit(".", 1)[0]
-                module = importlib.import_module(f"{package}.{build_name(module_globals)}")
+                for module_file, kernel_names in stamp["modules"].items():
+                    module = importlib.import_module(f"{package}.{module_file.split('.')[0]}")
+                    functions.update({k: getattr(module, k) for k in kernel_names})
             elif choice == "aot":
                 raise KernelBuildError(why)
-        _builds[name] = module
-        return module
+        _builds[name] = functions
+        return functions
