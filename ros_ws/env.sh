@@ -14,6 +14,8 @@
 # override):
 #   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   DDS discovery stays on loopback
 #   OPENBLAS_NUM_THREADS=1                    small matrices, many processes
+#   MALLOC_MMAP_THRESHOLD_=2097152            message-sized blocks from the heap,
+#   MALLOC_TRIM_THRESHOLD_=33554432           not a fresh mapping each (glibc)
 #   RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 #   FASTRTPS_DEFAULT_PROFILES_FILE=ros_ws/config/fastdds_fast_discovery.xml
 #   ROS_LOG_DIR=ros_ws/log/ros                node logs stay in the workspace
@@ -69,8 +71,16 @@ done
 # worker threads then steal the other nodes' CPU (measured: the driver node
 # took 23 ms of CPU per run with the default, 8.8 ms with one thread).
 : "${OPENBLAS_NUM_THREADS:=1}"
+# glibc's malloc: blocks up to 2 MB from the heap (not a fresh mmap each),
+# and up to 32 MB of freed heap kept for the next message. The pipeline's
+# run-sized messages (0.6-1 MB, in 128-256 kB arrays) were each a fresh
+# mapping whose page faults cost more than the work: filling a
+# RoadExcitation took 0.75 ms and serialising it 2.1 ms with glibc's
+# defaults, 0.12 and 0.18 ms with these; the core's own speed is unchanged.
+: "${MALLOC_MMAP_THRESHOLD_:=2097152}"
+: "${MALLOC_TRIM_THRESHOLD_:=33554432}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE RMW_IMPLEMENTATION FASTRTPS_DEFAULT_PROFILES_FILE
-export OPENBLAS_NUM_THREADS
+export OPENBLAS_NUM_THREADS MALLOC_MMAP_THRESHOLD_ MALLOC_TRIM_THRESHOLD_
 # Dask workers started from this environment (`dask worker`, the optimiser's
 # LocalCluster) read ros_ws/config/dask/humps.yaml: it keeps Dask's nanny from
 # setting MALLOC_TRIM_THRESHOLD_, which made the core 1.5x slower in a worker.

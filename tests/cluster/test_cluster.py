@@ -163,8 +163,9 @@ def test_worker_task_is_ros_free():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
-def test_workers_keep_glibc_malloc_defaults(hosts):
-    """env.sh's DASK_CONFIG keeps the nanny's MALLOC_TRIM_THRESHOLD_ (1.5x slower runs) out."""
+def test_workers_keep_the_environments_malloc_settings(hosts):
+    """env.sh's DASK_CONFIG keeps the nanny's MALLOC_TRIM_THRESHOLD_=65536 (1.5x slower runs)
+    out: a worker has the environment's own value (env.sh's, or none)."""
     import os
 
     from distributed import Client
@@ -172,7 +173,9 @@ def test_workers_keep_glibc_malloc_defaults(hosts):
     hosts.ensure_running()
     with Client(hosts.address, timeout=10) as client:
         seen = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
-    assert len(seen) == 2 and set(seen.values()) == {None}, seen
+    assert len(seen) == 2, seen
+    assert set(seen.values()) == {os.environ.get("MALLOC_TRIM_THRESHOLD_")}, seen
+    assert "65536" not in seen.values()
 
 
 def test_cluster_equals_pipeline(optimiser, reference, hosts):
