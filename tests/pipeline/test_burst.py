@@ -20,6 +20,7 @@ from waiting import wait_for, wait_until
 from humps_msgs.msg import ComfortMetrics, RunRequest
 from humps_sim.core.params import HumpDesign
 from humps_sim.ros import conversions, qos
+from humps_sim.ros.pipeline_client import answers_matched
 
 DESIGN = conversions.design_to_msg(HumpDesign("half_sine", 3.5))
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -42,8 +43,11 @@ class Burst:
             ComfortMetrics, qos.COMFORT_METRICS, self._on_answer, qos.ANSWERS_QOS)
         self.ros_client = ros_client
         ros_client.executor.add_node(self.node)
+        # The comfort node's writer matched, not just any (the road node's refusals
+        # come on comfort_metrics too): else its first answers go to no one.
         wait_until(lambda: self.publisher.get_subscription_count() > 0
-                   and self.subscription.get_publisher_count() > 0, 60, "the pipeline to match")
+                   and answers_matched(self.node, self.subscription), 60,
+                   "the pipeline to match")
 
     def _on_answer(self, msg):
         if self.stall is not None:
@@ -52,11 +56,11 @@ class Burst:
         with self.lock:
             self.answers.append(msg)
 
-    def send(self, count, first_id):
+    def send(self, count, first_id, duration_s=0.5, sample_rate_hz=200.0):
         for i in range(count):
             self.publisher.publish(RunRequest(run_id=first_id + i, design=DESIGN,
-                                              speed_mps=5.0 + (i % 10), duration_s=0.5,
-                                              sample_rate_hz=200.0))
+                                              speed_mps=5.0 + (i % 10), duration_s=duration_s,
+                                              sample_rate_hz=sample_rate_hz))
         return list(range(first_id, first_id + count))
 
     def close(self):
@@ -108,8 +112,8 @@ def test_a_client_that_stops_reading_while_1500_answers_go_by_loses_none(launch_
     _, namespace = launch_pipeline("--no-record", "--without", "optimiser")
     seen = []
     pace = Node(f"pace_{os.getpid()}_{time.monotonic_ns()}", namespace=namespace)
-    pace.create_subscription(ComfortMetrics, qos.COMFORT_METRICS,
-                             lambda m: seen.append(m.run_id), qos.ANSWERS_QOS)
+    listener = pace.create_subscription(ComfortMetrics, qos.COMFORT_METRICS,
+                                        lambda m: seen.append(m.run_id), qos.ANSWERS_QOS)
     ros_client.executor.add_node(pace)
     stalled_for = []
 
@@ -120,8 +124,7 @@ def test_a_client_that_stops_reading_while_1500_answers_go_by_loses_none(launch_
 
     burst = Burst(ros_client, namespace, stall=stall)
     try:
-        wait_until(lambda: pace.count_publishers(
-            pace.resolve_topic_name(qos.COMFORT_METRICS)) > 0, 60, "the listener to match")
+        wait_until(lambda: answers_matched(pace, listener), 60, "the listener to match")
         count = 2000
         ids = burst.send(count, 3_000_000)
         # The listener sees every answer go by; the stalled client then has a minute
@@ -158,8 +161,11 @@ def test_requests_beyond_the_queue_limit_are_refused_as_busy_one_answer_each(
     burst = Burst(ros_client, namespace)
     try:
         # 1500: more refusals at once than a run topic holds (500), had they gone down
-        # the pipeline; they are answered straight on comfort_metrics.
-        ids = burst.send(1500, 2_000_000)
+        # the pipeline; they are answered straight on comfort_metrics.  Runs of 8001
+        # samples, so that the pipeline is slower than the requests come in and the
+        # queue fills (with 101-sample runs a fast pipeline kept up with the road
+        # node's intake, and nothing was refused).
+        ids = burst.send(1500, 2_000_000, duration_s=4.0, sample_rate_hz=2000.0)
         wait_until(lambda: len(burst.answers) >= 1500, 300, "1500 answers")
         time.sleep(1.0)
         assert sorted(m.run_id for m in burst.answers) == ids, "exactly one answer each"

@@ -264,7 +264,9 @@ class Probe:
     def matched(self):
         return all(self._has(stage) for stage in STAGES) and all(
             p.get_subscription_count() > 0 for p in self.publishers.values()) and all(
-            s.get_publisher_count() > 0 for s in self.subscriptions)
+            # Every writer the graph shows matched, not just one (comfort_metrics has two).
+            s.get_publisher_count() >= len(self.node.get_publishers_info_by_topic(s.topic_name))
+            > 0 for s in self.subscriptions)
 
     def answers_to(self, topic, run_id):
         with self.lock:

@@ -3,6 +3,7 @@
 import os
 import re
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -53,6 +54,22 @@ def test_list_shows_the_pipeline_topics_with_types_and_counts(pipeline, ros_env)
     assert f" * {pipeline}/run_requests [humps_msgs/msg/RunRequest] 1 subscriber" in subscribed
 
 
+def _requests_until_it_prints(echo, client, make_request, timeout_s=60.0) -> dict:
+    """Submit a run every second until ``echo --once`` exits 0; run id -> pending run."""
+    sent = {}
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        pending = client.submit(make_request())
+        sent[pending.request.run_id] = pending
+        next_run = time.monotonic() + 1.0
+        while echo.proc.poll() is None and time.monotonic() < next_run:
+            time.sleep(0.05)
+        if echo.proc.poll() is not None:
+            assert echo.wait() == 0, echo.output()
+            return sent
+    pytest.fail(f"echo printed nothing in {timeout_s:.0f} s of runs:\n{echo.output()}")
+
+
 def test_echo_prints_the_values_a_request_produced(pipeline, client, ros_process):
     echo = ros_process("humps", "topics", "echo", "comfort_metrics", "--namespace", pipeline,
                        "--once", "--timeout", "60", name="humps topics echo")
@@ -62,16 +79,17 @@ def test_echo_prints_the_values_a_request_produced(pipeline, client, ros_process
         info.node_name == "humps_topics_echo"
         for info in client.node.get_subscriptions_info_by_topic(f"{pipeline}/comfort_metrics")),
         60, "humps topics echo to subscribe")
-    pending = client.submit(RunRequest(design=conversions.design_to_msg(
-        HumpDesign("half_sine", 4.0)), speed_mps=25 / 3.6, duration_s=2.0,
-        sample_rate_hz=1000.0))
-    assert echo.wait(timeout=60) == 0, echo.output()
-    wait_until(pending.done.is_set, 30, "the run's metrics")
+    # Like ros2 topic echo, it prints what comes once the comfort node's writer has
+    # matched it, which the graph does not show: a run every second until it prints.
+    sent = _requests_until_it_prints(echo, client, lambda: RunRequest(
+        design=conversions.design_to_msg(HumpDesign("half_sine", 4.0)), speed_mps=25 / 3.6,
+        duration_s=2.0, sample_rate_hz=1000.0))
     text = "\n".join(echo.lines)
     assert text.rstrip().endswith("---")
     got = dict(re.findall(r"^(\w+): (.+)$", text, re.M))
+    pending = sent[int(got["run_id"])]      # integers in full (63-bit run ids)
+    wait_until(pending.done.is_set, 30, "the run's metrics")
     result = pending.result
-    assert int(got["run_id"]) == pending.request.run_id, "integers in full (63-bit run ids)"
     assert float(got["rms_az_head_mps2"]) == result.rms_az_head_mps2
     assert float(got["iso_vdv_z_mps175"]) == result.iso_vdv_z_mps175
     assert got["success"] == "true"
@@ -87,9 +105,9 @@ def test_echo_field_and_arrays_summarised(pipeline, client, ros_process):
                            client.node.get_subscriptions_info_by_topic(
                                f"{pipeline}/driver_response")),
                60, "humps topics echo to subscribe")
-    client.submit(RunRequest(design=conversions.design_to_msg(HumpDesign("circular", 3.5)),
-                             speed_mps=20 / 3.6, duration_s=1.0, sample_rate_hz=1000.0))
-    assert echo.wait(timeout=60) == 0, echo.output()
+    _requests_until_it_prints(echo, client, lambda: RunRequest(
+        design=conversions.design_to_msg(HumpDesign("circular", 3.5)), speed_mps=20 / 3.6,
+        duration_s=1.0, sample_rate_hz=1000.0))
     assert len([line for line in echo.lines if line.startswith("- ") and "..." not in line]) == 3
     assert "- '...'  # 1001 elements, 998 not shown" in echo.lines
 

@@ -15,6 +15,7 @@ from humps_sim.nodes.common import main_for
 from humps_sim.nodes.imu_input import ImuInput
 from humps_sim.nodes.stage import PipelineStage
 from humps_sim.ros import conversions, qos
+from humps_sim.ros.pipeline_client import ANSWERING_NODE
 
 
 class ComfortNode(PipelineStage):
@@ -26,7 +27,7 @@ class ComfortNode(PipelineStage):
     wait_for_output = False
 
     def __init__(self):
-        super().__init__("comfort")
+        super().__init__(ANSWERING_NODE)
         self.imu = ImuInput(self, self.publisher)
         self.get_logger().info(
             f"comfort node: {self.resolve_topic_name(qos.DRIVER_RESPONSE)} -> "

@@ -42,6 +42,25 @@ class PendingRun:
     result: ComfortMetrics | None = None
 
 
+# The pipeline's stage that answers runs (nodes/comfort_node.py); the road
+# node also publishes on comfort_metrics (its busy refusals).
+ANSWERING_NODE = "comfort"
+
+
+def answers_matched(node, subscription) -> bool:
+    """The comfort node's answers reach ``subscription`` (of comfort_metrics).
+
+    The graph shows a publisher of the comfort node there, and every
+    publisher it shows has matched.  One matched publisher is not enough:
+    it is often the road node's, and the comfort node's first answers were
+    then lost (19 of a 5000-request burst, when nodes answered within
+    milliseconds of starting).
+    """
+    writers = node.get_publishers_info_by_topic(subscription.topic_name)
+    return (any(writer.node_name == ANSWERING_NODE for writer in writers)
+            and subscription.get_publisher_count() >= len(writers) > 0)
+
+
 class PipelineClient:
     """Publish RunRequests, collect ComfortMetrics for them."""
 
@@ -65,7 +84,8 @@ class PipelineClient:
         self._recorder_stamp_ns = 0        # ... of the latest metrics the recorder has taken
 
     def connected(self) -> bool:
-        """Both ends matched: the road node hears us, the comfort node talks to us.
+        """Both ends matched: the road node hears us, the comfort node talks to us
+        (``answers_matched``).
 
         "Hears us" means every subscription of run_requests that the graph
         shows has matched, not just one: with a recorder running, the first
@@ -75,7 +95,7 @@ class PipelineClient:
         matched = self.publisher.get_subscription_count()
         known = len(self.node.get_subscriptions_info_by_topic(self.publisher.topic_name))
         return (matched > 0 and matched >= known
-                and self.subscription.get_publisher_count() > 0)
+                and answers_matched(self.node, self.subscription))
 
     def submit(self, request: RunRequest) -> PendingRun:
         """Send a request (a fresh run id is assigned) and return its handle."""
