@@ -36,7 +36,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _stamp_path_and_globals():
+def _kernel_module():
     # The package from the repository itself, as setup.sh runs this before
     # any environment is sourced (the workspace's install links to the same files).
     sys.path.insert(0, str(REPO / "humps_sim"))
@@ -163,15 +163,25 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--if-stale", action="store_true", help="do nothing if current")
     parser.add_argument("--check", action="store_true", help="report only; exit 1 if stale")
-    parser.add_argument("--jobs", type=int, default=None,
+    parser.add_argument("--jobs", default=None,
                         help="compiling processes (default: HUMPS_JOBS, else the cores)")
     parser.add_argument("--part", help=argparse.SUPPRESS)
     parser.add_argument("--kernels", help=argparse.SUPPRESS)
     parser.add_argument("--scratch", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    jobs = args.jobs or int(os.environ.get("HUMPS_JOBS") or os.cpu_count() or 1)
-    if jobs < 1:
-        parser.error(f"--jobs = {jobs} is invalid: allowed an integer >= 1")
+    jobs, where = args.jobs, "--jobs"
+    if jobs is None:
+        jobs, where = os.environ.get("HUMPS_JOBS", "").strip() or (os.cpu_count() or 1), \
+            "HUMPS_JOBS"
+    try:
+        jobs = int(jobs)
+    except ValueError:
+        jobs = None
+    if jobs is None or jobs < 1:
+        value = args.jobs if where == "--jobs" else os.environ.get("HUMPS_JOBS")
+        print(f"build_kernels.py: error: {where} = {value!r} is invalid: allowed an integer "
+              f">= 1", file=sys.stderr)
+        return 2
     # Before numba is imported: compile everything afresh (see the module's docstring).
     scratch_cache = tempfile.mkdtemp(prefix="humps-numba-cache-")
     os.environ["NUMBA_CACHE_DIR"] = scratch_cache
@@ -179,7 +189,7 @@ def main(argv=None) -> int:
     try:
         import numba
 
-        compiled, module_globals = _stamp_path_and_globals()
+        compiled, module_globals = _kernel_module()
         if args.part:
             compile_part(compiled, module_globals, args.kernels.split(","), args.part,
                          Path(args.scratch))

@@ -164,7 +164,7 @@ def _expected_body_point(lever, heave, pitch, th, om):
 
 
 @pytest.mark.parametrize("case", ["strided", "float32", "read-only output", "int lever"])
-def test_an_argument_the_build_was_not_made_for_goes_to_the_jit(case):
+def test_an_argument_the_build_was_not_made_for_goes_to_the_jit(case, monkeypatch):
     rng = np.random.default_rng(3)
     n = 64
     heave, pitch, th, om = (rng.normal(size=2 * n)[::2].copy() for _ in range(4))
@@ -182,13 +182,23 @@ def test_an_argument_the_build_was_not_made_for_goes_to_the_jit(case):
         args[0] = 1
         lever = 1
     kernel = KERNELS["body_point_acceleration"]
+    assert kernel.uses_build
+    # The routing itself, not only the answer (an int lever would give the same
+    # answer in the build): the build must not be reached.
+    reached = []
+    built = kernel._built
+    monkeypatch.setattr(kernel, "_built", lambda *a: reached.append(a) or built(*a))
+    kernel(0.7, heave, pitch, th, om, np.zeros(n))          # exact types: the build
+    assert len(reached) == 1
+    reached.clear()
     if case == "read-only output":
         from numba.core.errors import TypingError
         with pytest.raises(TypingError, match="readonly"):   # the JIT refuses to write into it
             kernel(*args)
-        assert not out.any()
+        assert not out.any() and not reached
         return
     kernel(*args)
+    assert not reached, "an argument of another type reached the build"
     np.testing.assert_allclose(out, _expected_body_point(lever, heave, pitch.astype(args[2].dtype)
                                                          if case == "float32" else pitch, th, om),
                                rtol=1e-6 if case == "float32" else 1e-12, atol=1e-12)
@@ -276,3 +286,51 @@ def test_jit_mode_never_uses_the_build():
     """, HUMPS_KERNELS="jit")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["False", "False"]
+
+
+def test_a_module_file_that_cannot_be_loaded_falls_back_to_the_jit(tmp_path, monkeypatch):
+    """A truncated or foreign module file behind a current stamp: the JIT under ``auto``
+    (never half a build), one clear refusal under ``aot``."""
+    package = tmp_path / "fakekernels"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    source = package / "kernels.py"
+    shutil.copyfile(kernels.__file__, source)
+    fake = {"__name__": "fakekernels.kernels", "__file__": str(source)}
+    stamp = compiled.expected_stamp(fake)
+    module = "_kernels_aot_0" + _extension_suffix()
+    stamp["modules"] = {module: ["road_inputs"]}
+    (package / module).write_bytes(b"\x7fELF truncated")
+    (package / "_kernels_aot.stamp").write_text(json.dumps(stamp))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert compiled.build_status(fake)[0]            # the stamp alone looks current
+    for choice in ("auto", "aot"):
+        monkeypatch.setenv("HUMPS_KERNELS", choice)
+        compiled._builds.pop(fake["__name__"], None)
+        if choice == "auto":
+            assert compiled.build_for(fake) == {}
+        else:
+            with pytest.raises(compiled.KernelBuildError, match="cannot be loaded"):
+                compiled.build_for(fake)
+    compiled._builds.pop(fake["__name__"], None)
+
+
+def _extension_suffix() -> str:
+    import importlib.machinery
+    return importlib.machinery.EXTENSION_SUFFIXES[0]
+
+
+@pytest.mark.parametrize("args,env,needle", [
+    (["--jobs", "0"], {}, "--jobs = '0' is invalid"),
+    (["--jobs", "-3"], {}, "--jobs = '-3' is invalid"),
+    (["--jobs", "two"], {}, "--jobs = 'two' is invalid"),
+    ([], {"HUMPS_JOBS": "many"}, "HUMPS_JOBS = 'many' is invalid"),
+    ([], {"HUMPS_JOBS": "0"}, "HUMPS_JOBS = '0' is invalid"),
+])
+def test_the_build_tool_refuses_a_bad_job_count_in_one_line(repo_root, args, env, needle):
+    tool = repo_root / "ros_ws" / "tools" / "build_kernels.py"
+    proc = subprocess.run([sys.executable, str(tool), "--check", *args], capture_output=True,
+                          text=True, timeout=120, env=dict(os.environ, **env))
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"build_kernels.py: error: {needle}: allowed an integer >= 1"], proc.stderr

@@ -197,3 +197,33 @@ def test_signal_stops_everything(launch_pipeline, sig):
     process.proc.send_signal(sig)
     assert process.wait(timeout=30) == 0
     assert not _processes_of(namespace)
+
+
+def _node_processes(namespace: str) -> dict:
+    """executable name -> pid of the pipeline's node processes in ``namespace``."""
+    found = {}
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        try:
+            words = open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")
+        except OSError:
+            continue
+        if any(namespace.encode() in w for w in words):
+            for w in words:
+                name = os.path.basename(w.decode(errors="replace"))
+                if name.endswith("_node"):
+                    found[name] = int(pid)
+    return found
+
+
+def test_the_nodes_compute_with_the_kernels_build_and_never_load_numba(pipeline, client):
+    """With setup's ahead-of-time build, a node starts and computes without numba (no
+    compiling, no 1 s first call); each of the four stages has the build mapped."""
+    run_all(client, [request(HumpDesign("half_sine", 3.5), 30 / 3.6)])
+    nodes = _node_processes(pipeline[1])
+    assert {"road_node", "halfcar_node", "driver_node", "comfort_node"} <= set(nodes), nodes
+    for name in ("road_node", "halfcar_node", "driver_node", "comfort_node"):
+        maps = open(f"/proc/{nodes[name]}/maps").read()
+        assert "_kernels_aot_" in maps, f"{name} does not use the kernels' build"
+        assert "/numba/" not in maps, f"{name} loaded numba"

@@ -323,10 +323,17 @@ def build_for(module_globals: dict) -> dict:
             stamp, why = _read_stamp(module_globals)
             if stamp is not None:
                 package = name.rsplit(".", 1)[0]
-                for module_file, kernel_names in stamp["modules"].items():
-                    module = importlib.import_module(f"{package}.{module_file.split('.')[0]}")
-                    functions.update({k: getattr(module, k) for k in kernel_names})
-            elif choice == "aot":
+                try:
+                    for module_file, kernel_names in stamp["modules"].items():
+                        module = importlib.import_module(
+                            f"{package}.{module_file.split('.')[0]}")
+                        functions.update({k: getattr(module, k) for k in kernel_names})
+                except (ImportError, AttributeError) as error:
+                    # A truncated or foreign module file: the JIT, never half a build.
+                    functions = {}
+                    why = (f"the ahead-of-time build cannot be loaded ({error}); run "
+                           f"ros_ws/setup.sh")
+            if not functions and choice == "aot":
                 raise KernelBuildError(why)
         _builds[name] = functions
         return functions
