@@ -287,10 +287,25 @@ def probe(pipeline, ros_client):
     probe = Probe(ros_client, pipeline[1])
     wait_until(probe.matched, 60, "the half-car, driver and comfort nodes to match the probe")
     # One valid message to each node first: proves the link and the base messages.
-    for stage, run_id in (("halfcar", 11), ("driver", 12), ("comfort", 13)):
-        probe.publishers[stage].publish(valid_input(stage, run_id))
-    wait_until(lambda: all(probe.answers_to(qos.COMFORT_METRICS, i) for i in (11, 12, 13)),
-               ANSWER_TIMEOUT_S, "the answers to the three valid messages")
+    # Sent again every 2 s until answered: a link matched on our (the writer's) side
+    # can still drop the first sample while the node has not yet matched us (a
+    # clean-clone run lost all three, once nodes answered within milliseconds).
+    waiting = {"halfcar": 11, "driver": 12, "comfort": 13}
+    deadline = time.monotonic() + ANSWER_TIMEOUT_S
+    while waiting and time.monotonic() < deadline:
+        for stage, run_id in list(waiting.items()):
+            if probe.answers_to(qos.COMFORT_METRICS, run_id):
+                del waiting[stage]
+            else:
+                probe.publishers[stage].publish(valid_input(stage, run_id))
+        resend_at = time.monotonic() + 2.0
+        while waiting and time.monotonic() < resend_at and not all(
+                probe.answers_to(qos.COMFORT_METRICS, i) for i in waiting.values()):
+            time.sleep(0.05)
+        waiting = {k: v for k, v in waiting.items()
+                   if not probe.answers_to(qos.COMFORT_METRICS, v)}
+    assert not waiting, (f"no answer in {ANSWER_TIMEOUT_S} s to the valid message sent to "
+                         f"{sorted(waiting)}")
     for run_id in (11, 12, 13):
         answer = probe.answers_to(qos.COMFORT_METRICS, run_id)[0]
         assert answer.success, answer.error_msg
