@@ -192,11 +192,16 @@ declare -A pid_of=()
 declare -A name_of=()
 stopping=0
 
-# stop_group GRACE PID...: SIGINT, wait up to GRACE s, then SIGKILL what is left.
+# stop_group GRACE PID...: SIGTERM, wait up to GRACE s, then SIGKILL what is left.
+# SIGTERM, not SIGINT: bash starts background commands with SIGINT ignored,
+# and Python then installs no handler for it, so a node still importing
+# (before rclpy.init installs rclpy's) never heard a SIGINT and started up
+# regardless (measured: killed after the grace period).  Every node handles
+# SIGTERM as it does SIGINT; before start-up it simply ends the process.
 stop_group() {
   local grace=$1; shift
   [ $# -gt 0 ] || return 0
-  kill -INT "$@" 2>/dev/null
+  kill -TERM "$@" 2>/dev/null
   local deadline=$((SECONDS + grace))
   while [ $SECONDS -lt $deadline ]; do
     local alive=0
@@ -213,7 +218,7 @@ stop_group() {
 }
 
 stop_all() {
-  # SIGINT first (rclpy shuts down cleanly), then SIGKILL whatever is still
+  # SIGTERM first (rclpy shuts down cleanly), then SIGKILL whatever is still
   # there after the grace period.  The recorder goes last, once the others
   # are gone, so that it has their last messages; it takes what DDS has
   # delivered, then finishes the file (a large log needs a few seconds).

@@ -3,9 +3,11 @@ readiness reporting for the launcher, and the process's main()."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import re
+import signal
 import sys
 import threading
 import time
@@ -20,7 +22,8 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from humps_sim.core import compiled
@@ -227,6 +230,49 @@ def declare_count(node: Node, name: str, default: int, low: int, high: int,
         raise ParameterError(name, value, f"an integer in [{low}, {high}]") from None
 
 
+@contextlib.contextmanager
+def start_up_signals_held():
+    """Hold SIGINT and SIGTERM while rcl starts and the node is built.
+
+    They are delivered when the block ends, to the handlers then in place.
+    rclpy's handler shuts the context down from another thread; landing
+    inside rcl_init or a node's construction it gave an RCLError traceback
+    ("the given context is not valid", measured by signalling a starting node
+    at random moments).  A launcher stopping a half-started pipeline sends
+    exactly that.  DDS's threads, started meanwhile, keep the signals held,
+    so that they reach the main thread.
+    """
+    held = {signal.SIGINT, signal.SIGTERM}
+    signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+
+
+def context_shut_down_by_a_signal() -> bool:
+    """Whether rclpy's signal thread has shut the default context down.
+
+    It does so from its own thread, so the executor can find the context gone
+    between its check and its next wait set: an RCLError ("the given context
+    is not valid") that means only that the node was told to stop.
+    """
+    return not rclpy.ok()
+
+
+def try_shutdown() -> None:
+    """rclpy.try_shutdown(), quiet when a signal already shut the context down.
+
+    rclpy's signal thread can shut it down between try_shutdown's check and
+    its call ("rcl_shutdown already called", an RCLError traceback otherwise).
+    """
+    try:
+        rclpy.try_shutdown()
+    except _rclpy.RCLError:
+        if not context_shut_down_by_a_signal():
+            raise
+
+
 def run_node(node_class, args=None, executor_factory=None) -> int:
     """Own the process with Jazzy's idiom; exit 0 on Ctrl-C or SIGTERM.
 
@@ -234,30 +280,38 @@ def run_node(node_class, args=None, executor_factory=None) -> int:
     single-threaded one); the optimiser needs a multi-threaded one.  A
     parameter the node refuses at start-up (a bad value in a parameter file)
     is one line, "<executable>: error: <parameter> = <value> is invalid:
-    allowed ...", and exit status 2.
+    allowed ...", and exit status 2.  A signal during start-up stops the node
+    once it is built (start_up_signals_held).
     """
-    rclpy.init(args=args)
     node = None
     try:
-        try:
-            compiled.check_environment()
-            node = node_class()
-        except (ParameterError, InvalidParameterValueException,
-                InvalidParameterTypeException) as exc:
-            print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
-            return 2
-        if executor_factory is None:
-            rclpy.spin(node)
-        else:
-            executor = executor_factory()
+        with start_up_signals_held():
+            rclpy.init(args=args)
+            try:
+                compiled.check_environment()
+                node = node_class()
+            except (ParameterError, InvalidParameterValueException,
+                    InvalidParameterTypeException) as exc:
+                print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
+                return 2
+            # Built while the signals are held too: on a context a signal has
+            # shut down, building an executor is an RCLError, spinning one
+            # returns at once.
+            executor = (SingleThreadedExecutor if executor_factory is None
+                        else executor_factory)()
             executor.add_node(node)
-            executor.spin()
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if context_shut_down_by_a_signal():
+            pass
+        else:
+            raise
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0
 
 

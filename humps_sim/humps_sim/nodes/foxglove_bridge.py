@@ -42,11 +42,17 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from humps_sim.io import schemas
-from humps_sim.nodes.common import ReadyReporter
+from humps_sim.nodes.common import (
+    ReadyReporter,
+    context_shut_down_by_a_signal,
+    start_up_signals_held,
+    try_shutdown,
+)
 from humps_sim.ros.qos import adapted_qos, is_hidden
 
 DISCOVERY_PERIOD_S = 0.5
@@ -321,22 +327,30 @@ class FoxgloveBridge(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
     node = None
     rc = 0
     try:
-        node = FoxgloveBridge()
-        rclpy.spin(node)
+        with start_up_signals_held():
+            rclpy.init(args=args)
+            node = FoxgloveBridge()
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+        executor.spin()
     except BridgeError as exc:
         print(f"foxglove bridge: error: {exc}", file=sys.stderr)
         rc = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if context_shut_down_by_a_signal():
+            pass
+        else:
+            raise
     finally:
         if node is not None:
             node.close()
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     sys.exit(rc)
 
 

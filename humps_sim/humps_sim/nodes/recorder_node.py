@@ -48,7 +48,7 @@ from rclpy.signals import SignalHandlerOptions
 from humps_msgs.msg import RecorderProgress
 from humps_sim.io import schemas
 from humps_sim.io.mcap_writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, LogWriter, qos_yaml
-from humps_sim.nodes.common import ReadyReporter
+from humps_sim.nodes.common import ReadyReporter, start_up_signals_held, try_shutdown
 from humps_sim.ros import qos as pipeline_qos
 from humps_sim.ros.qos import adapted_qos, is_hidden
 
@@ -487,13 +487,14 @@ def main(args=None):
     # context must stay up so that the messages DDS already delivered can
     # still be taken and written before the file is finished.
     stop = threading.Event()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
     node = None
     rc = 0
     try:
-        node = RecorderNode()
+        with start_up_signals_held():
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, lambda *_: stop.set())
+            node = RecorderNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set() and node.failed is None:
@@ -511,7 +512,7 @@ def main(args=None):
         if node is not None:
             node.close()
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     sys.exit(rc)
 
 

@@ -1,0 +1,114 @@
+"""A stop signal at any moment of a node's start-up: it stops, promptly, without a traceback.
+
+Two moments were lost before: a node still importing when launch.sh stopped the
+pipeline (bash starts background commands with SIGINT ignored, so a SIGINT
+before rclpy.init was never heard: the node started up and was killed after
+the 10 s grace; a clean-clone CI run failed on it), and a signal landing while
+rcl started or the node was built (rclpy's handler shut the context down under
+it: RCLError tracebacks).
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BAD = ("Traceback", "RCLError", "Exception ignored")
+CONFIG = os.path.join(REPO, "ros_ws", "config")
+STAGE_PARAMS = ["--params-file", f"{CONFIG}/vehicle.yaml", "--params-file",
+                f"{CONFIG}/driver.yaml", "--params-file", f"{CONFIG}/run.yaml"]
+
+
+def node_processes(namespace):
+    """PIDs of the processes whose command line names ``namespace``."""
+    found = subprocess.run(["pgrep", "-f", f"__ns:={namespace}"], capture_output=True, text=True)
+    return [int(pid) for pid in found.stdout.split()]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_pipeline_stopped_while_its_nodes_import_stops_at_once(ros_env, tmp_path, sig):
+    """Every node takes 3 s longer to import (a sitecustomize that sleeps in *_node
+    processes); launch.sh is signalled 1.5 s after its start, while all of them import.
+    It stops them within 5 s (the grace is 10 s), with its one line and no "did not stop"."""
+    (tmp_path / "sitecustomize.py").write_text(textwrap.dedent("""\
+        import os, sys, time
+        if len(sys.orig_argv) > 1 and os.path.basename(sys.orig_argv[1]).endswith("_node"):
+            time.sleep(3.0)
+        """))
+    env = dict(ros_env, PYTHONPATH=f"{tmp_path}{os.pathsep}{ros_env.get('PYTHONPATH', '')}")
+    namespace = f"/importing_{os.getpid()}_{sig.name.lower()}"
+    launcher = subprocess.Popen(
+        [os.path.join(REPO, "ros_ws", "launch.sh"), "--no-record", "--without", "optimiser",
+         "--namespace", namespace, "--log-dir", str(tmp_path / "logs")],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    assert launcher.poll() is None, launcher.communicate()
+    assert len(node_processes(namespace)) == 4, "the four nodes are starting"
+    launcher.send_signal(sig)
+    sent = time.monotonic()
+    out, err = launcher.communicate(timeout=60)
+    took = time.monotonic() - sent
+    assert launcher.returncode == 0, out + err
+    assert took < 5.0, f"{took:.1f} s to stop; {err}"
+    assert err.strip().splitlines() == ["humps pipeline stopping (signal)"], err
+    assert "pipeline ready" not in out
+    assert node_processes(namespace) == []
+
+
+# Each node class signals its own process while it is being built: before rcl
+# creates the node (the base class's constructor), or after the node exists.
+SELF_SIGNALLING = """\
+import importlib, os, signal, sys
+module_name, class_name, moment, sig = sys.argv[1:5]
+node_class = getattr(importlib.import_module(module_name), class_name)
+build = node_class.__init__
+def __init__(self, *args, **kwargs):
+    if moment == "before":
+        os.kill(os.getpid(), getattr(signal, sig))
+    build(self, *args, **kwargs)
+    if moment == "after":
+        os.kill(os.getpid(), getattr(signal, sig))
+    print("built", flush=True)
+# In place: main() may hold the class itself (main_for), not look its name up.
+node_class.__init__ = __init__
+sys.argv[0] = module_name.rsplit(".", 1)[-1]
+sys.argv[1:] = ["--ros-args", "-r", "__ns:=" + sys.argv[5]] + sys.argv[6:]
+importlib.import_module(module_name).main()
+"""
+
+NODES = [
+    ("humps_sim.nodes.road_node", "RoadNode", STAGE_PARAMS),
+    ("humps_sim.nodes.driver_node", "DriverNode", STAGE_PARAMS),
+    ("humps_optimiser.nodes.optimiser_node", "OptimiserNode", STAGE_PARAMS),
+    ("humps_sim.nodes.recorder_node", "RecorderNode", None),
+    ("humps_sim.nodes.foxglove_bridge", "FoxgloveBridge", ["-p", "port:=0"]),
+]
+
+
+@pytest.mark.parametrize("module_name, class_name, params", NODES,
+                         ids=[node[1] for node in NODES])
+@pytest.mark.parametrize("moment", ["before", "after"])
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_signal_while_the_node_is_built_stops_it_cleanly(ros_env, tmp_path, module_name,
+                                                          class_name, params, moment, sig):
+    """The signal is held until the node exists, then stops it: exit 0, no traceback,
+    within 10 s (a node that missed it would spin until the timeout)."""
+    if params is None:
+        params = ["-p", f"output:={tmp_path / 'session.mcap'}"]
+    namespace = f"/built_{os.getpid()}_{class_name.lower()}_{moment}_{sig.lower()}"
+    try:
+        done = subprocess.run([sys.executable, "-c", SELF_SIGNALLING, module_name, class_name,
+                               moment, sig, namespace, *params],
+                              env=ros_env, capture_output=True, text=True, timeout=10)
+    except subprocess.TimeoutExpired as exc:
+        pytest.fail(f"still running 10 s after {sig} {moment} it was built: {exc.stderr}")
+    output = done.stdout + done.stderr
+    assert done.stdout.startswith("built"), output
+    assert done.returncode == 0, output
+    for bad in BAD:
+        assert bad not in output, output
