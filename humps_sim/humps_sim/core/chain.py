@@ -628,12 +628,14 @@ def simulate_batch(designs, speeds_mps, vehicle: VehicleParams | None = None,
     vehicle = vehicle or VehicleParams()
     driver = driver or DriverParams()
     options = options or RunOptions()
+    # Runs, not designs, are the units of work: the half-car's groups of
+    # LANES runs span designs (a population of 20 x 11: 55 full groups, not
+    # 60 with a group of 3 per design), and one design at 11 speeds keeps two
+    # threads busy too.  Each run still equals its run alone, bit for bit.
+    pairs = [(d, v) for d in designs for v in speeds]
     if workers <= 1:
-        return [simulate(d, speeds, vehicle, driver, options, keep_series, surface)
-                for d in designs]
-    # Runs, not designs, are the units of work: one design at 11 speeds
-    # keeps two threads busy too.
-    runs = _run_on_threads([(d, v) for d in designs for v in speeds], workers, vehicle, driver,
-                           options, keep_series, surface)
+        runs = run_many(pairs, vehicle, driver, options, keep_series, surface)
+    else:
+        runs = _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surface)
     n = len(speeds)
     return [_assemble(d, options, runs[i * n:(i + 1) * n]) for i, d in enumerate(designs)]
