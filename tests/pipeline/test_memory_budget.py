@@ -146,9 +146,26 @@ def test_every_later_stage_refuses_a_message_over_the_budget_naming_it(
         wait_until(lambda: all(p.get_subscription_count() > 0 for p in publishers.values())
                    and requests.get_subscription_count() > 0, 60, "the stages to match")
         ids = {stage: 500 + i for i, stage in enumerate(STAGE_INPUTS)}
+        # Each link proven first with the run inside the budget, sent again every 2 s
+        # until answered: a link matched on our (the writer's) side can still drop the
+        # first sample while the stage has not yet matched us (the same loss as in
+        # test_stage_message_fields's probe; this test lost it twice in a row on a busy
+        # machine).  The run over the budget then goes once, and must be answered once.
+        waiting = {stage: run_id + 100 for stage, run_id in ids.items()}
+        deadline = time.monotonic() + 120.0
+        while waiting and time.monotonic() < deadline:
+            for stage, run_id in waiting.items():
+                publishers[stage].publish(inputs(inside, run_id)[stage])
+            resend_at = time.monotonic() + 2.0
+            while time.monotonic() < resend_at:
+                with lock:
+                    waiting = {s: i for s, i in waiting.items() if not answers.get(i)}
+                if not waiting:
+                    break
+                time.sleep(0.05)
+        assert not waiting, f"no answer in 120 s to the run inside the budget at {waiting}"
         for stage, run_id in ids.items():
             publishers[stage].publish(inputs(over, run_id)[stage])
-            publishers[stage].publish(inputs(inside, run_id + 100)[stage])
         requests.publish(RunRequest(run_id=700, design=conversions.design_to_msg(DESIGN),
                                     speed_mps=5.0, duration_s=over.duration_s,
                                     sample_rate_hz=over.sample_rate_hz))
@@ -164,9 +181,9 @@ def test_every_later_stage_refuses_a_message_over_the_budget_naming_it(
             vehicle, DriverParams(), chain.vehicle_response(vehicle, chain.road_excitation(
                 DESIGN, 5.0, inside, vehicle.wheelbase_m))), inside.window())
         for stage, run_id in ids.items():
-            (answer,) = answers[run_id + 100]
-            assert answer.success, (stage, answer.error_msg)
-            assert answer.rms_az_head_mps2 == core["rms_az_head"], stage
+            for answer in answers[run_id + 100]:   # one per copy sent
+                assert answer.success, (stage, answer.error_msg)
+                assert answer.rms_az_head_mps2 == core["rms_az_head"], stage
     finally:
         ros_client.executor.remove_node(node)
         node.destroy_node()
