@@ -725,16 +725,27 @@ def modal_head_outputs(lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough
         _modal_pass(MODAL_MAX_MODES, MODAL_MAX_OUTPUTS, arrays)
 
 
+# Samples per block of the modal pass: its block arrays (basis, inputs and
+# states of every mode) stay within the core's L2 cache; 64-256 measured
+# alike, 512 slower.
+MODAL_BLOCK = 128
+
+
 @njit(cache=True, nogil=True)
 def _modal_pass(M, R, arrays):
     """``modal_head_outputs`` for M modes and R outputs, constants of the build.
 
-    With both counts known the compiler unrolls the loops over modes and
-    outputs (0.73 against 1.13 ms per run for loops over run-time counts
-    with fast-math; padded to the next build's counts, 0.97);
-    modes and outputs beyond the data's are zero.  The modal state and every
-    coefficient sit at constant offsets of one buffer.  Plain IEEE order (no
-    fast-math): the numbers do not depend on the build's vector width.
+    Block by block of MODAL_BLOCK samples, in four passes, so that only the
+    recurrence runs step by step: the body-motion basis y (sincos, vectorised
+    over the samples), every mode's input B y (vectorised over the samples),
+    the modal recurrence (the modes interleaved, each step's states kept),
+    then the outputs Re(C xi) + D y (vectorised over the samples).  Every
+    value is formed by the same operations in the same order as in one pass
+    step by step (plain IEEE, no fast-math), so the numbers are the same bit
+    for bit; the block passes are what vectorise (0.72 -> 0.45 ms per run
+    for the paper's driver, bit-identical).  With both counts known the
+    compiler unrolls the loops over modes; modes and outputs beyond the
+    data's are zero.
     """
     literally(M)
     literally(R)
@@ -743,29 +754,29 @@ def _modal_pass(M, R, arrays):
     modes = lam_re.shape[0]
     rows = out.shape[0]
     n = zb.shape[0]
-    xr_at, xi_at, acc_at = 0, M, 2 * M
-    lr_at = 2 * M + R
-    li_at = lr_at + M
-    br_at = li_at + M
-    bi_at = br_at + N_BASIS * M
-    or_at = bi_at + N_BASIS * M
-    oi_at = or_at + R * M
-    d_at = oi_at + R * M
-    b = np.zeros(d_at + R * N_BASIS)
-    for m in range(modes):
-        b[lr_at + m] = lam_re[m]
-        b[li_at + m] = lam_im[m]
-        for j in range(N_BASIS):
-            b[br_at + j * M + m] = in_re[j, m]
-            b[bi_at + j * M + m] = in_im[j, m]
-        for r in range(rows):
-            b[or_at + r * M + m] = out_re[r, m]
-            b[oi_at + r * M + m] = out_im[r, m]
-    for r in range(rows):
-        for j in range(N_BASIS):
-            b[d_at + r * N_BASIS + j] = feedthrough[r, j]
     if n == 0:
         return
+    # The recurrence's state and poles at constant offsets of one buffer, so
+    # that the compiler sees they alias nothing else.
+    xr_at, xi_at, lr_at, li_at = 0, M, 2 * M, 3 * M
+    state = np.zeros(4 * M)
+    b_re = np.zeros((N_BASIS, M))
+    b_im = np.zeros((N_BASIS, M))
+    c_re = np.zeros((R, M))
+    c_im = np.zeros((R, M))
+    d = np.zeros((R, N_BASIS))
+    for m in range(modes):
+        state[lr_at + m] = lam_re[m]
+        state[li_at + m] = lam_im[m]
+        for j in range(N_BASIS):
+            b_re[j, m] = in_re[j, m]
+            b_im[j, m] = in_im[j, m]
+        for r in range(rows):
+            c_re[r, m] = out_re[r, m]
+            c_im[r, m] = out_im[r, m]
+    for r in range(rows):
+        for j in range(N_BASIS):
+            d[r, j] = feedthrough[r, j]
     s, c = sincos(th[0])
     y0, y1, y2, y3, y4, y5 = zb[0], vb[0], s, 1.0 - c, om[0] * c, om[0] * s
     for m in range(modes):
@@ -774,36 +785,55 @@ def _modal_pass(M, R, arrays):
         for j, yj in enumerate((y0, y1, y2, y3, y4, y5)):
             xr -= start_re[j, m] * yj
             xi -= start_im[j, m] * yj
-        b[xr_at + m] = xr
-        b[xi_at + m] = xi
-    for k in range(n):
-        s, c = sincos(th[k])
-        w = om[k]
-        y0, y1, y2, y3, y4, y5 = zb[k], vb[k], s, 1.0 - c, w * c, w * s
-        for r in range(R):
-            acc = 0.0
-            for m in range(M):
-                acc += (b[or_at + r * M + m] * b[xr_at + m]
-                        - b[oi_at + r * M + m] * b[xi_at + m])
-            d = d_at + r * N_BASIS
-            acc += (b[d] * y0 + b[d + 1] * y1 + b[d + 2] * y2 + b[d + 3] * y3 + b[d + 4] * y4
-                    + b[d + 5] * y5)
-            b[acc_at + r] = acc
+        state[xr_at + m] = xr
+        state[xi_at + m] = xi
+    y = np.empty((N_BASIS, MODAL_BLOCK))
+    u_re = np.empty((M, MODAL_BLOCK))
+    u_im = np.empty((M, MODAL_BLOCK))
+    h_re = np.empty((M, MODAL_BLOCK))
+    h_im = np.empty((M, MODAL_BLOCK))
+    acc = np.empty(MODAL_BLOCK)
+    for first in range(0, n, MODAL_BLOCK):
+        size = min(MODAL_BLOCK, n - first)
+        for q in range(size):
+            s, c = sincos(th[first + q])
+            w = om[first + q]
+            y[0, q] = zb[first + q]
+            y[1, q] = vb[first + q]
+            y[2, q] = s
+            y[3, q] = 1.0 - c
+            y[4, q] = w * c
+            y[5, q] = w * s
         for m in range(M):
-            xr = b[xr_at + m]
-            xi = b[xi_at + m]
-            lr = b[lr_at + m]
-            li = b[li_at + m]
-            b[xr_at + m] = (lr * xr - li * xi
-                            + (b[br_at + m] * y0 + b[br_at + M + m] * y1
-                               + b[br_at + 2 * M + m] * y2 + b[br_at + 3 * M + m] * y3
-                               + b[br_at + 4 * M + m] * y4 + b[br_at + 5 * M + m] * y5))
-            b[xi_at + m] = (lr * xi + li * xr
-                            + (b[bi_at + m] * y0 + b[bi_at + M + m] * y1
-                               + b[bi_at + 2 * M + m] * y2 + b[bi_at + 3 * M + m] * y3
-                               + b[bi_at + 4 * M + m] * y4 + b[bi_at + 5 * M + m] * y5))
+            for q in range(size):
+                u_re[m, q] = (b_re[0, m] * y[0, q] + b_re[1, m] * y[1, q]
+                              + b_re[2, m] * y[2, q] + b_re[3, m] * y[3, q]
+                              + b_re[4, m] * y[4, q] + b_re[5, m] * y[5, q])
+                u_im[m, q] = (b_im[0, m] * y[0, q] + b_im[1, m] * y[1, q]
+                              + b_im[2, m] * y[2, q] + b_im[3, m] * y[3, q]
+                              + b_im[4, m] * y[4, q] + b_im[5, m] * y[5, q])
+        for q in range(size):
+            for m in range(M):
+                xr = state[xr_at + m]
+                xi = state[xi_at + m]
+                h_re[m, q] = xr
+                h_im[m, q] = xi
+                lr = state[lr_at + m]
+                li = state[li_at + m]
+                state[xr_at + m] = lr * xr - li * xi + u_re[m, q]
+                state[xi_at + m] = lr * xi + li * xr + u_im[m, q]
         for r in range(rows):
-            out[r, k] = b[acc_at + r]
+            for q in range(size):
+                acc[q] = 0.0
+            for m in range(M):
+                w_re = c_re[r, m]
+                w_im = c_im[r, m]
+                for q in range(size):
+                    acc[q] += w_re * h_re[m, q] - w_im * h_im[m, q]
+            for q in range(size):
+                out[r, first + q] = acc[q] + (d[r, 0] * y[0, q] + d[r, 1] * y[1, q]
+                                              + d[r, 2] * y[2, q] + d[r, 3] * y[3, q]
+                                              + d[r, 4] * y[4, q] + d[r, 5] * y[5, q])
 
 
 @njit(cache=True, nogil=True,
