@@ -109,6 +109,39 @@ def test_batch_on_threads_equals_one_thread():
     assert [s.objective for s in one] == [s.objective for s in two]
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_runs_regrouped_by_quiet_time_come_back_in_the_order_given(workers):
+    """Runs go into the lanes by their quiet time (chain._lockstep_order), not as given:
+    speeds in a shuffled order (seeded) over designs of different lengths come back each
+    at its place, each equal to its run alone by ==."""
+    designs = [HumpDesign("half_sine", L) for L in (3.0, 4.5)] + [HumpDesign("circular", 3.7)]
+    speeds = list(np.random.default_rng(16).permutation(np.linspace(10, 60, 6) / 3.6))
+    order = chain._lockstep_order([(d, v) for d in designs for v in speeds], VehicleParams(),
+                                  None)
+    assert order != sorted(order), "the shuffled speeds are regrouped"
+    batch = chain.simulate_batch(designs, speeds, options=OPTIONS, workers=workers)
+    for design, result in zip(designs, batch):
+        assert [r.speed_mps for r in result.runs] == speeds
+        assert [r.metrics for r in result.runs] == [
+            chain.run(design, v, options=OPTIONS, keep_series=False).metrics for v in speeds]
+
+
+def test_the_lanes_take_like_runs_together():
+    """The slowest runs first (latest quiet sample, the most work), runs of like quiet time
+    in one group; an evaluation over ascending speeds keeps its order; on an ISO 8608 road
+    (no quiet sample) the order stays as given."""
+    vehicle = VehicleParams()
+    speeds = [v / 3.6 for v in (10, 20, 30, 40)]
+    short, long_ = HumpDesign("half_sine", 3.0), HumpDesign("half_sine", 4.5)
+    pairs = [(short, v) for v in speeds] + [(long_, v) for v in speeds]
+    order = chain._lockstep_order(pairs, vehicle, None)
+    quiet = [(pairs[i][0].length_m + vehicle.wheelbase_m) / pairs[i][1] for i in order]
+    assert quiet == sorted(quiet, reverse=True)
+    assert order[:2] == [4, 0], "both 10 km/h runs, the long hump's first"
+    assert chain._lockstep_order(pairs[:4], vehicle, None) == [0, 1, 2, 3]
+    assert chain._lockstep_order(pairs, vehicle, object()) == list(range(8))
+
+
 @pytest.mark.parametrize("workers", [2, 3])
 @pytest.mark.parametrize("keep_series", [False, True])
 def test_threads_with_more_groups_than_threads(workers, keep_series):

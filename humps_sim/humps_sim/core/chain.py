@@ -429,13 +429,35 @@ def run_many(pairs, vehicle: VehicleParams | None = None, driver: DriverParams |
     driver = driver or DriverParams()
     options = options or RunOptions()
     pairs = list(pairs)
-    results: list[RunResult] = []
+    order = _lockstep_order(pairs, vehicle, surface)
+    results: list[RunResult | None] = [None] * len(pairs)
     workspace = None if keep_series or len(pairs) == 1 else _Workspace.of_this_thread()
     for first in range(0, len(pairs), kernels.LANES):
-        excitations, motions = _half_car_group(pairs[first:first + kernels.LANES], vehicle,
+        positions = order[first:first + kernels.LANES]
+        excitations, motions = _half_car_group([pairs[i] for i in positions], vehicle,
                                                options, surface, workspace)
-        results += _finish_runs(vehicle, driver, options, keep_series, excitations, motions)
+        for i, result in zip(positions, _finish_runs(vehicle, driver, options, keep_series,
+                                                     excitations, motions)):
+            results[i] = result
     return results
+
+
+def _lockstep_order(pairs, vehicle: VehicleParams, surface) -> list[int]:
+    """The order in which ``pairs`` go into the half-car's groups of LANES runs.
+
+    The runs of a group go in lock-step: steps of h up to the latest quiet
+    sample of its lanes (the rear wheel off the hump, (L + wheelbase) / v),
+    then steps of 4 h from each lane's own quiet sample, for as many steps as
+    the earliest lane needs.  A group of like runs wastes neither, so the runs
+    are taken by their quiet time, latest first (the most work first, which
+    also balances the threads).  An evaluation over ascending speeds keeps its
+    order.  Each result still equals its run alone, bit for bit; on an ISO
+    8608 road there is no quiet sample and the order stays as given.
+    """
+    if surface is not None:
+        return list(range(len(pairs)))
+    return sorted(range(len(pairs)),
+                  key=lambda i: -(pairs[i][0].length_m + vehicle.wheelbase_m) / pairs[i][1])
 
 
 def _half_car_group(group, vehicle, options, surface, workspace):
@@ -464,7 +486,9 @@ def _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surfa
     group's workspace is reused only when all its runs, views into it, are
     finished).
     """
-    groups = [pairs[i:i + kernels.LANES] for i in range(0, len(pairs), kernels.LANES)]
+    order = _lockstep_order(pairs, vehicle, surface)
+    groups = [[pairs[i] for i in order[first:first + kernels.LANES]]
+              for first in range(0, len(pairs), kernels.LANES)]
     results: list[RunResult | None] = [None] * len(pairs)
     changed = threading.Condition()
     ready: collections.deque = collections.deque()   # runs whose half-car is done
@@ -504,8 +528,8 @@ def _run_on_threads(pairs, workers, vehicle, driver, options, keep_series, surfa
                                                            surface, workspace)
                     left = {"runs": len(excitations), "workspace": workspace}
                     with changed:
-                        ready.extend((index * kernels.LANES + lane, e, m, left) for lane, (e, m)
-                                     in enumerate(zip(excitations, motions)))
+                        ready.extend((order[index * kernels.LANES + lane], e, m, left)
+                                     for lane, (e, m) in enumerate(zip(excitations, motions)))
                         state["integrating"] -= 1
                         changed.notify_all()
                 else:
