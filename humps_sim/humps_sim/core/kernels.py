@@ -25,7 +25,8 @@ Kernels (all ``nogil``: callers run independent runs on threads):
   body motion, the exact first-order-hold recursion of the two blocks that
   reach the head, in one pass (``driver.head_accelerations``);
 - ``modal_head_outputs``: the same in modal form (diagonal recursion), what
-  ``driver.head_accelerations`` uses when the blocks diagonalise well;
+  ``driver.head_accelerations`` uses when the blocks diagonalise well, in
+  blocks of MODAL_BLOCK samples (only the recurrence step by step);
 - ``recursion``: x <- Phi x + f over a run, the one state recursion shared by
   ``driver.respond`` and ``imu_head.HeadStream``;
 - ``run_metrics``: every per-run sum the comfort metrics need (r.m.s. sums,
