@@ -32,13 +32,14 @@ def node_processes(namespace):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_pipeline_stopped_while_its_nodes_import_stops_at_once(ros_env, tmp_path, sig):
-    """Every node takes 3 s longer to import (a sitecustomize that sleeps in *_node
-    processes); launch.sh is signalled 1.5 s after its start, while all of them import.
-    It stops them within 5 s (the grace is 10 s), with its one line and no "did not stop"."""
+    """Every node takes 6 s longer to import (a sitecustomize that sleeps in *_node
+    processes); launch.sh is signalled once all four have started, while they import.
+    It stops them within 5 s (the grace is 10 s; a node that missed the signal would
+    start up after its sleep and be killed then), with its one line and no "did not stop"."""
     (tmp_path / "sitecustomize.py").write_text(textwrap.dedent("""\
         import os, sys, time
         if len(sys.orig_argv) > 1 and os.path.basename(sys.orig_argv[1]).endswith("_node"):
-            time.sleep(3.0)
+            time.sleep(6.0)
         """))
     env = dict(ros_env, PYTHONPATH=f"{tmp_path}{os.pathsep}{ros_env.get('PYTHONPATH', '')}")
     namespace = f"/importing_{os.getpid()}_{sig.name.lower()}"
@@ -46,8 +47,10 @@ def test_a_pipeline_stopped_while_its_nodes_import_stops_at_once(ros_env, tmp_pa
         [os.path.join(REPO, "ros_ws", "launch.sh"), "--no-record", "--without", "optimiser",
          "--namespace", namespace, "--log-dir", str(tmp_path / "logs")],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(1.5)
-    assert launcher.poll() is None, launcher.communicate()
+    deadline = time.monotonic() + 5.0
+    while len(node_processes(namespace)) < 4 and time.monotonic() < deadline:
+        assert launcher.poll() is None, launcher.communicate()
+        time.sleep(0.05)
     assert len(node_processes(namespace)) == 4, "the four nodes are starting"
     launcher.send_signal(sig)
     sent = time.monotonic()
