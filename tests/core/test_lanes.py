@@ -17,7 +17,13 @@ import numpy as np
 import pytest
 
 from humps_sim.core import chain, halfcar, kernels, vehicles
-from humps_sim.core.params import HumpDesign, RunOptions, VehicleParams
+from humps_sim.core.params import (
+    DriverParams,
+    HumpDesign,
+    ParameterError,
+    RunOptions,
+    VehicleParams,
+)
 
 OPTIONS = RunOptions(duration_s=2.0)
 SPEEDS_MPS = [12 / 3.6, 27 / 3.6, 41 / 3.6, 58 / 3.6]
@@ -140,6 +146,20 @@ def test_the_lanes_take_like_runs_together():
     assert order[:2] == [4, 0], "both 10 km/h runs, the long hump's first"
     assert chain._lockstep_order(pairs[:4], vehicle, None) == [0, 1, 2, 3]
     assert chain._lockstep_order(pairs, vehicle, object()) == list(range(8))
+
+
+@pytest.mark.parametrize("speed", [0.0, -3.0, float("nan"), float("inf"), "fast", None])
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_bad_speed_among_good_ones_is_the_error_naming_it(speed, workers):
+    """Ordering the runs by quiet time divides by the speed: a bad one must still be the
+    core's one error naming speed_mps, not a ZeroDivisionError or TypeError."""
+    pairs = [(HumpDesign("half_sine", 3.5), 20 / 3.6), (HumpDesign("half_sine", 4.0), speed)]
+    with pytest.raises(ParameterError, match=r"^speed_mps = .* is invalid: allowed"):
+        if workers == 1:
+            chain.run_many(pairs, options=OPTIONS, keep_series=False)
+        else:
+            chain._run_on_threads(pairs, 2, VehicleParams(), DriverParams(), OPTIONS, False,
+                                  None)
 
 
 @pytest.mark.parametrize("workers", [2, 3])

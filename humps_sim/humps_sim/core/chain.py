@@ -454,10 +454,13 @@ def _lockstep_order(pairs, vehicle: VehicleParams, surface) -> list[int]:
     order.  Each result still equals its run alone, bit for bit; on an ISO
     8608 road there is no quiet sample and the order stays as given.
     """
-    if surface is not None:
+    if surface is not None or len(pairs) <= 1:
         return list(range(len(pairs)))
-    return sorted(range(len(pairs)),
-                  key=lambda i: -(pairs[i][0].length_m + vehicle.wheelbase_m) / pairs[i][1])
+    # Each speed checked here as road_excitation checks it, so that a bad one is
+    # the same error, naming it, not a failure of the ordering.
+    quiet_s = [(getattr(design, "length_m", 0.0) + vehicle.wheelbase_m)
+               / check_speed("speed_mps", speed) for design, speed in pairs]
+    return sorted(range(len(pairs)), key=lambda i: -quiet_s[i])
 
 
 def _half_car_group(group, vehicle, options, surface, workspace):
