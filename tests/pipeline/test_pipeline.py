@@ -57,6 +57,41 @@ def test_metrics_equal_the_core_exactly(client):
         assert got.speed_mps == speed
 
 
+def test_a_client_sends_only_once_both_ends_have_settled(pipeline, ros_client):
+    """connected() holds off for ANSWER_LINK_SETTLE_S after both ends first show as matched
+    (the comfort node may not have matched our subscription yet, and answers it sent
+    before that would be lost); once an answer has arrived it no longer waits."""
+    from rclpy.node import Node
+
+    from humps_sim.ros.pipeline_client import (
+        ANSWER_LINK_SETTLE_S,
+        PipelineClient,
+        answers_matched,
+    )
+
+    node = Node(f"settle_{os.getpid()}", namespace=pipeline[1])
+    ros_client.executor.add_node(node)
+    try:
+        client = PipelineClient(node)
+
+        def both_ends():
+            return (client.publisher.get_subscription_count() > 0
+                    and answers_matched(node, client.subscription))
+
+        assert wait_for(both_ends, 30), "the pipeline to match the client"
+        matched_at = time.monotonic()
+        assert not client.connected(), "not at once"
+        assert wait_for(client.connected, 30)
+        assert time.monotonic() - matched_at >= ANSWER_LINK_SETTLE_S
+        (answered,) = run_all(client, [request(HumpDesign("half_sine", 3.5), 30 / 3.6)])
+        assert answered.result.success
+        client._matched_since = None     # as after a pipeline that went and came back
+        assert client.connected(), "an answer proved the link"
+    finally:
+        ros_client.executor.remove_node(node)
+        node.destroy_node()
+
+
 def test_request_options_travel_end_to_end(client):
     design = HumpDesign("half_sine", 3.5)
     got = run_all(client, [request(design, 50 / 3.6, duration_s=4.0, sample_rate_hz=1000.0,

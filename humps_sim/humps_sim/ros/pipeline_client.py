@@ -61,6 +61,19 @@ def answers_matched(node, subscription) -> bool:
             and subscription.get_publisher_count() >= len(writers) > 0)
 
 
+# How long both ends must have shown as matched before the first request goes.
+# The client sees only its own side of a match: its subscription of
+# comfort_metrics matches the comfort node's writer when the writer's
+# announcement arrives, but the writer sends to it only once the comfort node
+# has processed the client's own announcement, and answers published before
+# that are lost (volatile durability).  On a loaded machine the two sides were
+# seen apart: a clean-clone suite run lost all six answers of a recorded
+# session (the recorder had every one of them), which the same fixture, rerun
+# alone, never did.  Once an answer to one of our runs has arrived the link is
+# proven and no settling is needed.
+ANSWER_LINK_SETTLE_S = 0.5
+
+
 class PipelineClient:
     """Publish RunRequests, collect ComfortMetrics for them."""
 
@@ -82,10 +95,12 @@ class PipelineClient:
         self.unknown = 0
         self._last_answer_stamp_ns = 0     # header.stamp of the latest answer to our runs
         self._recorder_stamp_ns = 0        # ... of the latest metrics the recorder has taken
+        self._matched_since: float | None = None   # time.monotonic() both ends first showed
+        self._answer_seen = False          # an answer to one of our runs has arrived
 
     def connected(self) -> bool:
         """Both ends matched: the road node hears us, the comfort node talks to us
-        (``answers_matched``).
+        (``answers_matched``), for ANSWER_LINK_SETTLE_S already (or an answer proved it).
 
         "Hears us" means every subscription of run_requests that the graph
         shows has matched, not just one: with a recorder running, the first
@@ -94,8 +109,15 @@ class PipelineClient:
         """
         matched = self.publisher.get_subscription_count()
         known = len(self.node.get_subscriptions_info_by_topic(self.publisher.topic_name))
-        return (matched > 0 and matched >= known
-                and answers_matched(self.node, self.subscription))
+        if not (matched > 0 and matched >= known
+                and answers_matched(self.node, self.subscription)):
+            self._matched_since = None
+            return False
+        now = time.monotonic()
+        if self._matched_since is None:
+            self._matched_since = now
+        # Settled: the other side's match had time to happen (ANSWER_LINK_SETTLE_S).
+        return self._answer_seen or now - self._matched_since >= ANSWER_LINK_SETTLE_S
 
     def submit(self, request: RunRequest) -> PendingRun:
         """Send a request (a fresh run id is assigned) and return its handle."""
@@ -136,6 +158,7 @@ class PipelineClient:
             self.duplicates += 1
             return
         pending.result = msg
+        self._answer_seen = True
         pending.done.set()
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         with self._lock:
