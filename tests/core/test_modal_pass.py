@@ -47,8 +47,10 @@ def head_outputs(arrays, rows, body, samples):
 
 @pytest.mark.parametrize("samples", [1, 2, BLOCK - 1, BLOCK, BLOCK + 1, 3 * BLOCK + 17])
 def test_a_run_cut_short_equals_the_longer_run_up_to_its_end(modal_inputs, samples):
-    """Cut at, next to and between block edges: equal bit for bit to the whole run's start
-    (a state not carried from one block to the next, or a block's tail not cleared, breaks it)."""
+    """Cut at, next to and between block edges: equal bit for bit to the whole run's start.
+    This catches what depends on the run's length (a last block's size, a tail written
+    past the end); a state lost at a block edge is the same in both runs, and is
+    caught by the comparison with the recurrence step by step below."""
     arrays, rows, body = modal_inputs
     whole = head_outputs(arrays, rows, body, body[0].size)
     assert body[0].size % BLOCK != 0, "the whole run ends inside a block too"
@@ -74,8 +76,9 @@ def step_by_step(arrays, body, samples):
 
 def test_the_blocks_equal_the_recurrence_step_by_step(modal_inputs):
     """Over three blocks and part of a fourth, against the definition evaluated
-    independently: equal to 1e-12 of the peak (rounding of a different order of
-    operations; a state lost or doubled at a block edge is of the order of the signal)."""
+    independently: equal to 1e-12 of the peak.  Measured 1.2e-14 (complex numpy products
+    round differently from the kernel's real ones); a state reset at a block edge was
+    0.6 m/s^2 off, of the order of the signal."""
     arrays, rows, body = modal_inputs
     samples = 3 * BLOCK + 17
     reference = step_by_step(arrays, body, samples)

@@ -5,6 +5,7 @@ import json
 import subprocess
 
 import pytest
+from processes import processes_in
 
 
 @pytest.mark.slow
@@ -47,9 +48,7 @@ def test_run_sh_quick_study(repo_root, ros_env, tmp_path):
     import re
 
     namespace = re.search(r"namespace (/humps_run_\d+)", proc.stdout).group(1)
-    left = subprocess.run(["pgrep", "-f", f"__ns:={namespace}( |$)"], capture_output=True,
-                          text=True)
-    assert left.stdout.strip() == ""
+    assert processes_in(namespace) == []
 
 
 def test_run_sh_help(repo_root):

@@ -16,18 +16,13 @@ import textwrap
 import time
 
 import pytest
+from processes import processes_in
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BAD = ("Traceback", "RCLError", "Exception ignored")
 CONFIG = os.path.join(REPO, "ros_ws", "config")
 STAGE_PARAMS = ["--params-file", f"{CONFIG}/vehicle.yaml", "--params-file",
                 f"{CONFIG}/driver.yaml", "--params-file", f"{CONFIG}/run.yaml"]
-
-
-def node_processes(namespace):
-    """PIDs of the processes whose command line names ``namespace``."""
-    found = subprocess.run(["pgrep", "-f", f"__ns:={namespace}"], capture_output=True, text=True)
-    return [int(pid) for pid in found.stdout.split()]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
@@ -48,10 +43,10 @@ def test_a_pipeline_stopped_while_its_nodes_import_stops_at_once(ros_env, tmp_pa
          "--namespace", namespace, "--log-dir", str(tmp_path / "logs")],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 5.0
-    while len(node_processes(namespace)) < 4 and time.monotonic() < deadline:
+    while len(processes_in(namespace)) < 4 and time.monotonic() < deadline:
         assert launcher.poll() is None, launcher.communicate()
         time.sleep(0.05)
-    assert len(node_processes(namespace)) == 4, "the four nodes are starting"
+    assert len(processes_in(namespace)) == 4, "the four nodes are starting"
     launcher.send_signal(sig)
     sent = time.monotonic()
     out, err = launcher.communicate(timeout=60)
@@ -60,7 +55,7 @@ def test_a_pipeline_stopped_while_its_nodes_import_stops_at_once(ros_env, tmp_pa
     assert took < 5.0, f"{took:.1f} s to stop; {err}"
     assert err.strip().splitlines() == ["humps pipeline stopping (signal)"], err
     assert "pipeline ready" not in out
-    assert node_processes(namespace) == []
+    assert processes_in(namespace) == []
 
 
 # Each node class signals its own process while it is being built: before rcl

@@ -152,10 +152,12 @@ def test_every_later_stage_refuses_a_message_over_the_budget_naming_it(
         # test_stage_message_fields's probe; this test lost it twice in a row on a busy
         # machine).  The run over the budget then goes once, and must be answered once.
         waiting = {stage: run_id + 100 for stage, run_id in ids.items()}
+        inside_messages = {stage: inputs(inside, run_id)[stage]
+                           for stage, run_id in waiting.items()}
         deadline = time.monotonic() + 120.0
         while waiting and time.monotonic() < deadline:
-            for stage, run_id in waiting.items():
-                publishers[stage].publish(inputs(inside, run_id)[stage])
+            for stage in waiting:
+                publishers[stage].publish(inside_messages[stage])
             resend_at = time.monotonic() + 2.0
             while time.monotonic() < resend_at:
                 with lock:

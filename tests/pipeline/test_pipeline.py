@@ -7,6 +7,7 @@ import subprocess
 import time
 
 import pytest
+from processes import node_processes, processes_in
 from waiting import wait_for, wait_until
 
 from humps_msgs.msg import RunRequest
@@ -207,56 +208,32 @@ def _node_count(process):
     return int(re.search(r"(\d+) nodes", line).group(1))
 
 
-def _processes_of(namespace):
-    out = subprocess.run(["pgrep", "-f", f"__ns:={namespace}( |$)"], capture_output=True,
-                         text=True).stdout
-    return [int(p) for p in out.split()]
-
-
 def test_killed_node_stops_the_pipeline(launch_pipeline):
     process, namespace = launch_pipeline()
-    pids = _processes_of(namespace)
+    pids = processes_in(namespace)
     assert len(pids) == _node_count(process) >= 4
     victim = [p for p in pids if "halfcar_node" in open(f"/proc/{p}/cmdline").read()][0]
     os.kill(victim, signal.SIGKILL)
     rc = process.wait(timeout=30)
     assert rc == 1
     assert "node 'halfcar' exited" in process.stderr
-    wait_until(lambda: not _processes_of(namespace), 5, "every node to be gone")
+    wait_until(lambda: not processes_in(namespace), 5, "every node to be gone")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_everything(launch_pipeline, sig):
     process, namespace = launch_pipeline()
-    assert len(_processes_of(namespace)) == _node_count(process) >= 4
+    assert len(processes_in(namespace)) == _node_count(process) >= 4
     process.proc.send_signal(sig)
     assert process.wait(timeout=30) == 0
-    assert not _processes_of(namespace)
-
-
-def _node_processes(namespace: str) -> dict:
-    """executable name -> pid of the pipeline's node processes in ``namespace``."""
-    found = {}
-    for pid in os.listdir("/proc"):
-        if not pid.isdigit():
-            continue
-        try:
-            words = open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")
-        except OSError:
-            continue
-        if any(namespace.encode() in w for w in words):
-            for w in words:
-                name = os.path.basename(w.decode(errors="replace"))
-                if name.endswith("_node"):
-                    found[name] = int(pid)
-    return found
+    assert not processes_in(namespace)
 
 
 def test_the_nodes_compute_with_the_kernels_build_and_never_load_numba(pipeline, client):
     """With setup's ahead-of-time build, a node starts and computes without numba (no
     compiling, no 1 s first call); each of the four stages has the build mapped."""
     run_all(client, [request(HumpDesign("half_sine", 3.5), 30 / 3.6)])
-    nodes = _node_processes(pipeline[1])
+    nodes = node_processes(pipeline[1])
     assert {"road_node", "halfcar_node", "driver_node", "comfort_node"} <= set(nodes), nodes
     for name in ("road_node", "halfcar_node", "driver_node", "comfort_node"):
         maps = open(f"/proc/{nodes[name]}/maps").read()

@@ -458,8 +458,8 @@ def _lockstep_order(pairs, vehicle: VehicleParams, surface) -> list[int]:
         return list(range(len(pairs)))
     # Each speed checked here as road_excitation checks it, so that a bad one is
     # the same error, naming it, not a failure of the ordering.
-    quiet_s = [(getattr(design, "length_m", 0.0) + vehicle.wheelbase_m)
-               / check_speed("speed_mps", speed) for design, speed in pairs]
+    quiet_s = [(design.length_m + vehicle.wheelbase_m) / check_speed("speed_mps", speed)
+               for design, speed in pairs]
     return sorted(range(len(pairs)), key=lambda i: -quiet_s[i])
 
 

@@ -726,9 +726,9 @@ def modal_head_outputs(lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough
         _modal_pass(MODAL_MAX_MODES, MODAL_MAX_OUTPUTS, arrays)
 
 
-# Samples per block of the modal pass: its block arrays (basis, inputs and
-# states of every mode) stay within the core's L2 cache; 64-256 measured
-# alike, 512 slower.
+# Samples per block of the modal pass (its block arrays hold the basis, and
+# every mode's inputs and states, for that many samples): 64, 128 and 256
+# measured alike, 512 1.7 times slower.
 MODAL_BLOCK = 128
 
 

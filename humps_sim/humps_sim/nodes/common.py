@@ -273,6 +273,20 @@ def try_shutdown() -> None:
             raise
 
 
+@contextlib.contextmanager
+def stopped_quietly():
+    """Around a node's start-up and spin: Ctrl-C, SIGTERM and rclpy's shutdown on a signal
+    end it quietly; the RCLError a signal's shutdown can raise in the executor is a stop too
+    (``context_shut_down_by_a_signal``), any other RCLError is raised."""
+    try:
+        yield
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except _rclpy.RCLError:
+        if not context_shut_down_by_a_signal():
+            raise
+
+
 def run_node(node_class, args=None, executor_factory=None) -> int:
     """Own the process with Jazzy's idiom; exit 0 on Ctrl-C or SIGTERM.
 
@@ -285,29 +299,23 @@ def run_node(node_class, args=None, executor_factory=None) -> int:
     """
     node = None
     try:
-        with start_up_signals_held():
-            rclpy.init(args=args)
-            try:
-                compiled.check_environment()
-                node = node_class()
-            except (ParameterError, InvalidParameterValueException,
-                    InvalidParameterTypeException) as exc:
-                print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
-                return 2
-            # Built while the signals are held too: on a context a signal has
-            # shut down, building an executor is an RCLError, spinning one
-            # returns at once.
-            executor = (SingleThreadedExecutor if executor_factory is None
-                        else executor_factory)()
-            executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        if context_shut_down_by_a_signal():
-            pass
-        else:
-            raise
+        with stopped_quietly():
+            with start_up_signals_held():
+                rclpy.init(args=args)
+                try:
+                    compiled.check_environment()
+                    node = node_class()
+                except (ParameterError, InvalidParameterValueException,
+                        InvalidParameterTypeException) as exc:
+                    print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
+                    return 2
+                # Built while the signals are held too: on a context a signal has
+                # shut down, building an executor is an RCLError, spinning one
+                # returns at once.
+                executor = (SingleThreadedExecutor if executor_factory is None
+                            else executor_factory)()
+                executor.add_node(node)
+            executor.spin()
     finally:
         if node is not None:
             node.destroy_node()

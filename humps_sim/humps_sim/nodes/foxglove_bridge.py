@@ -42,15 +42,14 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from humps_sim.io import schemas
 from humps_sim.nodes.common import (
     ReadyReporter,
-    context_shut_down_by_a_signal,
     start_up_signals_held,
+    stopped_quietly,
     try_shutdown,
 )
 from humps_sim.ros.qos import adapted_qos, is_hidden
@@ -330,22 +329,16 @@ def main(args=None):
     node = None
     rc = 0
     try:
-        with start_up_signals_held():
-            rclpy.init(args=args)
-            node = FoxgloveBridge()
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-        executor.spin()
+        with stopped_quietly():
+            with start_up_signals_held():
+                rclpy.init(args=args)
+                node = FoxgloveBridge()
+                executor = SingleThreadedExecutor()
+                executor.add_node(node)
+            executor.spin()
     except BridgeError as exc:
         print(f"foxglove bridge: error: {exc}", file=sys.stderr)
         rc = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        if context_shut_down_by_a_signal():
-            pass
-        else:
-            raise
     finally:
         if node is not None:
             node.close()

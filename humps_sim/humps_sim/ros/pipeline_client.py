@@ -66,11 +66,13 @@ def answers_matched(node, subscription) -> bool:
 # comfort_metrics matches the comfort node's writer when the writer's
 # announcement arrives, but the writer sends to it only once the comfort node
 # has processed the client's own announcement, and answers published before
-# that are lost (volatile durability).  On a loaded machine the two sides were
-# seen apart: a clean-clone suite run lost all six answers of a recorded
-# session (the recorder had every one of them), which the same fixture, rerun
-# alone, never did.  Once an answer to one of our runs has arrived the link is
-# proven and no settling is needed.
+# that are lost (volatile durability).  Inferred, not observed: a clean-clone
+# suite run lost all six answers of a recorded session while the recorder had
+# every one of them, and the same fixture, rerun alone, never did.  0.5 s is a
+# margin chosen, not a measured bound (the workspace's discovery profile
+# repeats a participant's announcement every 0.5 s); it is what a client pays
+# once before its first request (`humps request`: 0.5 s more).  Once an answer
+# to one of our runs has arrived the link is proven and no settling is needed.
 ANSWER_LINK_SETTLE_S = 0.5
 
 

@@ -1,0 +1,27 @@
+"""The processes of a pipeline's namespace, as the tests find them."""
+
+import os
+import subprocess
+
+
+def processes_in(namespace: str) -> list[int]:
+    """PIDs of the processes started with ``__ns:=<namespace>`` (exactly that namespace,
+    not one it is a prefix of)."""
+    out = subprocess.run(["pgrep", "-f", f"__ns:={namespace}( |$)"], capture_output=True,
+                         text=True).stdout
+    return [int(pid) for pid in out.split()]
+
+
+def node_processes(namespace: str) -> dict[str, int]:
+    """Executable name (``road_node`` ...) -> PID of the node processes in ``namespace``."""
+    found = {}
+    for pid in processes_in(namespace):
+        try:
+            words = open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")
+        except OSError:
+            continue    # ended meanwhile
+        for word in words:
+            name = os.path.basename(word.decode(errors="replace"))
+            if name.endswith("_node"):
+                found[name] = pid
+    return found
