@@ -20,7 +20,7 @@ from waiting import wait_for, wait_until
 from humps_msgs.msg import ComfortMetrics, RunRequest
 from humps_sim.core.params import HumpDesign
 from humps_sim.ros import conversions, qos
-from humps_sim.ros.pipeline_client import answers_matched
+from humps_sim.ros.pipeline_client import ANSWER_LINK_SETTLE_S, answers_matched
 
 DESIGN = conversions.design_to_msg(HumpDesign("half_sine", 3.5))
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -48,6 +48,12 @@ class Burst:
         wait_until(lambda: self.publisher.get_subscription_count() > 0
                    and answers_matched(self.node, self.subscription), 60,
                    "the pipeline to match")
+        # Then as long as PipelineClient.connected() waits: we see only our side of each
+        # match, and a burst sent before the road node matched our writer (or the comfort
+        # node our subscription) lost its first requests or answers (a clean-clone run
+        # timed out at 300 s waiting for 1500 answers; the exact-count check allows no
+        # resend).
+        time.sleep(ANSWER_LINK_SETTLE_S)
 
     def _on_answer(self, msg):
         if self.stall is not None:
@@ -63,6 +69,26 @@ class Burst:
                                               sample_rate_hz=sample_rate_hz))
         return list(range(first_id, first_id + count))
 
+    def wait_for_answers(self, ids, total_s, quiet_s):
+        """Wait for an answer to each of ``ids``, bounded twice: ``total_s`` in all and
+        ``quiet_s`` without a new answer (a lost answer shows then, not at the end); then
+        the count and the first missing ids are the failure."""
+        deadline, seen, progress = time.monotonic() + total_s, 0, time.monotonic()
+        while len(self.answers) < len(ids) and time.monotonic() < deadline:
+            wait_for(lambda s=seen: len(self.answers) > s, 5)
+            if len(self.answers) > seen:
+                seen, progress = len(self.answers), time.monotonic()
+            elif time.monotonic() - progress > quiet_s:
+                break
+        time.sleep(1.0)   # anything more would be a duplicate
+        got = [m.run_id for m in self.answers]
+        missing = sorted(set(ids) - set(got))
+        assert len(got) == len(ids), (
+            f"{len(got)} answers to {len(ids)} requests; no new answer for "
+            f"{time.monotonic() - progress:.0f} s; {len(missing)} missing, the first "
+            f"{missing[:5]}")
+        return got
+
     def close(self):
         self.ros_client.executor.remove_node(self.node)
         self.node.destroy_node()
@@ -76,22 +102,7 @@ def test_a_burst_ten_times_the_queue_depth_is_answered_once_each_in_order(launch
     try:
         count = 10 * qos.PIPELINE_DEPTH
         ids = burst.send(count, 1_000_000)
-        # Bounded twice: 900 s in all, and 120 s without a new answer (a lost
-        # answer shows in two minutes, not fifteen), then the count and the
-        # first missing ids are the failure.
-        deadline, seen, progress = time.monotonic() + 900, 0, time.monotonic()
-        while len(burst.answers) < count and time.monotonic() < deadline:
-            wait_for(lambda s=seen: len(burst.answers) > s, 5)
-            if len(burst.answers) > seen:
-                seen, progress = len(burst.answers), time.monotonic()
-            elif time.monotonic() - progress > 120:
-                break
-        time.sleep(1.0)   # anything more would be a duplicate
-        got = [m.run_id for m in burst.answers]
-        missing = sorted(set(ids) - set(got))
-        assert len(got) == count, (f"{len(got)} answers to {count} requests; no new answer "
-                                   f"for {time.monotonic() - progress:.0f} s; {len(missing)} "
-                                   f"missing, the first {missing[:5]}")
+        got = burst.wait_for_answers(ids, total_s=900, quiet_s=120)
         assert got == ids, "answers in the order the requests arrived"
         failed = [m.error_msg for m in burst.answers if not m.success]
         assert not failed, failed[:3]
@@ -166,9 +177,8 @@ def test_requests_beyond_the_queue_limit_are_refused_as_busy_one_answer_each(
         # queue fills (with 101-sample runs a fast pipeline kept up with the road
         # node's intake, and nothing was refused).
         ids = burst.send(1500, 2_000_000, duration_s=4.0, sample_rate_hz=2000.0)
-        wait_until(lambda: len(burst.answers) >= 1500, 300, "1500 answers")
-        time.sleep(1.0)
-        assert sorted(m.run_id for m in burst.answers) == ids, "exactly one answer each"
+        got = burst.wait_for_answers(ids, total_s=300, quiet_s=60)
+        assert sorted(got) == ids, "exactly one answer each"
         busy = [m for m in burst.answers if not m.success]
         done = [m for m in burst.answers if m.success]
         assert busy and done
