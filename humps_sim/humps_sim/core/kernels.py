@@ -163,8 +163,10 @@ SPRING_LINEAR, SPRING_1_25, SPRING_1_5, SPRING_POWER = 0, 1, 2, 3
 SPRING_ANY, SPRING_PAPER = -1, -2
 
 # Rows of the scratch buffer (each LANES wide): the stage state, the road at
-# the stage time, the four stages' derivatives and contact forces, the state.
-_R_STAGE, _R_ROAD, _R_K1, _R_K2, _R_K3, _R_K4, _R_X, _R_ROWS = 0, 8, 12, 22, 32, 42, 52, 60
+# the stage time, the four stages' derivatives and contact forces, the state,
+# the finiteness probe (_any_not_finite).
+_R_STAGE, _R_ROAD, _R_K1, _R_K2, _R_K3, _R_K4, _R_X, _R_PROBE, _R_ROWS = (0, 8, 12, 22, 32,
+                                                                 42, 52, 60, 61)
 
 
 def spring_codes(exponents) -> np.ndarray:
@@ -190,8 +192,13 @@ def _lane_spring(k_eff, code, n, e, any_law):
 
 
 @njit(cache=True, inline="always")
-def _lane_derivative(W, b, out, any_law, unilateral, q, codes):
+def _lane_derivative(W, b, out, any_law, unilateral, q, codes, probe_at=-1):
     """Rows out..out+9 of b <- f(stage state, road) of every lane: 8 derivatives, 2 contact forces.
+
+    ``probe_at`` >= 0 (a constant at the call): row probe_at <- 0 for a lane
+    whose stage state and 8 derivatives are all finite, NaN otherwise
+    (``_any_not_finite``), formed in the same SIMD loop, from the values
+    already in registers.
 
     ``q``: the parameters as a tuple of scalars, read once per run (loads
     from the parameter array inside the loop could alias the buffer, for
@@ -238,6 +245,12 @@ def _lane_derivative(W, b, out, any_law, unilateral, q, codes):
         b[(out + 7) * W + lane] = (tension_r2 + contact_r) * inv_mr - g
         b[(out + 8) * W + lane] = contact_f
         b[(out + 9) * W + lane] = contact_r
+        if probe_at >= 0:
+            # v * 0 is 0 for a finite v and NaN otherwise: one sum tells.
+            probe = 0.0
+            for m in range(8):
+                probe += b[(_R_STAGE + m) * W + lane] * 0.0 + b[(out + m) * W + lane] * 0.0
+            b[probe_at * W + lane] = probe
 
 
 @njit(cache=True, inline="always")
@@ -339,13 +352,19 @@ def _write_sample(W, b, x_at, f_at, lane, i, states, accelerations, tyre_forces)
 
 
 @njit(cache=True, inline="always")
-def _not_finite(W, b, x_at, f_at, lane):
-    """The lane's state at x_at or its derivative at f_at holds a NaN or an infinity."""
-    # v * 0 is 0 for a finite v and NaN otherwise: one sum tells.
-    probe = 0.0
-    for m in range(8):
-        probe += b[(x_at + m) * W + lane] * 0.0 + b[(f_at + m) * W + lane] * 0.0
-    return probe != 0.0
+def _any_not_finite(W, b, probe_at):
+    """Whether the last ``_lane_derivative`` probed into row probe_at found a lane not finite.
+
+    A lane's probe is non-zero exactly when its stage state or derivative
+    holds a NaN or an infinity; the caller looks at single lanes only then.
+    Probing inside the derivative's SIMD loop, where a probe per lane
+    afterwards ran in scalar multiplies and adds: about a quarter of the
+    coarse pass's time.
+    """
+    found = False
+    for lane in range(W):
+        found |= b[probe_at * W + lane] != 0.0
+    return found
 
 
 @njit(cache=True, nogil=True)
@@ -378,12 +397,14 @@ def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, quiet, states, ac
         for r in range(4):
             for lane in range(W):
                 b[(_R_ROAD + r) * W + lane] = road[lane, r, j]
-        _lane_derivative(W, b, _R_K1, any_law, unilateral, q, laws)
+        _lane_derivative(W, b, _R_K1, any_law, unilateral, q, laws, _R_PROBE)
         for lane in range(W):
             _write_sample(W, b, _R_X, _R_K1, lane, i, states, accelerations, tyre_forces)
-            if stopped[lane] < 0 and i <= quiet[lane] and _not_finite(W, b, _R_X, _R_K1, lane):
-                stopped[lane] = i
-                running -= 1
+        if _any_not_finite(W, b, _R_PROBE):
+            for lane in range(W):
+                if stopped[lane] < 0 and i <= quiet[lane] and b[_R_PROBE * W + lane] != 0.0:
+                    stopped[lane] = i
+                    running -= 1
         if running == 0 or i == until:
             break
         _stage(W, b, _R_K1, half)
@@ -402,8 +423,9 @@ def _rk4_lanes(W, any_law, law, road, h, p, codes, unilateral, quiet, states, ac
 
 
 # Rows of the coarse pass's buffer beyond _R_ROWS: the state at the step's
-# end, the derivative there, the derivative at an interpolated sample.
-_C_X1, _C_F1, _C_FM, _C_ROWS = 60, 68, 78, 88
+# end, the derivative there, the derivative at an interpolated sample, the probes
+# of the interpolated sample and of the step's end.
+_C_X1, _C_F1, _C_FM, _C_PROBE, _C_PROBE_END, _C_ROWS = 61, 69, 79, 89, 90, 91
 # Output samples a coarse step spans (its step is this many h).
 COARSE_SAMPLES = 4
 
@@ -452,7 +474,7 @@ def _coarse_lanes(W, any_law, law, h, p, codes, unilateral, quiet, states, accel
         for m in range(8):
             for lane in range(W):
                 b[(_R_STAGE + m) * W + lane] = b[(_C_X1 + m) * W + lane]
-        _lane_derivative(W, b, _C_F1, any_law, unilateral, q, laws)
+        _lane_derivative(W, b, _C_F1, any_law, unilateral, q, laws, _C_PROBE_END)
         for r in range(1, S):
             # Cubic Hermite basis at theta = r / S (the end derivatives scaled by the step).
             t = r / S
@@ -465,19 +487,21 @@ def _coarse_lanes(W, any_law, law, h, p, codes, unilateral, quiet, states, accel
                     b[(_R_STAGE + m) * W + lane] = (
                         h00 * b[(_R_X + m) * W + lane] + h01 * b[(_C_X1 + m) * W + lane]
                         + h10 * b[(_R_K1 + m) * W + lane] + h11 * b[(_C_F1 + m) * W + lane])
-            _lane_derivative(W, b, _C_FM, any_law, unilateral, q, laws)
+            _lane_derivative(W, b, _C_FM, any_law, unilateral, q, laws, _C_PROBE)
+            bad = _any_not_finite(W, b, _C_PROBE)
             for lane in range(W):
                 i = quiet[lane] + S * k + r
                 if stopped[lane] < 0 and i < n_out:
                     _write_sample(W, b, _R_STAGE, _C_FM, lane, i, states, accelerations,
                                   tyre_forces)
-                    if _not_finite(W, b, _R_STAGE, _C_FM, lane):
+                    if bad and b[_C_PROBE * W + lane] != 0.0:
                         stopped[lane] = i
+        bad = _any_not_finite(W, b, _C_PROBE_END)
         for lane in range(W):
             i = quiet[lane] + S * (k + 1)
             if stopped[lane] < 0 and i < n_out:
                 _write_sample(W, b, _C_X1, _C_F1, lane, i, states, accelerations, tyre_forces)
-                if _not_finite(W, b, _C_X1, _C_F1, lane):
+                if bad and b[_C_PROBE_END * W + lane] != 0.0:
                     stopped[lane] = i
         for m in range(8):
             for lane in range(W):
