@@ -187,9 +187,10 @@ def main(argv=None) -> int:
     os.environ["NUMBA_CACHE_DIR"] = scratch_cache
     os.environ["HUMPS_KERNELS"] = "jit"
     try:
+        compiled, module_globals = _kernel_module()       # imports no numba
+        compiled.prepare_numba_environment()   # the SLP setting, which the stamp records
         import numba
 
-        compiled, module_globals = _kernel_module()
         if args.part:
             compile_part(compiled, module_globals, args.kernels.split(","), args.part,
                          Path(args.scratch))

@@ -2,7 +2,9 @@
 
 What a user relies on: after ``ros_ws/setup.sh`` the build is current and
 a fresh process computes without importing numba (the first call's cost);
-the build's numbers equal the JIT's bit for bit; an argument the build was
+the build's numbers equal the JIT's bit for bit; the kernels compiled with
+LLVM's SLP vectoriser (numba's default is off, after miscompilations) give
+the numbers of the kernels compiled without it; an argument the build was
 not made for goes to the JIT and gets the right answer (an extension module
 of numba.pycc reads any array as the declared one: a wrong answer or a
 crash); a stale build (kernel source, CPU, Python, numpy) is never used; a
@@ -116,6 +118,11 @@ def _arguments(rng):
         "halfcar_derivative_once": lambda: (rng.normal(size=8) * 0.01, 0.01, 0.2, 0.0, -0.1, p,
                                             np.array([1, 1, 2, 2], dtype=np.int64), True,
                                             np.empty(8), np.empty(2)),
+        # The one kernel with fast-math flags (reassociation): what SLP packs differently.
+        "run_metrics": lambda: (*(rng.normal(size=n) for _ in range(5)), 20, 240,
+                                np.array([[0.2, 0.3, 0.1, 1.0, -0.5, 0.2]] * 4), 0.9,
+                                np.array([[0.3, 0.1, 0.2, 1.0, -0.4, 0.1]] * 3), 1.1, 50,
+                                np.empty(kernels.M_SIZE)),
     }
 
 
@@ -126,7 +133,7 @@ def kernels_params():
 
 
 @pytest.mark.parametrize("name", ["sos_filter", "recursion", "body_point_acceleration",
-                                  "road_inputs", "halfcar_derivative_once"])
+                                  "road_inputs", "halfcar_derivative_once", "run_metrics"])
 def test_the_build_equals_the_jit_bit_for_bit_kernel_by_kernel(name):
     kernel = KERNELS[name]
     assert kernel.uses_build
@@ -140,21 +147,51 @@ def test_the_build_equals_the_jit_bit_for_bit_kernel_by_kernel(name):
             np.testing.assert_array_equal(a, b)
 
 
+def _numbers(value, path=""):
+    """path -> value of every leaf of a JSON document."""
+    if isinstance(value, dict):
+        return {k: v for key, item in value.items() for k, v in _numbers(item, f"{path}.{key}").items()}
+    if isinstance(value, list):
+        return {k: v for i, item in enumerate(value) for k, v in _numbers(item, f"{path}[{i}]").items()}
+    return {path: value}
+
+
 @pytest.mark.slow
-def test_the_build_equals_the_jit_bit_for_bit_on_the_papers_evaluation():
-    """The whole default evaluation (half-car lanes, modal driver, metrics) in a process
-    using the JIT only: the same JSON, every digit."""
+def test_the_slp_build_gives_the_numbers_of_the_kernels_compiled_without_slp(tmp_path):
+    """The whole default evaluation (half-car lanes, modal driver, metrics) with the build
+    (SLP on) and in a process compiling every kernel afresh without SLP (numba's default,
+    a cache of its own: numba's cache does not know the setting).  Plain IEEE kernels give
+    the same bits; the metrics' fast-math sums, which SLP may reassociate, within 4 ulps
+    (measured 2026-12-22: 1 ulp, in iso_awx_wd_head and the VDVs, nothing else moved).
+    The guard against an SLP miscompilation, and the proof that the build is the JIT's."""
     exe = shutil.which("humps")
     command = [exe] if exe else [sys.executable, "-m", "humps_sim.cli"]
     command += ["evaluate", "--shape", "half_sine", "--length", "3.5", "--unilateral-tyre",
                 "--json"]
     outputs = {}
-    for choice in ("aot", "jit"):
+    for name, env in (("build, SLP", {"HUMPS_KERNELS": "aot"}),
+                      ("JIT, no SLP", {"HUMPS_KERNELS": "jit", "NUMBA_SLP_VECTORIZE": "0",
+                                       "NUMBA_CACHE_DIR": str(tmp_path / "cache")})):
         proc = subprocess.run(command, capture_output=True, text=True, timeout=900,
-                              env=dict(os.environ, HUMPS_KERNELS=choice))
+                              env=dict(os.environ, **env))
         assert proc.returncode == 0, proc.stderr[-3000:]
-        outputs[choice] = proc.stdout
-    assert outputs["aot"] == outputs["jit"]
+        outputs[name] = _numbers(json.loads(proc.stdout))
+    built, plain = outputs["build, SLP"], outputs["JIT, no SLP"]
+    assert built.keys() == plain.keys()
+    assert sum(isinstance(v, float) for v in built.values()) > 100
+    for path, value in built.items():
+        other = plain[path]
+        if isinstance(value, float) and path.rsplit(".", 1)[-1].startswith("iso_"):
+            assert value == pytest.approx(other, rel=4 * np.finfo(float).eps, abs=0.0), path
+        else:
+            assert value == other, path
+
+
+def test_a_build_made_with_another_slp_setting_is_stale(monkeypatch):
+    monkeypatch.setenv(compiled.SLP_VARIABLE, "0")
+    current, why = compiled.build_status(KERNELS)
+    assert not current
+    assert "NUMBA_SLP_VECTORIZE" in why and "'0'" in why and "setup.sh" in why, why
 
 
 # --- arguments the build was not made for go to the JIT ---------------------------------------

@@ -39,6 +39,19 @@ or bool); anything else goes to the JIT, which compiles for what it is given.
 ``HUMPS_KERNELS`` chooses: ``auto`` (the default: the build if current, else
 the JIT), ``jit`` (never the build), ``aot`` (the build, or an error naming
 why it cannot be used).
+
+**LLVM's SLP vectoriser is on** for both paths (``NUMBA_SLP_VECTORIZE=1``,
+set before numba is imported unless the environment already sets it;
+numba's own default is off since 0.57, after miscompilations reported in
+numba#8705 and #8681). It packs the lanes of the half-car's and the metrics'
+per-lane arithmetic into AVX2 vectors where numba's loop vectoriser left
+them scalar: the half-car 11.5 -> 7.9 ms for three groups of four runs, a
+population's run 1.9 -> 1.7 ms on one thread (doc/model.md, seventh round).
+The setting is part of the build's stamp, so a build made with the other
+one is stale, and ``tests/core/test_compiled.py`` holds the SLP build to
+the kernels compiled without it: bit for bit where a kernel is plain IEEE,
+within a few ulps where the metrics' fast-math flags let the compiler
+reassociate.
 """
 
 from __future__ import annotations
@@ -58,6 +71,21 @@ from .params import ParameterError
 MODE_VARIABLE = "HUMPS_KERNELS"
 MODES = ("auto", "aot", "jit")
 STAMP_VERSION = 2
+SLP_VARIABLE, SLP_DEFAULT = "NUMBA_SLP_VECTORIZE", "1"
+
+
+def slp_setting() -> str:
+    """The SLP vectoriser setting the kernels compile with (``NUMBA_SLP_VECTORIZE``, default 1)."""
+    return os.environ.get(SLP_VARIABLE, SLP_DEFAULT)
+
+
+def prepare_numba_environment() -> None:
+    """Before numba compiles a kernel: the SLP vectoriser on unless the environment says.
+
+    numba reads its ``NUMBA_*`` variables again before it compiles, so this
+    also holds when numba was imported first.
+    """
+    os.environ.setdefault(SLP_VARIABLE, SLP_DEFAULT)
 
 _lock = threading.RLock()
 _jit_namespaces: dict[str, dict] = {}
@@ -210,6 +238,7 @@ def jit_namespace(module_globals: dict) -> dict:
         if namespace is None:
             import types
 
+            prepare_numba_environment()
             import numba
 
             namespace = dict(module_globals)
@@ -271,6 +300,7 @@ def expected_stamp(module_globals: dict) -> dict:
         "cpu": cpu_fingerprint(),
         "python": sys.implementation.cache_tag,
         "numpy": np.__version__,
+        "slp_vectorize": slp_setting(),
     }
 
 
@@ -290,6 +320,10 @@ def _read_stamp(module_globals: dict):
     wanted = expected_stamp(module_globals)
     for key, value in wanted.items():
         if stamp.get(key) != value:
+            if key == "slp_vectorize":
+                return None, (f"the ahead-of-time build is stale (made with {SLP_VARIABLE}="
+                              f"{stamp.get(key)!r}, this process has {value!r}; run "
+                              f"ros_ws/setup.sh)")
             what = {"source_sha256": f"{Path(module_globals['__file__']).name} changed",
                     "cpu": "another CPU", "python": "another Python",
                     "numpy": "another numpy", "stamp_version": "an older build tool"}[key]

@@ -903,6 +903,35 @@ def _biquads(sos, v, state):
     return v
 
 
+# The three weighting cascades of a run side by side, one lane each (head a_z
+# and seat with Wk, absolute head a_x with Wd; the fourth lane idle), each
+# section's coefficients and states a row of 4 lanes in one buffer: rows
+# b0, b1, b2, a1, a2 (one per section), the two states, the lanes' value.
+_MAX_PACKED_SECTIONS = 4
+_LB0, _LB1, _LB2, _LA1, _LA2, _LS0, _LS1 = 0, 4, 8, 12, 16, 20, 24
+_LV, _LROWS = 28, 29
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _packed_biquads(f):
+    """One sample of each lane's value (row _LV) through its cascade, the lanes in one vector.
+
+    Each lane computes what ``_biquads`` computes for its cascade, in the
+    same order; a cascade of fewer sections is padded with pass-through
+    ones (b0 = 1, the rest 0: out = v exactly).
+    """
+    for s in range(_MAX_PACKED_SECTIONS):
+        for lane in range(4):
+            v = f[_LV * 4 + lane]
+            out = f[(_LB0 + s) * 4 + lane] * v + f[(_LS0 + s) * 4 + lane]
+            f[(_LS0 + s) * 4 + lane] = (f[(_LB1 + s) * 4 + lane] * v
+                                        - f[(_LA1 + s) * 4 + lane] * out
+                                        + f[(_LS1 + s) * 4 + lane])
+            f[(_LS1 + s) * 4 + lane] = (f[(_LB2 + s) * 4 + lane] * v
+                                        - f[(_LA2 + s) * 4 + lane] * out)
+            f[_LV * 4 + lane] = out
+
+
 @njit(cache=True, nogil=True, fastmath=_FAST,
       export=(F1, F1, F1, F1, F1, "i8", "i8", F2, "f8", F2, "f8", "i8", F1))
 def run_metrics(az, ax, ax_abs, seat, body, start, stop, sos_z, gain_z, sos_x, gain_x, window,
@@ -917,6 +946,12 @@ def run_metrics(az, ax, ax_abs, seat, body, start, stop, sos_z, gain_z, sos_x, g
     and fourth powers, peak, and the largest running sum of squares over
     ``window`` consecutive samples (the MTVV's, -1 if the window is shorter),
     from the prefix sums as ``iso2631.running_rms`` forms them.
+
+    The three cascades run side by side in one vector (``_packed_biquads``)
+    when each has at most four sections (the paper's rates: Wk 4, Wd 3),
+    one after the other otherwise; the sums and peaks are kept in locals and
+    the ring's slots are stepped, not taken modulo (0.35 -> 0.22 ms per run,
+    doc/model.md, seventh round).
     """
     for m in range(M_SIZE):
         result[m] = 0.0
@@ -935,50 +970,97 @@ def run_metrics(az, ax, ax_abs, seat, body, start, stop, sos_z, gain_z, sos_x, g
     _steady_state(sos_z, az[0], st_z)
     _steady_state(sos_z, seat[0], st_s)
     _steady_state(sos_x, ax_abs[0], st_x)
+    packed = (sos_z.shape[0] <= _MAX_PACKED_SECTIONS
+              and sos_x.shape[0] <= _MAX_PACKED_SECTIONS)
+    f = np.zeros(_LROWS * 4)
+    if packed:
+        for lane, (sos, st) in enumerate(((sos_z, st_z), (sos_z, st_s), (sos_x, st_x))):
+            for sec in range(_MAX_PACKED_SECTIONS):
+                if sec < sos.shape[0]:
+                    f[(_LB0 + sec) * 4 + lane] = sos[sec, 0]
+                    f[(_LB1 + sec) * 4 + lane] = sos[sec, 1]
+                    f[(_LB2 + sec) * 4 + lane] = sos[sec, 2]
+                    f[(_LA1 + sec) * 4 + lane] = sos[sec, 4]
+                    f[(_LA2 + sec) * 4 + lane] = sos[sec, 5]
+                    f[(_LS0 + sec) * 4 + lane] = st[sec, 0]
+                    f[(_LS1 + sec) * 4 + lane] = st[sec, 1]
+                else:
+                    f[(_LB0 + sec) * 4 + lane] = 1.0
+    # In locals, not result[]: there every sum was a load and a store per sample.
+    sum_az = sum_ax = sum_ax_abs = sum_seat = sum_body = 0.0
+    peak_az = peak_ax = 0.0
+    wz_sum2 = wz_sum4 = ws_sum2 = ws_sum4 = wx_sum2 = 0.0
+    wz_peak = ws_peak = 0.0
     count = 0
+    slot = 0            # count % (window + 1)
+    old = 0             # (count - window) % (window + 1), once count >= window
     for k in range(n):
-        wz = gain_z * _biquads(sos_z, az[k], st_z)
-        ws = gain_z * _biquads(sos_z, seat[k], st_s)
-        wx = gain_x * _biquads(sos_x, ax_abs[k], st_x)
+        if packed:
+            f[_LV * 4 + 0] = az[k]
+            f[_LV * 4 + 1] = seat[k]
+            f[_LV * 4 + 2] = ax_abs[k]
+            _packed_biquads(f)
+            wz = gain_z * f[_LV * 4 + 0]
+            ws = gain_z * f[_LV * 4 + 1]
+            wx = gain_x * f[_LV * 4 + 2]
+        else:
+            wz = gain_z * _biquads(sos_z, az[k], st_z)
+            ws = gain_z * _biquads(sos_z, seat[k], st_s)
+            wx = gain_x * _biquads(sos_x, ax_abs[k], st_x)
         if k < start or k >= stop:
             continue
         a = az[k]
         b = ax[k]
-        result[M_SUM_AZ] += a * a
-        result[M_SUM_AX] += b * b
-        result[M_SUM_AX_ABS] += ax_abs[k] * ax_abs[k]
-        result[M_SUM_SEAT] += seat[k] * seat[k]
-        result[M_SUM_BODY] += body[k] * body[k]
-        if abs(a) > result[M_PEAK_AZ]:
-            result[M_PEAK_AZ] = abs(a)
-        if abs(b) > result[M_PEAK_AX]:
-            result[M_PEAK_AX] = abs(b)
+        sum_az += a * a
+        sum_ax += b * b
+        sum_ax_abs += ax_abs[k] * ax_abs[k]
+        sum_seat += seat[k] * seat[k]
+        sum_body += body[k] * body[k]
+        if abs(a) > peak_az:
+            peak_az = abs(a)
+        if abs(b) > peak_ax:
+            peak_ax = abs(b)
         qz = wz * wz
         qs = ws * ws
-        result[M_WZ_SUM2] += qz
-        result[M_WZ_SUM4] += qz * qz
-        result[M_WS_SUM2] += qs
-        result[M_WS_SUM4] += qs * qs
-        result[M_WX_SUM2] += wx * wx
-        if abs(wz) > result[M_WZ_PEAK]:
-            result[M_WZ_PEAK] = abs(wz)
-        if abs(ws) > result[M_WS_PEAK]:
-            result[M_WS_PEAK] = abs(ws)
+        wz_sum2 += qz
+        wz_sum4 += qz * qz
+        ws_sum2 += qs
+        ws_sum4 += qs * qs
+        wx_sum2 += wx * wx
+        if abs(wz) > wz_peak:
+            wz_peak = abs(wz)
+        if abs(ws) > ws_peak:
+            ws_peak = abs(ws)
         # Prefix sums c_0 = 0, c_{m+1} = c_m + q_m (np.cumsum's order), kept
         # for the last window + 1 samples.
-        ring_z[count % (window + 1)] = c_z
-        ring_s[count % (window + 1)] = c_s
+        ring_z[slot] = c_z
+        ring_s[slot] = c_s
         c_z += qz
         c_s += qs
         count += 1
+        slot = slot + 1 if slot < window else 0
         if count >= window:
-            old = (count - window) % (window + 1)
             rz = (c_z - ring_z[old]) / window
             rs = (c_s - ring_s[old]) / window
             if rz > best_z:
                 best_z = rz
             if rs > best_s:
                 best_s = rs
+            old = old + 1 if old < window else 0
+    result[M_SUM_AZ] = sum_az
+    result[M_SUM_AX] = sum_ax
+    result[M_SUM_AX_ABS] = sum_ax_abs
+    result[M_SUM_SEAT] = sum_seat
+    result[M_SUM_BODY] = sum_body
+    result[M_PEAK_AZ] = peak_az
+    result[M_PEAK_AX] = peak_ax
+    result[M_WZ_SUM2] = wz_sum2
+    result[M_WZ_SUM4] = wz_sum4
+    result[M_WZ_PEAK] = wz_peak
+    result[M_WX_SUM2] = wx_sum2
+    result[M_WS_SUM2] = ws_sum2
+    result[M_WS_SUM4] = ws_sum4
+    result[M_WS_PEAK] = ws_peak
     result[M_WZ_RUN] = best_z
     result[M_WS_RUN] = best_s
 
