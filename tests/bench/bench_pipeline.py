@@ -7,7 +7,14 @@ the recorder has its own benchmark, bench_recorder.py), then times
     core simulating the same 11 runs in-process (median of repeats, ratio);
   - a burst of whole designs (a GA population's worth) through the pipeline:
     runs per second, designs (evaluations) per second, MB/s of run-sized
-    messages, against the core alone on the same designs (1 and 2 threads).
+    messages, against the core alone on the same designs (1 and 2 threads),
+    and the CPU time each node process (and this client) spent per run in
+    the burst, which says where the pipeline's time goes.
+The client spins a single-threaded executor on a thread of its own, as
+the command-line clients do (``humps_sim.ros.session``): rclpy's
+multi-threaded executor, which this bench used before, spent 2.3 ms of CPU
+per run of its own (0.9 ms single-threaded, measured 2026-12-22), taken
+from the two cores the nodes share.
 
     source ros_ws/env.sh; python tests/bench/bench_pipeline.py [--repeats 7]
 """
@@ -19,12 +26,25 @@ import os
 import signal
 import statistics
 import subprocess
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tests"))
+
+from processes import node_processes  # noqa: E402
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (s); 0 when it is gone."""
+    try:
+        fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def start_pipeline(namespace: str):
@@ -44,7 +64,7 @@ def main():
     args = parser.parse_args()
 
     import rclpy
-    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
 
     from humps_msgs.msg import RunRequest
@@ -57,7 +77,7 @@ def main():
     launcher = start_pipeline(namespace)
     rclpy.init()
     node = Node("bench_client", namespace=namespace)
-    executor = MultiThreadedExecutor(num_threads=2)
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     import threading
 
@@ -99,7 +119,14 @@ def main():
 
         designs = [HumpDesign("half_sine", L) for L in np.linspace(3.0, 4.5, args.designs)]
         runs = len(designs) * len(speeds)
-        burst_median, _ = timed(lambda: through_pipeline(designs), max(3, args.repeats // 2))
+        processes = node_processes(namespace)
+        before = {name: cpu_seconds(pid) for name, pid in processes.items()}
+        before["client (this process)"] = cpu_seconds(os.getpid())
+        burst_repeats = max(3, args.repeats // 2)
+        burst_median, _ = timed(lambda: through_pipeline(designs), burst_repeats)
+        cpu_per_run = {name: (cpu_seconds(processes.get(name, os.getpid())) - start)
+                       / (burst_repeats * len(designs) * len(speeds))
+                       for name, start in before.items()}
         core1, _ = timed(lambda: chain.simulate_batch(designs, speeds, workers=1), 3)
         core2, _ = timed(lambda: chain.simulate_batch(designs, speeds, workers=2), 3)
         # Bytes a run puts on the wire: excitation, vehicle and driver
@@ -115,6 +142,9 @@ def main():
               f"2 threads {core2:.2f} s = {len(designs) / core2:.2f} evaluations/s")
         print(f"  ratio pipeline / core (1 thread): {burst_median / core1:.2f}; "
               f"(2 threads): {burst_median / core2:.2f}")
+        print("  CPU per run in the burst: " + ", ".join(
+            f"{name} {seconds * 1e3:.2f} ms" for name, seconds in cpu_per_run.items())
+              + f"; in all {sum(cpu_per_run.values()) * 1e3:.2f} ms on 2 cores")
         print(f"  every run answered (a lost run raises); duplicates: {client.duplicates}, "
               f"stray answers: {client.unknown}")
     finally:
