@@ -16,6 +16,7 @@ in the same run: the transport's floor for the pipeline, compared with the
 computation it carries.
 
     source ros_ws/env.sh; python tests/bench/bench_transport.py [--messages 300]
+        [--executor single|events]
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ def cpu_s() -> float:
     return times.user + times.system
 
 
-def role_main(role: str, type_name: str, topic: str, count: int, period_s: float) -> int:
+def role_main(role: str, type_name: str, topic: str, count: int, period_s: float,
+              executor_name: str) -> int:
     """One side of one message type: prints 'cpu_per_message_ms <x>' (and 'received <k>')."""
     import array
 
@@ -96,7 +98,11 @@ def role_main(role: str, type_name: str, topic: str, count: int, period_s: float
                 received.append(msg.run_id)
 
             node.create_subscription(message_type, topic, on_message, qos.PIPELINE)
-            executor = SingleThreadedExecutor()
+            if executor_name == "events":
+                from rclpy.experimental import EventsExecutor
+                executor = EventsExecutor()
+            else:
+                executor = SingleThreadedExecutor()
             executor.add_node(node)
             deadline = time.monotonic() + 60 + count * period_s * 3
             while len(received) < count and time.monotonic() < deadline:
@@ -120,12 +126,13 @@ def _value(output: str, key: str) -> float:
     raise RuntimeError(f"no {key!r} in {output!r}")
 
 
-def measure(type_name: str, count: int, period_s: float) -> tuple[float, float, int]:
+def measure(type_name: str, count: int, period_s: float, executor: str
+            ) -> tuple[float, float, int]:
     """(publisher, subscriber) CPU ms per message and the messages received."""
     topic = f"/bench_transport_{os.getpid()}/{type_name.lower()}"
     common = [sys.executable, __file__, "--role"]
     tail = ["--type", type_name, "--topic", topic, "--messages", str(count),
-            "--period-ms", str(period_s * 1e3)]
+            "--period-ms", str(period_s * 1e3), "--executor", executor]
     sub = subprocess.Popen(common + ["sub"] + tail, stdout=subprocess.PIPE, text=True)
     pub = subprocess.Popen(common + ["pub"] + tail, stdout=subprocess.PIPE, text=True)
     pub_out, _ = pub.communicate(timeout=300)
@@ -142,6 +149,9 @@ def main(argv=None) -> int:
     parser.add_argument("--messages", type=int, default=300, help="messages per type")
     parser.add_argument("--period-ms", type=float, default=5.0, help="pause between messages")
     parser.add_argument("--repeats", type=int, default=3, help="rounds over the three types")
+    parser.add_argument("--executor", choices=("single", "events"), default="single",
+                        help="the subscriber's executor: rclpy's single-threaded one (what the "
+                             "stage nodes spin) or its experimental EventsExecutor")
     parser.add_argument("--role", choices=("pub", "sub"), help=argparse.SUPPRESS)
     parser.add_argument("--type", choices=tuple(MESSAGES), help=argparse.SUPPRESS)
     parser.add_argument("--topic", help=argparse.SUPPRESS)
@@ -150,7 +160,8 @@ def main(argv=None) -> int:
         parser.error("--messages must be >= 2, --period-ms >= 0, --repeats >= 1")
     period_s = args.period_ms / 1e3
     if args.role:
-        return role_main(args.role, args.type, args.topic, args.messages, period_s)
+        return role_main(args.role, args.type, args.topic, args.messages, period_s,
+                         args.executor)
 
     import numpy as np
 
@@ -165,13 +176,13 @@ def main(argv=None) -> int:
     core = []
     for _ in range(args.repeats):
         for name in MESSAGES:
-            results[name].append(measure(name, args.messages, period_s))
+            results[name].append(measure(name, args.messages, period_s, args.executor))
         start = time.perf_counter()
         chain.simulate_batch(designs, speeds, workers=1)
         core.append((time.perf_counter() - start) / (len(designs) * len(speeds)))
     floor = 0.0
-    print(f"{args.messages} messages per type, one every {args.period_ms:g} ms; CPU per "
-          f"message, medians of {args.repeats} rounds")
+    print(f"{args.messages} messages per type, one every {args.period_ms:g} ms, subscriber on "
+          f"the {args.executor} executor; CPU per message, medians of {args.repeats} rounds")
     for name, (fields, length) in MESSAGES.items():
         pub = statistics.median(r[0] for r in results[name])
         sub = statistics.median(r[1] for r in results[name])
