@@ -45,8 +45,10 @@ set before numba is imported unless the environment already sets it;
 numba's own default is off since 0.57, after miscompilations reported in
 numba#8705 and #8681). It packs the lanes of the half-car's and the metrics'
 per-lane arithmetic into AVX2 vectors where numba's loop vectoriser left
-them scalar: the half-car 11.5 -> 7.9 ms for three groups of four runs, a
-population's run 1.9 -> 1.7 ms on one thread (doc/model.md, seventh round).
+them scalar: the half-car 11.1-11.5 -> 8.0-9.7 ms for three groups of four
+runs, the metrics 0.38 -> 0.26 ms per run (with the packed cascades), a
+population's run 1.9-2.2 -> 1.6-1.9 ms on one thread (doc/model.md, seventh
+round).
 The setting is part of the build's stamp, so a build made with the other
 one is stale, and ``tests/core/test_compiled.py`` holds the SLP build to
 the kernels compiled without it: bit for bit where a kernel is plain IEEE,
