@@ -358,8 +358,8 @@ def _any_not_finite(W, b, probe_at):
     A lane's probe is non-zero exactly when its stage state or derivative
     holds a NaN or an infinity; the caller looks at single lanes only then.
     Probing inside the derivative's SIMD loop, where a probe per lane
-    afterwards ran in scalar multiplies and adds: about a quarter of the
-    coarse pass's time.
+    afterwards ran in scalar multiplies and adds, took 4 % off the
+    half-car's time (doc/model.md, seventh round).
     """
     found = False
     for lane in range(W):
@@ -950,8 +950,8 @@ def run_metrics(az, ax, ax_abs, seat, body, start, stop, sos_z, gain_z, sos_x, g
     The three cascades run side by side in one vector (``_packed_biquads``)
     when each has at most four sections (the paper's rates: Wk 4, Wd 3),
     one after the other otherwise; the sums and peaks are kept in locals and
-    the ring's slots are stepped, not taken modulo (0.35 -> 0.22 ms per run,
-    doc/model.md, seventh round).
+    the ring's slots are stepped, not taken modulo (with the SLP build 0.38
+    -> 0.26 ms per run, doc/model.md, seventh round).
     """
     for m in range(M_SIZE):
         result[m] = 0.0
