@@ -25,3 +25,12 @@ def node_processes(namespace: str) -> dict[str, int]:
             if name.endswith("_node"):
                 found[name] = pid
     return found
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (s), from /proc; 0 when it is gone."""
+    try:
+        fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")

@@ -188,7 +188,11 @@ def main(argv=None) -> int:
     os.environ["HUMPS_KERNELS"] = "jit"
     try:
         compiled, module_globals = _kernel_module()       # imports no numba
-        compiled.prepare_numba_environment()   # the SLP setting, which the stamp records
+        try:
+            compiled.prepare_numba_environment()   # the SLP setting, which the stamp records
+        except compiled.ParameterError as error:
+            print(f"build_kernels.py: error: {error}", file=sys.stderr)
+            return 2
         import numba
 
         if args.part:

@@ -35,16 +35,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tests"))
 
-from processes import node_processes  # noqa: E402
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a process so far (s); 0 when it is gone."""
-    try:
-        fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+from processes import cpu_seconds, node_processes  # noqa: E402
 
 
 def start_pipeline(namespace: str):
@@ -119,14 +110,13 @@ def main():
 
         designs = [HumpDesign("half_sine", L) for L in np.linspace(3.0, 4.5, args.designs)]
         runs = len(designs) * len(speeds)
-        processes = node_processes(namespace)
+        processes = dict(node_processes(namespace), **{"client (this process)": os.getpid()})
         before = {name: cpu_seconds(pid) for name, pid in processes.items()}
-        before["client (this process)"] = cpu_seconds(os.getpid())
         burst_repeats = max(3, args.repeats // 2)
         burst_median, _ = timed(lambda: through_pipeline(designs), burst_repeats)
-        cpu_per_run = {name: (cpu_seconds(processes.get(name, os.getpid())) - start)
+        cpu_per_run = {name: (cpu_seconds(pid) - before[name])
                        / (burst_repeats * len(designs) * len(speeds))
-                       for name, start in before.items()}
+                       for name, pid in processes.items()}
         core1, _ = timed(lambda: chain.simulate_batch(designs, speeds, workers=1), 3)
         core2, _ = timed(lambda: chain.simulate_batch(designs, speeds, workers=2), 3)
         # Bytes a run puts on the wire: excitation, vehicle and driver

@@ -27,29 +27,25 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from processes import cpu_seconds  # noqa: E402
 
 SAMPLES = 16001     # the paper's run: 8 s at 0.5 ms
-# Message type -> (module attribute, float64[] fields, samples per field).
-MESSAGES = {
-    "RoadExcitation": (("front_displacement_m", "front_velocity_mps", "rear_displacement_m",
-                        "rear_velocity_mps"), 2 * SAMPLES - 1),
-    "VehicleResponse": (("body_heave_m", "body_heave_velocity_mps",
-                         "body_heave_acceleration_mps2", "body_pitch_rad",
-                         "body_pitch_rate_radps", "body_pitch_acceleration_radps2",
-                         "front_tyre_force_n", "rear_tyre_force_n"), SAMPLES),
-    "DriverResponse": (("head_vertical_acceleration_mps2", "head_horizontal_acceleration_mps2",
-                        "head_absolute_horizontal_acceleration_mps2",
-                        "seat_vertical_acceleration_mps2", "body_vertical_acceleration_mps2"),
-                       SAMPLES),
-    # A small one (no arrays): what a message costs whatever its size.
-    "RunRequest": ((), 0),
-}
+# Message type -> samples in each of its float64[] fields (the road is sampled at h / 2);
+# the fields themselves are read from the type.
+MESSAGES = {"RoadExcitation": 2 * SAMPLES - 1, "VehicleResponse": SAMPLES,
+            "DriverResponse": SAMPLES,
+            "RunRequest": 0}    # a small one (no arrays): what a message costs whatever its size
 RUN_SIZED = ("RoadExcitation", "VehicleResponse", "DriverResponse")
 
 
-def cpu_s() -> float:
-    times = os.times()
-    return times.user + times.system
+def array_fields(message_type) -> list[str]:
+    """The float64[] fields of a message type, as its generated code declares them."""
+    return [name for name, kind in message_type.get_fields_and_field_types().items()
+            if kind == "sequence<double>"]
 
 
 def role_main(role: str, type_name: str, topic: str, count: int, period_s: float,
@@ -65,7 +61,7 @@ def role_main(role: str, type_name: str, topic: str, count: int, period_s: float
     from humps_sim.ros import qos
 
     message_type = getattr(msgs, type_name)
-    fields, length = MESSAGES[type_name]
+    fields, length = array_fields(message_type), MESSAGES[type_name]
     rclpy.init(args=[])
     node = Node(f"bench_transport_{role}")
     try:
@@ -79,14 +75,15 @@ def role_main(role: str, type_name: str, topic: str, count: int, period_s: float
                 time.sleep(0.01)
             time.sleep(1.0)         # the other side's match settles too
             values = array.array("d", bytes(8 * length))
-            start = cpu_s()
+            start = cpu_seconds(os.getpid())
             for run_id in range(1, count + 1):
                 msg = message_type(run_id=run_id)
                 for name in fields:
                     setattr(msg, name, values)
                 publisher.publish(msg)
                 time.sleep(period_s)
-            print(f"cpu_per_message_ms {(cpu_s() - start) / count * 1e3:.4f}", flush=True)
+            spent = cpu_seconds(os.getpid()) - start
+            print(f"cpu_per_message_ms {spent / count * 1e3:.4f}", flush=True)
             time.sleep(2.0)         # the last ones are delivered before this side goes
         else:
             received = []
@@ -94,7 +91,7 @@ def role_main(role: str, type_name: str, topic: str, count: int, period_s: float
 
             def on_message(msg):
                 if not received:
-                    started["cpu"] = cpu_s()
+                    started["cpu"] = cpu_seconds(os.getpid())
                 received.append(msg.run_id)
 
             node.create_subscription(message_type, topic, on_message, qos.PIPELINE)
@@ -110,7 +107,7 @@ def role_main(role: str, type_name: str, topic: str, count: int, period_s: float
             if len(received) < 2:
                 print(f"received {len(received)}", flush=True)
                 return 1
-            spent = cpu_s() - started["cpu"]
+            spent = cpu_seconds(os.getpid()) - started["cpu"]
             print(f"received {len(received)}", flush=True)
             print(f"cpu_per_message_ms {spent / (len(received) - 1) * 1e3:.4f}", flush=True)
     finally:
@@ -183,7 +180,10 @@ def main(argv=None) -> int:
     floor = 0.0
     print(f"{args.messages} messages per type, one every {args.period_ms:g} ms, subscriber on "
           f"the {args.executor} executor; CPU per message, medians of {args.repeats} rounds")
-    for name, (fields, length) in MESSAGES.items():
+    import humps_msgs.msg as msgs
+
+    for name, length in MESSAGES.items():
+        fields = array_fields(getattr(msgs, name))
         pub = statistics.median(r[0] for r in results[name])
         sub = statistics.median(r[1] for r in results[name])
         lost = [args.messages - r[2] for r in results[name]]

@@ -156,35 +156,67 @@ def _numbers(value, path=""):
     return {path: value}
 
 
+# The builds the chain's runs go through, each in a case of its own: the paper's springs in
+# lanes (unilateral tyre, 11 speeds), linear springs in lanes with the seat's modal build (a
+# fleet car), one run alone (the one-lane build every pipeline run takes), and an ISO 8608
+# road (steps of h throughout).  Left out for the compile time they cost (about a minute
+# each without a cache): the lanes of mixed spring laws and the general exponent (pow), which
+# only a user's own vehicle file reaches.
+_EVERY_BUILD = """
+import json
+from humps_sim.core import chain, iso8608
+from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign, RunOptions, VehicleParams
+from humps_sim.core.vehicles import get_vehicle
+
+paper = VehicleParams()
+speeds = [v / 3.6 for v in PAPER_SPEEDS_KMH]
+cases = {
+    "paper lanes": (HumpDesign("half_sine", 3.5), speeds, paper,
+                    RunOptions(unilateral_tyre=True), None),
+    "linear lanes, seat": (HumpDesign("trapezoidal", 4.0), speeds[::2],
+                           get_vehicle("bmw_e90").params, RunOptions(seat_dof=True), None),
+    "one run": (HumpDesign("half_sine", 3.0), speeds[2:3], paper, RunOptions(), None),
+    "ISO 8608 class C": (HumpDesign("half_sine", 3.5), speeds[4:8], paper, RunOptions(),
+                         iso8608.road_surface("C", 3)),
+}
+out = {}
+for name, (design, case_speeds, vehicle, options, surface) in cases.items():
+    runs = chain.run_many([(design, v) for v in case_speeds], vehicle, None, options,
+                          keep_series=False, surface=surface)
+    assert all(r.success for r in runs), name
+    out[name] = [r.metrics for r in runs]
+print(json.dumps(out))
+"""
+
+
 @pytest.mark.slow
 def test_the_slp_build_gives_the_numbers_of_the_kernels_compiled_without_slp(tmp_path):
-    """The whole default evaluation (half-car lanes, modal driver, metrics) with the build
-    (SLP on) and in a process compiling every kernel afresh without SLP (numba's default,
+    """The chain's builds (``_EVERY_BUILD``) with the ahead-of-time build
+    (SLP on) and in a process compiling each kernel afresh without SLP (numba's default,
     a cache of its own: numba's cache does not know the setting).  Plain IEEE kernels give
     the same bits; the metrics' fast-math sums, which SLP may reassociate, within 4 ulps
-    (measured 2026-12-22: 1 ulp, in iso_awx_wd_head and the VDVs, nothing else moved).
+    (measured 2026-12-22: 1 ulp, in a few ISO 2631 fields; nothing else moved).
     The guard against an SLP miscompilation, and the proof that the build is the JIT's."""
-    exe = shutil.which("humps")
-    command = [exe] if exe else [sys.executable, "-m", "humps_sim.cli"]
-    command += ["evaluate", "--shape", "half_sine", "--length", "3.5", "--unilateral-tyre",
-                "--json"]
     outputs = {}
     for name, env in (("build, SLP", {"HUMPS_KERNELS": "aot"}),
                       ("JIT, no SLP", {"HUMPS_KERNELS": "jit", "NUMBA_SLP_VECTORIZE": "0",
                                        "NUMBA_CACHE_DIR": str(tmp_path / "cache")})):
-        proc = subprocess.run(command, capture_output=True, text=True, timeout=900,
-                              env=dict(os.environ, **env))
+        proc = subprocess.run([sys.executable, "-c", _EVERY_BUILD], capture_output=True,
+                              text=True, timeout=900, env=dict(os.environ, **env))
         assert proc.returncode == 0, proc.stderr[-3000:]
         outputs[name] = _numbers(json.loads(proc.stdout))
     built, plain = outputs["build, SLP"], outputs["JIT, no SLP"]
     assert built.keys() == plain.keys()
-    assert sum(isinstance(v, float) for v in built.values()) > 100
+    assert sum(isinstance(v, float) for v in built.values()) > 400
+    moved = []
     for path, value in built.items():
         other = plain[path]
         if isinstance(value, float) and path.rsplit(".", 1)[-1].startswith("iso_"):
             assert value == pytest.approx(other, rel=4 * np.finfo(float).eps, abs=0.0), path
+            moved += [path] if value != other else []
         else:
             assert value == other, path
+    print(f"{len(moved)} ISO fields moved within 4 ulps: {moved}")
 
 
 def test_a_build_made_with_another_slp_setting_is_stale(monkeypatch):
@@ -314,6 +346,31 @@ def test_a_bad_humps_kernels_is_one_line_naming_it(value):
     lines = proc.stderr.strip().splitlines()
     assert lines == [f"humps evaluate: error: HUMPS_KERNELS = {value!r} is invalid: allowed one "
                      f"of auto, aot, jit"], proc.stderr
+
+
+@pytest.mark.parametrize("value", ["yes", "2", "1 ", "on"])
+def test_a_bad_numba_slp_vectorize_is_one_line_naming_it(repo_root, value):
+    """numba would read it as off (with a warning): a slow JIT in place of the build."""
+    exe = shutil.which("humps")
+    command = [exe] if exe else [sys.executable, "-m", "humps_sim.cli"]
+    env = dict(os.environ, NUMBA_SLP_VECTORIZE=value)
+    proc = subprocess.run(command + ["evaluate", "--shape", "half_sine", "--length", "3.5",
+                                     "--speeds-kmh", "30"],
+                          capture_output=True, text=True, timeout=120, env=env)
+    needle = f"NUMBA_SLP_VECTORIZE = {value!r} is invalid: allowed 0 or 1 (unset: 1)"
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"humps evaluate: error: {needle}"], proc.stderr
+    tool = repo_root / "ros_ws" / "tools" / "build_kernels.py"
+    proc = subprocess.run([sys.executable, str(tool), "--check"], capture_output=True,
+                          text=True, timeout=120, env=env)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"build_kernels.py: error: {needle}"], proc.stderr
+
+
+def test_an_empty_numba_slp_vectorize_is_the_default_and_the_build_is_used(monkeypatch):
+    monkeypatch.setenv(compiled.SLP_VARIABLE, "")
+    assert compiled.slp_setting() == "1"
+    assert compiled.build_status(KERNELS)[0]
 
 
 def test_jit_mode_never_uses_the_build():

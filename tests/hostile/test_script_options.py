@@ -71,13 +71,16 @@ def test_a_bad_gate_or_budget_value_in_the_config_is_one_line(ros_env, tmp_path,
     assert "pipeline ready" not in proc.stdout
 
 
-@pytest.mark.parametrize("value, needle", [
-    ("bogus", "HUMPS_KERNELS = 'bogus' is invalid: allowed one of auto, aot, jit"),
-    ("AOT", "HUMPS_KERNELS = 'AOT' is invalid: allowed one of auto, aot, jit"),
+@pytest.mark.parametrize("variable, value, needle", [
+    ("HUMPS_KERNELS", "bogus", "HUMPS_KERNELS = 'bogus' is invalid: allowed one of auto, aot, jit"),
+    ("HUMPS_KERNELS", "AOT", "HUMPS_KERNELS = 'AOT' is invalid: allowed one of auto, aot, jit"),
+    ("NUMBA_SLP_VECTORIZE", "yes",
+     "NUMBA_SLP_VECTORIZE = 'yes' is invalid: allowed 0 or 1 (unset: 1)"),
 ])
-def test_a_node_refuses_a_bad_humps_kernels_at_start_in_one_line(ros_env, value, needle):
+def test_a_node_refuses_a_bad_kernels_variable_at_start_in_one_line(ros_env, variable, value,
+                                                                    needle):
     """Refused before the node exists (not at its first run, inside a callback)."""
-    env = dict(ros_env, HUMPS_KERNELS=value)
+    env = dict(ros_env, **{variable: value})
     proc = subprocess.run(["road_node"], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert proc.stderr.strip().splitlines() == [f"road_node: error: {needle}"], proc.stderr

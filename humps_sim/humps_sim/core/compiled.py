@@ -40,20 +40,19 @@ or bool); anything else goes to the JIT, which compiles for what it is given.
 the JIT), ``jit`` (never the build), ``aot`` (the build, or an error naming
 why it cannot be used).
 
-**LLVM's SLP vectoriser is on** for both paths (``NUMBA_SLP_VECTORIZE=1``,
-set before numba is imported unless the environment already sets it;
-numba's own default is off since 0.57, after miscompilations reported in
-numba#8705 and #8681). It packs the lanes of the half-car's and the metrics'
-per-lane arithmetic into AVX2 vectors where numba's loop vectoriser left
-them scalar: the half-car 11.1-11.5 -> 8.0-9.7 ms for three groups of four
-runs, the metrics 0.38 -> 0.26 ms per run (with the packed cascades), a
-population's run 1.9-2.2 -> 1.6-1.9 ms on one thread (doc/model.md, seventh
-round).
-The setting is part of the build's stamp, so a build made with the other
-one is stale, and ``tests/core/test_compiled.py`` holds the SLP build to
-the kernels compiled without it: bit for bit where a kernel is plain IEEE,
-within a few ulps where the metrics' fast-math flags let the compiler
-reassociate.
+**LLVM's SLP vectoriser is on** for both paths (``NUMBA_SLP_VECTORIZE=1``
+unless the environment sets it to 0; numba's own default has been off since
+numba#8852, 2023, after the miscompilations of numba#8705 and #8681; any
+other value is an error naming it). It packs the half-car's and the
+metrics' per-lane arithmetic into AVX2 vectors where numba's loop
+vectoriser left it scalar: the half-car 11.1-11.5 -> 8.0-9.7 ms for three
+groups of four runs, the metrics 0.38 -> 0.26 ms per run (with the packed
+cascades), a population's run 1.9-2.2 -> 1.6-1.9 ms on one thread
+(doc/model.md, seventh round).  The setting is part of the build's stamp,
+so a build made with the other one is stale, and
+``tests/core/test_compiled.py`` holds the SLP build to the kernels compiled
+without it: bit for bit where a kernel is plain IEEE, within a few ulps
+where the metrics' fast-math flags let the compiler reassociate.
 """
 
 from __future__ import annotations
@@ -77,17 +76,28 @@ SLP_VARIABLE, SLP_DEFAULT = "NUMBA_SLP_VECTORIZE", "1"
 
 
 def slp_setting() -> str:
-    """The SLP vectoriser setting the kernels compile with (``NUMBA_SLP_VECTORIZE``, default 1)."""
-    return os.environ.get(SLP_VARIABLE, SLP_DEFAULT)
+    """The SLP vectoriser setting the kernels compile with: ``NUMBA_SLP_VECTORIZE``, "0" or
+    "1" (unset or empty: "1"); any other value is an error naming it.
+
+    numba itself would read a value it cannot parse as its default, off, with a
+    warning: a slow JIT in place of the build, which is not what was asked for.
+    """
+    value = os.environ.get(SLP_VARIABLE, "")
+    if value == "":
+        return SLP_DEFAULT
+    if value not in ("0", "1"):
+        raise ParameterError(SLP_VARIABLE, value, "0 or 1 (unset: 1)")
+    return value
 
 
 def prepare_numba_environment() -> None:
-    """Before numba compiles a kernel: the SLP vectoriser on unless the environment says.
+    """Before numba compiles a kernel: ``NUMBA_SLP_VECTORIZE`` set to ``slp_setting()``.
 
-    numba reads its ``NUMBA_*`` variables again before it compiles, so this
-    also holds when numba was imported first.
+    numba's compiler reads its ``NUMBA_*`` variables again before each
+    compilation (``config.reload_config()`` in numba/core/compiler.py), so
+    this holds also when numba was imported first.
     """
-    os.environ.setdefault(SLP_VARIABLE, SLP_DEFAULT)
+    os.environ[SLP_VARIABLE] = slp_setting()
 
 _lock = threading.RLock()
 _jit_namespaces: dict[str, dict] = {}
@@ -112,7 +122,9 @@ def mode() -> str:
 
 
 def check_environment() -> None:
-    """Refuse, at a process's start, a HUMPS_KERNELS the kernels would refuse at first use."""
+    """Refuse, at a process's start, a HUMPS_KERNELS or NUMBA_SLP_VECTORIZE the kernels would
+    refuse at first use."""
+    slp_setting()
     if mode() == "aot":
         from . import kernels
         build_for(vars(kernels))
