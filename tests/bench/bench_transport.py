@@ -49,7 +49,7 @@ def array_fields(message_type) -> list[str]:
 
 
 def role_main(role: str, type_name: str, topic: str, count: int, period_s: float,
-              executor_name: str) -> int:
+              executor_name: str, runs_per_message: int) -> int:
     """One side of one message type: prints 'cpu_per_message_ms <x>' (and 'received <k>')."""
     import array
 
@@ -61,7 +61,7 @@ def role_main(role: str, type_name: str, topic: str, count: int, period_s: float
     from humps_sim.ros import qos
 
     message_type = getattr(msgs, type_name)
-    fields, length = array_fields(message_type), MESSAGES[type_name]
+    fields, length = array_fields(message_type), MESSAGES[type_name] * runs_per_message
     rclpy.init(args=[])
     node = Node(f"bench_transport_{role}")
     try:
@@ -110,6 +110,8 @@ def role_main(role: str, type_name: str, topic: str, count: int, period_s: float
             spent = cpu_seconds(os.getpid()) - started["cpu"]
             print(f"received {len(received)}", flush=True)
             print(f"cpu_per_message_ms {spent / (len(received) - 1) * 1e3:.4f}", flush=True)
+            # Before the context goes: an executor collected after it prints a traceback.
+            executor.shutdown()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -123,13 +125,14 @@ def _value(output: str, key: str) -> float:
     raise RuntimeError(f"no {key!r} in {output!r}")
 
 
-def measure(type_name: str, count: int, period_s: float, executor: str
-            ) -> tuple[float, float, int]:
+def measure(type_name: str, count: int, period_s: float, executor: str,
+            runs_per_message: int) -> tuple[float, float, int]:
     """(publisher, subscriber) CPU ms per message and the messages received."""
     topic = f"/bench_transport_{os.getpid()}/{type_name.lower()}"
     common = [sys.executable, __file__, "--role"]
     tail = ["--type", type_name, "--topic", topic, "--messages", str(count),
-            "--period-ms", str(period_s * 1e3), "--executor", executor]
+            "--period-ms", str(period_s * 1e3), "--executor", executor,
+            "--runs-per-message", str(runs_per_message)]
     sub = subprocess.Popen(common + ["sub"] + tail, stdout=subprocess.PIPE, text=True)
     pub = subprocess.Popen(common + ["pub"] + tail, stdout=subprocess.PIPE, text=True)
     pub_out, _ = pub.communicate(timeout=300)
@@ -149,16 +152,23 @@ def main(argv=None) -> int:
     parser.add_argument("--executor", choices=("single", "events"), default="single",
                         help="the subscriber's executor: rclpy's single-threaded one (what the "
                              "stage nodes spin) or its experimental EventsExecutor")
+    parser.add_argument("--runs-per-message", type=int, default=1,
+                        help="runs each run-sized message carries (arrays K runs long)")
     parser.add_argument("--role", choices=("pub", "sub"), help=argparse.SUPPRESS)
     parser.add_argument("--type", choices=tuple(MESSAGES), help=argparse.SUPPRESS)
     parser.add_argument("--topic", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.messages < 2 or args.period_ms < 0 or args.repeats < 1:
         parser.error("--messages must be >= 2, --period-ms >= 0, --repeats >= 1")
+    if not 1 <= args.runs_per_message <= 64:
+        parser.error(f"--runs-per-message = {args.runs_per_message} is invalid: allowed 1..64")
     period_s = args.period_ms / 1e3
     if args.role:
         return role_main(args.role, args.type, args.topic, args.messages, period_s,
-                         args.executor)
+                         args.executor, args.runs_per_message)
+    runs = args.runs_per_message
+    # The same load per run whatever the batch: K runs' bytes every K periods.
+    message_period_s = period_s * runs
 
     import numpy as np
 
@@ -173,30 +183,41 @@ def main(argv=None) -> int:
     core = []
     for _ in range(args.repeats):
         for name in MESSAGES:
-            results[name].append(measure(name, args.messages, period_s, args.executor))
+            results[name].append(measure(name, args.messages,
+                                         message_period_s if name in RUN_SIZED else period_s,
+                                         args.executor, runs if name in RUN_SIZED else 1))
         start = time.perf_counter()
         chain.simulate_batch(designs, speeds, workers=1)
         core.append((time.perf_counter() - start) / (len(designs) * len(speeds)))
     floor = 0.0
-    print(f"{args.messages} messages per type, one every {args.period_ms:g} ms, subscriber on "
-          f"the {args.executor} executor; CPU per message, medians of {args.repeats} rounds")
+    print(f"{args.messages} messages per type, subscriber on the {args.executor} executor, "
+          f"{runs} run(s) per run-sized message (one every {message_period_s * 1e3:g} ms; "
+          f"requests one every {args.period_ms:g} ms); CPU per message, medians of "
+          f"{args.repeats} rounds")
     import humps_msgs.msg as msgs
 
     for name, length in MESSAGES.items():
         fields = array_fields(getattr(msgs, name))
+        batch = runs if name in RUN_SIZED else 1
         pub = statistics.median(r[0] for r in results[name])
         sub = statistics.median(r[1] for r in results[name])
         lost = [args.messages - r[2] for r in results[name]]
-        megabytes = 8 * len(fields) * length / 1e6
+        megabytes = 8 * len(fields) * length * batch / 1e6
         if name in RUN_SIZED:
-            floor += pub + sub
+            floor += (pub + sub) / batch
         per_mb = f"{(pub + sub) / megabytes:.2f} ms per MB; " if megabytes else ""
+        per_run = f", {(pub + sub) / batch:.2f} ms per run" if batch > 1 else ""
         print(f"  {name:16s} {megabytes:5.2f} MB: publisher {pub:.2f} ms, subscriber {sub:.2f} ms"
-              f" ({per_mb}not received: {max(lost)})")
+              f"{per_run} ({per_mb}not received: {max(lost)})")
     core_ms = statistics.median(core) * 1e3
     print(f"one run's three messages: {floor:.2f} ms of CPU; the core computes a run in "
           f"{core_ms:.2f} ms (1 thread, a population): transport alone {floor / core_ms:.1f}x "
           f"the computation it carries")
+    # Two cores, every stage busy all the time, the request and the answer free:
+    # the least wall time per run a pipeline moving these messages can take.
+    print(f"so a pipeline on 2 cores takes at least ({floor:.2f} + {core_ms:.2f}) / 2 = "
+          f"{(floor + core_ms) / 2:.2f} ms per run: {(floor + core_ms) / 2 / core_ms:.2f}x the "
+          f"core on 1 thread, at best")
     print(f"load average at end: {os.getloadavg()[0]:.2f}   {time.strftime('%H:%M')}")
     return 0
 
