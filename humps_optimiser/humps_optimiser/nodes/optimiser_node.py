@@ -4,9 +4,14 @@ It requests runs from the pipeline (whole populations in flight at once),
 or, with the ``cluster`` parameter set, from a Dask cluster whose workers
 run the core (``cluster_evaluator.py``); it never simulates itself.  Long
 work is the action: feedback after every generation, cancel honoured
-between generations.  Callbacks run on a
-multi-threaded executor in a reentrant group, so the metrics subscription
-keeps being served while a goal or a service call waits for its runs.
+between generations.  Goal and service callbacks run on a multi-threaded
+executor in a reentrant group, since they wait for their runs.  The runs'
+requests and answers go through a node of their own (``<name>_runs``),
+spun by a single-threaded executor on a thread of its own
+(``OptimiserExecutor``): on the multi-threaded executor every answer woke
+all four threads' wait over the action server's and the parameter
+services' entities, 4.0 ms of CPU per run, more than the half-car node
+needed to integrate it (``humps_sim/doc/pipeline.md``, "Speed").
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import threading
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 
 from humps_msgs.action import OptimiseHump
@@ -63,6 +68,7 @@ from humps_sim.nodes.common import (
     ReadyReporter,
     declare_vehicle_name,
     main_for,
+    stopped_quietly,
 )
 from humps_sim.ros import conversions, qos
 from humps_sim.ros.pipeline_client import PipelineClient
@@ -257,7 +263,12 @@ class OptimiserNode(Node):
         self.run_defaults = DataclassParameters(self, "run", RunOptions)
         self._cluster: ClusterConnection | None = None
         self._cluster_lock = threading.Lock()
-        self.client = PipelineClient(self, callback_group=self.group)
+        # Not global arguments: launch.sh's "-r __node:=optimiser" would name it
+        # "optimiser" too.  No parameter services: it has no parameters.
+        self.runs_node = Node(f"{self.get_name()}_runs", namespace=self.get_namespace(),
+                              context=self.context, use_global_arguments=False,
+                              start_parameter_services=False)
+        self.client = PipelineClient(self.runs_node)
         self.cluster_requests = self.create_publisher(RunRequest, CLUSTER_RUN_REQUESTS,
                                                       qos.PIPELINE)
         self.cluster_metrics = self.create_publisher(ComfortMetrics, CLUSTER_COMFORT_METRICS,
@@ -365,6 +376,7 @@ class OptimiserNode(Node):
             if self._cluster is not None:
                 self._cluster.close()
                 self._cluster = None
+        self.runs_node.destroy_node()
         return super().destroy_node()
 
     def _fleet_vehicles(self, spec) -> dict:
@@ -598,10 +610,60 @@ class OptimiserNode(Node):
         return result
 
 
+class OptimiserExecutor(MultiThreadedExecutor):
+    """Four threads for the goal and service callbacks (they wait for their
+    runs), and a single-threaded executor on a thread of its own for the
+    node's ``runs_node`` (the pipeline's answers and the recorder's progress).
+
+    The answers' thread polls a stop flag between waits of at most
+    ``ANSWERS_WAIT_S`` instead of being shut down from another thread while it
+    waits (rclpy's shutdown destroys the guard condition it waits on); spin()
+    stops and joins it before it returns, so before run_node destroys the node.
+    """
+
+    ANSWERS_WAIT_S = 0.2
+
+    def __init__(self):
+        super().__init__(num_threads=4)
+        self._answers = SingleThreadedExecutor(context=self._context)
+        self._stop_answers = threading.Event()
+        self._answers_logger = None
+
+    def add_node(self, node) -> bool:
+        runs_node = getattr(node, "runs_node", None)
+        if runs_node is not None:
+            self._answers.add_node(runs_node)
+            self._answers_logger = runs_node.get_logger()
+        return super().add_node(node)
+
+    def _spin_answers(self) -> None:
+        # A signal's shutdown ends this loop as it ends spin() (stopped_quietly).
+        with stopped_quietly():
+            while self._context.ok() and not self._stop_answers.is_set():
+                try:
+                    self._answers.spin_once(timeout_sec=self.ANSWERS_WAIT_S)
+                except Exception as exc:  # noqa: BLE001 - the thread must outlive a bad callback
+                    if not self._context.ok():
+                        break
+                    # A dead answers thread would leave every later batch to time out.
+                    self._answers_logger.error(
+                        f"answers callback failed: {type(exc).__name__}: {exc}")
+
+    def spin(self) -> None:
+        thread = threading.Thread(target=self._spin_answers, name="pipeline answers",
+                                  daemon=True)
+        thread.start()
+        try:
+            super().spin()
+        finally:
+            self._stop_answers.set()
+            thread.join(timeout=5 * self.ANSWERS_WAIT_S + 5.0)
+            if not thread.is_alive():
+                self._answers.shutdown(timeout_sec=1.0)
+
+
 def _executor():
-    # Goal and service callbacks wait on the pipeline's answers while the
-    # subscriptions that deliver them must keep running: several threads.
-    return MultiThreadedExecutor(num_threads=4)
+    return OptimiserExecutor()
 
 
 main = main_for(OptimiserNode, _executor)
