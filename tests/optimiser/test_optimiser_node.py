@@ -82,6 +82,29 @@ def test_evaluate_design_service_equals_core(pipeline, ros_client):
     ros_client.node.destroy_client(client)
 
 
+def test_runs_go_through_a_node_of_their_own(pipeline, ros_client):
+    """The runs' requests and answers belong to ``optimiser_runs`` (its own
+    single-threaded executor), not to the node with the action server: on the
+    multi-threaded executor each answer cost the optimiser 4 ms of CPU
+    (pipeline.md, "Speed").  Its name is not launch.sh's ``-r __node:=optimiser``."""
+    node, namespace = ros_client.node, pipeline[1]
+
+    def names(infos):
+        return {(info.node_name, info.node_namespace) for info in infos}
+
+    wait_until(lambda: ("optimiser_runs", namespace) in names(
+        node.get_subscriptions_info_by_topic(f"{namespace}/comfort_metrics")), 20,
+        "optimiser_runs subscribing comfort_metrics")
+    answers = names(node.get_subscriptions_info_by_topic(f"{namespace}/comfort_metrics"))
+    requests = names(node.get_publishers_info_by_topic(f"{namespace}/run_requests"))
+    assert ("optimiser", namespace) not in answers, answers
+    assert ("optimiser_runs", namespace) in requests, requests
+    assert ("optimiser", namespace) not in requests, requests
+    nodes = node.get_node_names_and_namespaces()
+    assert nodes.count(("optimiser", namespace)) == 1, nodes
+    assert nodes.count(("optimiser_runs", namespace)) == 1, nodes
+
+
 def test_ga_finds_the_sweeps_optimum_with_feedback_every_generation(action):
     # At 22 km/h alone the half-sine's objective has an interior minimum near
     # L = 4.8 m (the paper's 10-60 km/h objective falls all the way to the
