@@ -9,9 +9,10 @@ executor in a reentrant group, since they wait for their runs.  The runs'
 requests and answers go through a node of their own (``<name>_runs``),
 spun by a single-threaded executor on a thread of its own
 (``OptimiserExecutor``): on the multi-threaded executor every answer woke
-all four threads' wait over the action server's and the parameter
-services' entities, 4.0 ms of CPU per run, more than the half-car node
-needed to integrate it (``humps_sim/doc/pipeline.md``, "Speed").
+its wait over the action server's, the services' and the parameter
+services' entities and went to a worker thread, 4.0 ms of CPU per run in
+``run.sh``'s study, more than the half-car node needed to integrate the run
+(1.75 ms now; ``humps_sim/doc/pipeline.md``, "Speed").
 """
 
 from __future__ import annotations
