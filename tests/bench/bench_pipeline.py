@@ -9,7 +9,14 @@ the recorder has its own benchmark, bench_recorder.py), then times
     runs per second, designs (evaluations) per second, MB/s of run-sized
     messages, against the core alone on the same designs (1 and 2 threads),
     and the CPU time each node process (and this client) spent per run in
-    the burst, which says where the pipeline's time goes.
+    the burst, which says where the pipeline's time goes;
+  - then, on a second pipeline started with the optimiser node, one design
+    at 11 speeds through the optimiser's EvaluateDesign service (what
+    ``humps evaluate --namespace`` and the study's searches go through),
+    against the same core figure, and the CPU each node spent per run over
+    ``--service-calls`` calls.  A pipeline of its own: the optimiser's
+    subscription takes every answer on comfort_metrics, the bench client's
+    runs' too, which would charge it to the figures above.
 The client spins a single-threaded executor on a thread of its own, as
 the command-line clients do (``humps_sim.ros.session``): rclpy's
 multi-threaded executor, which this bench used before, spent 2.3 ms of CPU
@@ -38,9 +45,10 @@ sys.path.insert(0, str(REPO / "tests"))
 from processes import cpu_seconds, node_processes  # noqa: E402
 
 
-def start_pipeline(namespace: str):
+def start_pipeline(namespace: str, with_optimiser: bool = False):
+    without = [] if with_optimiser else ["--without", "optimiser"]
     proc = subprocess.Popen([str(REPO / "ros_ws" / "launch.sh"), "--namespace", namespace,
-                             "--without", "optimiser", "--no-record"], stdout=subprocess.PIPE,
+                             *without, "--no-record"], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     for line in proc.stdout:
         if "humps pipeline ready" in line:
@@ -52,7 +60,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--designs", type=int, default=20, help="designs in the burst")
+    parser.add_argument("--service-calls", type=int, default=20,
+                        help="EvaluateDesign calls through the optimiser (0: skip that part)")
     args = parser.parse_args()
+    if args.repeats < 1 or args.designs < 1 or args.service_calls < 0:
+        parser.error("--repeats and --designs must be >= 1, --service-calls >= 0")
 
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -137,10 +149,70 @@ def main():
               + f"; in all {sum(cpu_per_run.values()) * 1e3:.2f} ms on 2 cores")
         print(f"  every run answered (a lost run raises); duplicates: {client.duplicates}, "
               f"stray answers: {client.unknown}")
+        launcher.send_signal(signal.SIGTERM)
+        launcher.wait(30)
+        if args.service_calls:
+            through_optimiser(node, design, speeds, core_median, args.service_calls)
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        if launcher.poll() is None:
+            launcher.send_signal(signal.SIGTERM)
+            launcher.wait(30)
+
+
+def through_optimiser(node, design, speeds, core_median: float, calls: int) -> None:
+    """One design's EvaluateDesign calls through the optimiser node of a second pipeline."""
+    from humps_msgs.srv import EvaluateDesign
+    from humps_sim.ros import conversions
+    from humps_sim.ros.reliable_calls import call_service
+
+    namespace = f"/humps_bench_opt_{os.getpid()}"
+    launcher = start_pipeline(namespace, with_optimiser=True)
+    try:
+        client = node.create_client(EvaluateDesign, f"{namespace}/evaluate_design")
+        if not client.wait_for_service(timeout_sec=30):
+            raise RuntimeError("the optimiser's service did not appear")
+
+        def until(predicate, timeout_s: float) -> bool:
+            # 1 ms polls (this client's CPU): a coarser poll would add to every call.
+            deadline = time.monotonic() + timeout_s
+            while not predicate():
+                if time.monotonic() > deadline:
+                    return False
+                time.sleep(0.001)
+            return True
+
+        request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
+                                         speeds_mps=speeds)
+
+        def evaluate():
+            response = call_service(client, request, until, 60, resend_after_s=20)
+            if response is None or not response.success:
+                raise RuntimeError(f"EvaluateDesign failed: {response}")
+
+        evaluate()   # warm both ends
+        processes = node_processes(namespace)
+        before = {name: cpu_seconds(pid) for name, pid in processes.items()}
+        times = []
+        for _ in range(calls):
+            start = time.perf_counter()
+            evaluate()
+            times.append(time.perf_counter() - start)
+        runs = calls * len(speeds)
+        cpu_per_run = {name: (cpu_seconds(pid) - before[name]) / runs
+                       for name, pid in processes.items()}
+        median = statistics.median(times)
+        print(f"through the optimiser (EvaluateDesign, one design x 11 speeds, {calls} calls "
+              "one after the other)")
+        print(f"  service  : median {median * 1e3:7.1f} ms; ratio to the core above: "
+              f"{median / core_median:.2f}")
+        print("  CPU per run: " + ", ".join(f"{name} {seconds * 1e3:.2f} ms"
+                                           for name, seconds in cpu_per_run.items())
+              + f"; in all {sum(cpu_per_run.values()) * 1e3:.2f} ms on 2 cores")
+        node.destroy_client(client)
+    finally:
         launcher.send_signal(signal.SIGTERM)
         launcher.wait(30)
 

@@ -624,8 +624,8 @@ class OptimiserExecutor(MultiThreadedExecutor):
 
     ANSWERS_WAIT_S = 0.2
 
-    def __init__(self):
-        super().__init__(num_threads=4)
+    def __init__(self, context=None):
+        super().__init__(num_threads=4, context=context)
         self._answers = SingleThreadedExecutor(context=self._context)
         self._stop_answers = threading.Event()
         self._answers_logger = None
@@ -646,9 +646,11 @@ class OptimiserExecutor(MultiThreadedExecutor):
                 except Exception as exc:  # noqa: BLE001 - the thread must outlive a bad callback
                     if not self._context.ok():
                         break
-                    # A dead answers thread would leave every later batch to time out.
+                    # A dead answers thread would leave every later batch to time out;
+                    # a failure repeating at every wait is one line a second, not a flood.
                     self._answers_logger.error(
-                        f"answers callback failed: {type(exc).__name__}: {exc}")
+                        f"answers callback failed: {type(exc).__name__}: {exc}",
+                        throttle_duration_sec=1.0)
 
     def spin(self) -> None:
         thread = threading.Thread(target=self._spin_answers, name="pipeline answers",
