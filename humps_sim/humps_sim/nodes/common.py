@@ -36,6 +36,16 @@ _UNITS = (("_kgm2", "kg m^2"), ("_kg", "kg"), ("_npm", "N/m"), ("_nspm", "N s/m"
 # would have given up, at the slow period.
 FAST_CHECK_FOR_S = 10.0
 SLOW_CHECK_PERIOD_S = 1.0
+# A signal reaches a spinning executor as a wake-up (rclpy's signal guard
+# condition) plus the context's shutdown, both from rclpy's signal thread; the
+# executor stops only if it finds the context shut down when it wakes.  A
+# clean-clone run once had the half-car node, spinning with nothing else to wait
+# for (its readiness timer gone), ignore the launcher's SIGTERM for 10 s until
+# it was killed: consistent with a wake-up consumed before the shutdown
+# (suspected, not reproduced in 240 signalled nodes).  run_node's executor
+# therefore also wakes every STOP_CHECK_PERIOD_S, which bounds such a miss to
+# that long; an idle node pays one empty timer callback a second.
+STOP_CHECK_PERIOD_S = 1.0
 
 _SYMBOL_UNITS = {"kr": "N m/rad", "cr": "N m s/rad"}
 
@@ -314,6 +324,7 @@ def run_node(node_class, args=None, executor_factory=None) -> int:
                 # returns at once.
                 executor = (SingleThreadedExecutor if executor_factory is None
                             else executor_factory)()
+                node.create_timer(STOP_CHECK_PERIOD_S, _stop_check)
                 executor.add_node(node)
             executor.spin()
     finally:
@@ -321,6 +332,10 @@ def run_node(node_class, args=None, executor_factory=None) -> int:
             node.destroy_node()
         try_shutdown()
     return 0
+
+
+def _stop_check() -> None:
+    """Nothing: the timer's wake-up is the check (the executor looks at the context)."""
 
 
 def main_for(node_class, executor_factory=None):
