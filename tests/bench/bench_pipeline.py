@@ -84,7 +84,8 @@ def main():
     executor.add_node(node)
     import threading
 
-    threading.Thread(target=executor.spin, daemon=True).start()
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
     client = PipelineClient(node)
     while not client.connected():
         time.sleep(0.02)
@@ -155,6 +156,9 @@ def main():
             through_optimiser(node, design, speeds, core_median, args.service_calls)
     finally:
         executor.shutdown()
+        # Before the interpreter ends: a spin thread still inside rclpy then is
+        # "terminate called without an active exception".
+        spinner.join(5)
         node.destroy_node()
         rclpy.try_shutdown()
         if launcher.poll() is None:
