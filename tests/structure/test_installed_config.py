@@ -92,8 +92,12 @@ def test_without_any_config_the_fallback_is_said(installed, tmp_path):
     moved = tmp_path / "moved"
     shutil.move(str(config), str(moved))
     try:
+        # The speeds of the test above: the installed copy has no ahead-of-time build,
+        # so its kernels are compiled just in time, and with the same runs this call
+        # loads them from the numba cache the first call wrote (1 s) instead of
+        # compiling the single-run path afresh (42-49 s in a clean-clone run).
         result = run_installed(installed, tmp_path, "evaluate", "--shape", "half_sine",
-                               "--length", "3.5", "--speeds-kmh", "20", "--json")
+                               "--length", "3.5", "--speeds-kmh", "20,40", "--json")
     finally:
         shutil.move(str(moved), str(config))
     assert result.returncode == 0, result.stderr
