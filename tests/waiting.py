@@ -5,14 +5,15 @@ import time
 import pytest
 
 
-def wait_for(predicate, timeout_s: float) -> bool:
+def wait_for(predicate, timeout_s: float, poll_s: float = 0.02) -> bool:
     """True once ``predicate()``, False after ``timeout_s``: the ``spin_until`` of
-    humps_sim.ros.reliable_calls for a node that another thread spins."""
+    humps_sim.ros.reliable_calls for a node that another thread spins.  ``poll_s``:
+    the pause between looks (a timing bench polls finer, so as not to add to its figures)."""
     deadline = time.monotonic() + timeout_s
     while not predicate():
         if time.monotonic() > deadline:
             return False
-        time.sleep(0.02)
+        time.sleep(poll_s)
     return True
 
 

@@ -43,6 +43,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tests"))
 
 from processes import cpu_seconds, node_processes  # noqa: E402
+from waiting import wait_for  # noqa: E402
 
 
 def start_pipeline(namespace: str, with_optimiser: bool = False):
@@ -180,13 +181,8 @@ def through_optimiser(node, design, speeds, core_median: float, calls: int) -> N
             raise RuntimeError("the optimiser's service did not appear")
 
         def until(predicate, timeout_s: float) -> bool:
-            # 1 ms polls (this client's CPU): a coarser poll would add to every call.
-            deadline = time.monotonic() + timeout_s
-            while not predicate():
-                if time.monotonic() > deadline:
-                    return False
-                time.sleep(0.001)
-            return True
+            # 1 ms polls (this client's CPU): the tests' 20 ms would add to every call.
+            return wait_for(predicate, timeout_s, poll_s=0.001)
 
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
                                          speeds_mps=speeds)

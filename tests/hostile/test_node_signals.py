@@ -110,3 +110,45 @@ def test_a_signal_while_the_node_is_built_stops_it_cleanly(ros_env, tmp_path, mo
     assert done.returncode == 0, output
     for bad in BAD:
         assert bad not in output, output
+
+
+# A node spun by run_node, with nothing of its own to wait for, whose context is shut down
+# without its executor being woken (rcl's shutdown alone, not rclpy's, which would wake it):
+# what a signal's wake-up consumed before the shutdown leaves.  Only the stop check
+# (common.STOP_CHECK_PERIOD_S) ends the wait.
+UNWOKEN_SHUTDOWN = """\
+import threading, time
+import rclpy
+from rclpy.node import Node
+from humps_sim.nodes import common
+
+class Idle(Node):
+    def __init__(self):
+        super().__init__("idle_" + str(id(self)))
+
+def shut_down_without_waking():
+    time.sleep(1.5)
+    print("shutting down", flush=True)
+    rclpy.get_default_context().handle.shutdown()
+
+threading.Thread(target=shut_down_without_waking, daemon=True).start()
+started = time.monotonic()
+code = common.run_node(Idle, [])
+print(f"stopped {code} after {time.monotonic() - started:.1f} s", flush=True)
+"""
+
+
+def test_a_shutdown_that_never_woke_the_executor_still_stops_the_node(ros_env):
+    try:
+        done = subprocess.run([sys.executable, "-c", UNWOKEN_SHUTDOWN], env=ros_env,
+                              capture_output=True, text=True, timeout=15)
+    except subprocess.TimeoutExpired as exc:
+        pytest.fail(f"the node still spins 15 s after its context was shut down: {exc.stdout}")
+    output = done.stdout + done.stderr
+    assert done.returncode == 0, output
+    assert "shutting down" in done.stdout and "stopped 0 after" in done.stdout, output
+    # 1.5 s to the shutdown, then at most one stop-check period (1 s) and the stop.
+    seconds = float(done.stdout.split("stopped 0 after ")[1].split()[0])
+    assert seconds < 1.5 + 1.0 + 1.0, output
+    for bad in BAD:
+        assert bad not in output, output

@@ -69,7 +69,6 @@ from humps_sim.nodes.common import (
     ReadyReporter,
     declare_vehicle_name,
     main_for,
-    stopped_quietly,
 )
 from humps_sim.ros import conversions, qos
 from humps_sim.ros.pipeline_client import PipelineClient
@@ -638,19 +637,17 @@ class OptimiserExecutor(MultiThreadedExecutor):
         return super().add_node(node)
 
     def _spin_answers(self) -> None:
-        # A signal's shutdown ends this loop as it ends spin() (stopped_quietly).
-        with stopped_quietly():
-            while self._context.ok() and not self._stop_answers.is_set():
-                try:
-                    self._answers.spin_once(timeout_sec=self.ANSWERS_WAIT_S)
-                except Exception as exc:  # noqa: BLE001 - the thread must outlive a bad callback
-                    if not self._context.ok():
-                        break
-                    # A dead answers thread would leave every later batch to time out;
-                    # a failure repeating at every wait is one line a second, not a flood.
-                    self._answers_logger.error(
-                        f"answers callback failed: {type(exc).__name__}: {exc}",
-                        throttle_duration_sec=1.0)
+        while self._context.ok() and not self._stop_answers.is_set():
+            try:
+                self._answers.spin_once(timeout_sec=self.ANSWERS_WAIT_S)
+            except Exception as exc:  # noqa: BLE001 - the thread must outlive a bad callback
+                if not self._context.ok():
+                    break   # a signal's shutdown (ExternalShutdownException, RCLError): a stop
+                # A dead answers thread would leave every later batch to time out;
+                # a failure repeating at every wait is one line a second, not a flood.
+                self._answers_logger.error(
+                    f"answers callback failed: {type(exc).__name__}: {exc}",
+                    throttle_duration_sec=1.0)
 
     def spin(self) -> None:
         thread = threading.Thread(target=self._spin_answers, name="pipeline answers",
@@ -660,7 +657,7 @@ class OptimiserExecutor(MultiThreadedExecutor):
             super().spin()
         finally:
             self._stop_answers.set()
-            thread.join(timeout=5 * self.ANSWERS_WAIT_S + 5.0)
+            thread.join(timeout=5.0)
             if not thread.is_alive():
                 self._answers.shutdown(timeout_sec=1.0)
 
