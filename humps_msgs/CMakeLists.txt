@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RunRequest.msg"
   "msg/RoadExcitation.msg"
   "msg/VehicleResponse.msg"
+  "msg/VehicleSeries.msg"
   "msg/DriverResponse.msg"
   "msg/ComfortMetrics.msg"
   "msg/PerSpeedMetrics.msg"

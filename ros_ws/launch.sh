@@ -16,8 +16,8 @@
 # namespace to FILE (default: LOG_DIR/session.mcap with --log-dir, else
 # results/<timestamp>/session.mcap): every run's request and metrics and
 # whatever else is published in the namespace, but not the run-sized series
-# (road_excitation, vehicle_response, driver_response: about 1.5 MB a run)
-# unless --record-series; --no-record leaves the recorder out, and
+# (road_excitation, vehicle_response, vehicle_series, driver_response: about
+# 2 MB a run) unless --record-series; --no-record leaves the recorder out, and
 # --record-exclude TOPIC (relative to NS) leaves out one more topic. The
 # recorder stops writing (the file stays valid) when the disk has less than
 # 500 MB free.  Waits until
@@ -53,7 +53,7 @@ NODES=(
 # The topics each node publishes (relative to the namespace): the recorder
 # reports ready only once it has matched the publishers of the started nodes.
 declare -A PUBLISHES=(
-  [road]=road_excitation [halfcar]=vehicle_response [driver]=driver_response
+  [road]=road_excitation [halfcar]="vehicle_response vehicle_series" [driver]=driver_response
   [comfort]=comfort_metrics [optimiser]=run_requests
 )
 OPTIONAL_NODES=("foxglove:foxglove_bridge")   # started only with --with NAME (name:executable)
@@ -134,8 +134,9 @@ log_dir="$(cd "$log_dir" && pwd)"
 [ -n "$record" ] || record="$log_dir/session.mcap"
 [ "$no_record" = 1 ] && without+=("recorder")
 if [ "$record_series" = 0 ]; then
-  # The series are 1.5 MB a run: minutes of use would fill gigabytes.
-  record_exclude+=(road_excitation vehicle_response driver_response)
+  # The series are about 1.2 MB a run: minutes of use would fill gigabytes.
+  # Left out, vehicle_series has no subscriber and the half-car does not build it.
+  record_exclude+=(road_excitation vehicle_response vehicle_series driver_response)
 fi
 vehicle_params=()
 vehicle_name="$(sed -n 's/^ *vehicle_name: *\([^ #]*\).*/\1/p' "$config_dir/vehicle.yaml" | head -n 1)"
@@ -170,10 +171,10 @@ expected=()
 for entry in "${selected[@]}"; do
   name="${entry%%:*}"
   [ "$name" = recorder ] && recording=1
-  topic="${PUBLISHES[$name]:-}"
-  [ -n "$topic" ] || continue
-  # An excluded topic is not waited for: the recorder never subscribes to it.
-  printf '%s\n' "${record_exclude[@]}" | grep -qx "$topic" || expected+=("$topic")
+  for topic in ${PUBLISHES[$name]:-}; do
+    # An excluded topic is not waited for: the recorder never subscribes to it.
+    printf '%s\n' "${record_exclude[@]}" | grep -qx "$topic" || expected+=("$topic")
+  done
 done
 if [ "$recording" = 1 ]; then
   mkdir -p "$(dirname "$record")"

@@ -47,7 +47,7 @@ def run_messages():
     series = chain.driver_response(VehicleParams(), DriverParams(), motion)
     metrics = chain.comfort_metrics(series, options.window())
     return [request, conversions.excitation_to_msg(excitation, effective),
-            conversions.motion_to_msg(motion, effective),
+            conversions.motion_to_msg(chain.body_motion(VehicleParams(), motion), effective),
             conversions.series_to_msg(series, effective),
             conversions.metrics_to_msg(metrics, effective)]
 

@@ -28,9 +28,15 @@ FIELDS = {
         road_class='string', road_seed='uint32'),
     'msg/RoadExcitation': dict(
         header=HEADER, run_id='uint64', request=REQUEST, wheelbase_m='double', sample_period_s='double',
-        front_displacement_m=F64S, front_velocity_mps=F64S, rear_displacement_m=F64S,
+        samples='uint32', front_first_index='uint32', front_displacement_m=F64S,
+        front_velocity_mps=F64S, rear_first_index='uint32', rear_displacement_m=F64S,
         rear_velocity_mps=F64S, **TAIL),
     'msg/VehicleResponse': dict(
+        header=HEADER, run_id='uint64', request=REQUEST, sample_period_s='double',
+        body_heave_m=F64S, body_heave_velocity_mps=F64S, body_pitch_rad=F64S,
+        body_pitch_rate_radps=F64S, body_vertical_acceleration_mps2=F64S,
+        min_tyre_force_n='double', lift_off='boolean', **TAIL),
+    'msg/VehicleSeries': dict(
         header=HEADER, run_id='uint64', request=REQUEST, sample_period_s='double',
         body_heave_m=F64S, body_heave_velocity_mps=F64S, body_heave_acceleration_mps2=F64S,
         body_pitch_rad=F64S, body_pitch_rate_radps=F64S, body_pitch_acceleration_radps2=F64S,

@@ -126,7 +126,7 @@ def test_every_later_stage_refuses_a_message_over_the_budget_naming_it(
             RunRequest(run_id=run_id, design=conversions.design_to_msg(DESIGN), speed_mps=5.0),
             options, "")
         return {"halfcar": conversions.excitation_to_msg(excitation, request),
-                "driver": conversions.motion_to_msg(motion, request),
+                "driver": conversions.motion_to_msg(chain.body_motion(vehicle, motion), request),
                 "comfort": conversions.series_to_msg(series, request)}
 
     node = Node(f"budget_{os.getpid()}_{time.monotonic_ns()}", namespace=namespace)

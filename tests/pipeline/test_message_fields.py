@@ -82,17 +82,19 @@ def run_messages(unilateral=False):
     from humps_sim.core import chain
     from humps_sim.core.params import DriverParams, HumpDesign
 
-    core_design = HumpDesign("half_sine", 3.5)
+    # Both wheels cross the hump within the 0.5 s (each road span is a part of the run).
+    core_design = HumpDesign("half_sine", 3.5, 0.05)
     options = RunOptions(duration_s=OPTIONS.duration_s, sample_rate_hz=OPTIONS.sample_rate_hz,
                          unilateral_tyre=unilateral)
     request = conversions.effective_request(
-        RunRequest(run_id=5, design=conversions.design_to_msg(core_design), speed_mps=5.0),
+        RunRequest(run_id=5, design=conversions.design_to_msg(core_design), speed_mps=12.0),
         options, "paper")
-    excitation = chain.road_excitation(core_design, 5.0, options, VehicleParams().wheelbase_m)
+    excitation = chain.road_excitation(core_design, 12.0, options, VehicleParams().wheelbase_m)
     motion = chain.vehicle_response(VehicleParams(), excitation, unilateral)
     series = chain.driver_response(VehicleParams(), DriverParams(), motion)
     return (conversions.excitation_to_msg(excitation, request),
-            conversions.motion_to_msg(motion, request), conversions.series_to_msg(series, request))
+            conversions.motion_to_msg(chain.body_motion(VehicleParams(), motion), request),
+            conversions.series_to_msg(series, request))
 
 
 WHEELBASE = VehicleParams().wheelbase_m
@@ -119,7 +121,9 @@ def test_the_nodes_own_messages_are_read_back_exactly():
 
     excitation, motion, series = run_messages()
     got = read(excitation)
-    assert np.array_equal(got.inputs[0], conversions.from_array(excitation.front_displacement_m))
+    first, span = excitation.front_first_index, conversions.from_array(excitation.front_displacement_m)
+    assert np.array_equal(got.inputs[0][first:first + span.size], span)
+    assert not got.inputs[0][:first].any() and not got.inputs[0][first + span.size:].any()
     assert got.sample_period_s == excitation.sample_period_s
     got = read(motion)
     assert np.array_equal(got.body_pitch_rad, conversions.from_array(motion.body_pitch_rad))
@@ -184,8 +188,11 @@ def test_a_bad_response_scalar_names_it(index, field, value):
 
 
 # The array fields of RoadExcitation, VehicleResponse and DriverResponse (run_messages' order).
-ARRAY_FIELDS = (conversions._EXCITATION_FIELDS, conversions._MOTION_FIELDS,
-                conversions._SERIES_FIELDS)
+# A road wheel's two arrays share one span: of a pair that disagrees, the second is named.
+ARRAY_FIELDS = (("front_velocity_mps", "front_displacement_m", "rear_displacement_m",
+                 "rear_velocity_mps"), conversions._BODY_FIELDS,
+                tuple(f for f in conversions._SERIES_FIELDS
+                      if f != "seat_vertical_acceleration_mps2"))
 
 
 @pytest.mark.parametrize("index", [0, 1, 2])

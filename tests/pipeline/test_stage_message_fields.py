@@ -34,8 +34,9 @@ from humps_sim.core import chain
 from humps_sim.core.params import DriverParams, HumpDesign, RunOptions, VehicleParams
 from humps_sim.ros import conversions, qos
 
-DESIGN = HumpDesign("half_sine", 3.5)
-SPEED = 5.0
+# Both wheels cross the hump within the run (each road span is a part of it).
+DESIGN = HumpDesign("half_sine", 3.5, 0.05)
+SPEED = 12.0
 OPTIONS = RunOptions(duration_s=0.5, sample_rate_hz=1000.0)   # 501 samples, 1001 half steps
 VEHICLE = VehicleParams()
 ANSWER_TIMEOUT_S = 60.0
@@ -68,18 +69,22 @@ def valid_input(stage, run_id, unilateral=False):
     if stage == "halfcar":
         return conversions.excitation_to_msg(excitation, request)
     if stage == "driver":
-        return conversions.motion_to_msg(motion, request)
+        return conversions.motion_to_msg(chain.body_motion(VEHICLE, motion), request)
     return conversions.series_to_msg(series, request)
 
 
 ARRAYS = {"halfcar": ("front_displacement_m", "front_velocity_mps", "rear_displacement_m",
                       "rear_velocity_mps"),
-          "driver": ("body_heave_m", "body_heave_velocity_mps", "body_heave_acceleration_mps2",
-                     "body_pitch_rad", "body_pitch_rate_radps", "body_pitch_acceleration_radps2",
-                     "front_tyre_force_n", "rear_tyre_force_n"),
+          "driver": ("body_heave_m", "body_heave_velocity_mps", "body_pitch_rad",
+                     "body_pitch_rate_radps", "body_vertical_acceleration_mps2"),
+          # Without the seat's DOF the seat's array travels empty (the body's is the seat's).
           "comfort": ("head_vertical_acceleration_mps2", "head_horizontal_acceleration_mps2",
                       "head_absolute_horizontal_acceleration_mps2",
-                      "seat_vertical_acceleration_mps2", "body_vertical_acceleration_mps2")}
+                      "body_vertical_acceleration_mps2")}
+# A road wheel's displacement and velocity share one span: a pair of unequal length is
+# refused naming the velocity (the displacement's length is the span's).
+SPAN_CHECKED_AS = {"front_displacement_m": "front_velocity_mps",
+                   "rear_displacement_m": "rear_velocity_mps"}
 
 
 def values_of(msg, name):
@@ -129,7 +134,7 @@ def length(index_of_array, how):
         values = values_of(msg, name)
         set_values(msg, name, {"short": values[:-1], "long": np.append(values, 0.0),
                                "empty": np.zeros(0), "one": values[:1]}[how])
-        return f"len({prefix}.{name}) = "
+        return f"len({prefix}.{SPAN_CHECKED_AS.get(name, name)}) = "
     return f"len(array{index_of_array})={how}", change
 
 
@@ -150,23 +155,20 @@ def default_message():
     return "a default message claiming success", change
 
 
-def tyre_summary(offset):
+def seat_without_dof():
+    """A seat array unlike the body's in a run without the seat's own DOF."""
     def change(msg, prefix):
-        msg.min_tyre_force_n += offset
-        return f"{prefix}.min_tyre_force_n = "
-    return f"min_tyre_force_n{offset:+g}", change
+        values = values_of(msg, "body_vertical_acceleration_mps2")
+        values[7] += 1.0
+        set_values(msg, "seat_vertical_acceleration_mps2", values)
+        return f"{prefix}.seat_vertical_acceleration_mps2[7] = "
+    return "seat unlike the body without the seat DOF", change
 
 
 def unilateral_pull():
     """A tyre that pulls on the road, in a run with a unilateral tyre."""
     def change(msg, prefix):
         msg.request.unilateral_tyre = True
-        if prefix == "vehicle_response":
-            values = values_of(msg, "front_tyre_force_n")
-            values[3] = -1.0
-            set_values(msg, "front_tyre_force_n", values)
-            msg.min_tyre_force_n, msg.lift_off = -1.0, True
-            return "vehicle_response.front_tyre_force_n[3] = -1.0"
         msg.min_tyre_force_n, msg.lift_off = -1.0, True
         return f"{prefix}.min_tyre_force_n = -1.0"
     return "unilateral tyre pulling", change
@@ -189,26 +191,40 @@ REQUEST_CASES = [
 PERIOD_CASES = [scalar("sample_period_s", v) for v in (NAN, -INF, -1e-3, 0.0, 1e6)]
 ARRAY_CASES = [
     sample(0, 5, NAN), sample(1, 0, INF), sample(2, -1, -INF), length(3, "short"),
-    length(0, "empty"), length(1, "long"), length(2, "one"), all_lengths(11),
+    length(0, "empty"), length(1, "long"), length(2, "one"),
     scalar("error_msg", "left over"), default_message(),
 ]
+# Arrays all of 11 samples: the wrong length for the run's series (the road's spans may have
+# any length that fits the grid).
+RUN_LONG_CASES = [all_lengths(11)]
+
+
+def span_field(field, value):
+    def change(msg, prefix):
+        setattr(msg, field, value)
+        return f"{prefix}.{field} = "
+    return f"{field}={value!r}", change
 CASES = (
     [("halfcar", *c) for c in REQUEST_CASES + PERIOD_CASES + ARRAY_CASES + [
         scalar("sample_period_s", 1e-3),     # the full step: the road input is at h / 2
         scalar("wheelbase_m", NAN), scalar("wheelbase_m", INF), scalar("wheelbase_m", -2.5),
         scalar("wheelbase_m", 0.0), scalar("wheelbase_m", 1e12),
         scalar("wheelbase_m", 3.0),          # another vehicle's
-        request_field("vehicle_name", "city_bus"), sample(3, 100, NAN)]]
-    + [("driver", *c) for c in REQUEST_CASES + PERIOD_CASES + ARRAY_CASES + [
+        request_field("vehicle_name", "city_bus"), sample(3, 100, NAN),
+        span_field("samples", 1000), span_field("samples", 0), span_field("samples", 4000000000),
+        span_field("front_first_index", 990), span_field("rear_first_index", 4000000000)]]
+    + [("driver", *c) for c in REQUEST_CASES + PERIOD_CASES + ARRAY_CASES + RUN_LONG_CASES + [
         scalar("sample_period_s", 5e-4),     # half the step: the road's grid
         scalar("min_tyre_force_n", NAN), scalar("min_tyre_force_n", -INF),
-        scalar("min_tyre_force_n", 1e300), tyre_summary(1.0), scalar("lift_off", True),
+        # The tyre summary is checked for what it can be without the tyre series (which
+        # travel on vehicle_series): finite, and lift-off agreeing with it.
+        scalar("lift_off", True),
         unilateral_pull(), request_field("vehicle_name", "city_bus"),
-        sample(6, 250, NAN), length(7, "short")]]
-    + [("comfort", *c) for c in REQUEST_CASES + PERIOD_CASES + ARRAY_CASES + [
+        sample(4, 250, NAN), length(4, "short")]]
+    + [("comfort", *c) for c in REQUEST_CASES + PERIOD_CASES + ARRAY_CASES + RUN_LONG_CASES + [
         scalar("sample_period_s", 5e-4), scalar("min_tyre_force_n", NAN),
         scalar("min_tyre_force_n", INF), scalar("lift_off", True), unilateral_pull(),
-        sample(4, 500, NAN), length(3, "long"),
+        sample(3, 500, NAN), length(3, "long"), seat_without_dof(),
         request_field("window_start_s", 0.5)]]     # the run's end: an empty window
 )
 

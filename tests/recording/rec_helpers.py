@@ -22,7 +22,8 @@ def short_run_messages(run_id=7, speed_kmh=30.0):
     metrics = chain.comfort_metrics(series, options.window())
     return [("run_requests", request), ("road_excitation",
                                         conversions.excitation_to_msg(excitation, effective)),
-            ("vehicle_response", conversions.motion_to_msg(motion, effective)),
+            ("vehicle_response", conversions.motion_to_msg(
+                chain.body_motion(VehicleParams(), motion), effective)),
             ("driver_response", conversions.series_to_msg(series, effective)),
             ("comfort_metrics", conversions.metrics_to_msg(metrics, effective))]
 

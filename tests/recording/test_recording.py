@@ -23,6 +23,9 @@ from humps_sim.ros.pipeline_client import PipelineClient
 
 TOPICS = ("run_requests", "road_excitation", "vehicle_response", "driver_response",
           "comfort_metrics")
+# With --record-series the half-car also publishes every series of each run it computes
+# (not of the runs that failed before it) on the companion topic.
+SERIES_TOPIC = "vehicle_series"
 CASES = [(HumpDesign("circular", 3.5), 10.0), (HumpDesign("half_sine", 4.5), 22.0),
          (HumpDesign("trapezoidal", 3.0, ramp_ratio=0.3), 60.0),
          (HumpDesign("sinusoidal", 4.0, height_m=0.075), 35.0)]
@@ -100,7 +103,8 @@ def test_round_trip_with_an_independent_reader(session):
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
             decoded.setdefault(connection.topic, []).append(msg)
     # Every stage published exactly one message per run; nothing else was published.
-    assert counts == {f"{ns}/{t}": len(pending) for t in TOPICS}
+    assert counts == {**{f"{ns}/{t}": len(pending) for t in TOPICS},
+                      f"{ns}/{SERIES_TOPIC}": len(CASES)}
     ids = {p.request.run_id for p in pending}
     for topic in TOPICS:
         assert {m.run_id for m in decoded[f"{ns}/{topic}"]} == ids
@@ -154,7 +158,8 @@ def test_rosbag2_layout(session):
     assert bag["relative_file_paths"] == [session["path"].name]
     assert {t["topic_metadata"]["name"]: t["message_count"]
             for t in bag["topics_with_message_count"]} == {
-        f"{ns}/{t}": len(session["pending"]) for t in TOPICS}
+        **{f"{ns}/{t}": len(session["pending"]) for t in TOPICS},
+        f"{ns}/{SERIES_TOPIC}": len(CASES)}
     # log time = receive time, after the publisher's source timestamp; ns since the epoch
     for _, _, message in messages:
         assert 0 <= message.log_time - message.publish_time < 10e9
@@ -204,8 +209,38 @@ def test_info_lists_topics_types_counts(session, ros_env):
         f"{ns}/road_excitation": ("humps_msgs/msg/RoadExcitation", 6),
         f"{ns}/vehicle_response": ("humps_msgs/msg/VehicleResponse", 6),
         f"{ns}/driver_response": ("humps_msgs/msg/DriverResponse", 6),
-        f"{ns}/comfort_metrics": ("humps_msgs/msg/ComfortMetrics", 6)}
-    assert info["messages"] == 30 and info["duration_s"] > 0
+        f"{ns}/comfort_metrics": ("humps_msgs/msg/ComfortMetrics", 6),
+        f"{ns}/{SERIES_TOPIC}": ("humps_msgs/msg/VehicleSeries", len(CASES))}
+    assert info["messages"] == 30 + len(CASES) and info["duration_s"] > 0
+
+
+def test_a_recording_with_series_holds_every_series_of_the_core(session):
+    """The lean messages and the companion topic together: the road's spans expand to the
+    core's excitation, vehicle_series holds every half-car series, driver_response the
+    driver's, all bit for bit."""
+    import numpy as np
+
+    from humps_sim.core.params import DriverParams, VehicleParams
+
+    ns = session["namespace"]
+    log = open_log(session["path"])
+    by_topic = {}
+    for record, msg in typed_messages(log, [f"{ns}/{t}" for t in TOPICS + (SERIES_TOPIC,)]):
+        by_topic.setdefault(record.topic.name.rsplit("/", 1)[1], {})[msg.run_id] = msg
+    vehicle, options = VehicleParams(), RunOptions(**OPTIONS)
+    for (design, speed), p in zip(CASES, session["pending"]):
+        run = chain.run(design, speed / 3.6, vehicle, DriverParams(), options)
+        run_id = p.request.run_id
+        road = conversions.excitation_from_msg(by_topic["road_excitation"][run_id],
+                                               vehicle.wheelbase_m)
+        assert np.array_equal(road.inputs.view(np.uint64),
+                              run.excitation.inputs.view(np.uint64))
+        series = conversions.vehicle_series_from_msg(by_topic[SERIES_TOPIC][run_id])
+        for name in conversions._MOTION_FIELDS:
+            assert np.array_equal(getattr(series, name), getattr(run.vehicle, name)), name
+        driver = conversions.series_from_msg(by_topic["driver_response"][run_id])
+        for name in conversions._SERIES_FIELDS:
+            assert np.array_equal(getattr(driver, name), getattr(run.driver, name)), name
 
 
 def test_replay_into_a_fresh_comfort_node(session, ros_process, ros_client, ros_env):

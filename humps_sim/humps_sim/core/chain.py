@@ -66,6 +66,25 @@ class VehicleMotion:
 
 
 @dataclass(frozen=True)
+class BodyMotion:
+    """What drives the seated driver: the body's heave and pitch with their
+    rates, and the body's vertical acceleration at the seat (pelvis) point,
+    at the output samples.  The half-car stage's output in the pipeline
+    (``VehicleMotion`` holds the rest of its series)."""
+
+    sample_period_s: float
+    body_heave_m: np.ndarray
+    body_heave_velocity_mps: np.ndarray
+    body_pitch_rad: np.ndarray
+    body_pitch_rate_radps: np.ndarray
+    body_vertical_acceleration_mps2: np.ndarray
+    min_tyre_force_n: float
+    lift_off: bool
+    success: bool = True
+    message: str = "ok"
+
+
+@dataclass(frozen=True)
 class DriverSeries:
     """Driver accelerations at the output samples (m/s^2)."""
 
@@ -235,9 +254,26 @@ def body_vertical_acceleration(lever_m: float, motion: VehicleMotion) -> np.ndar
     return out
 
 
-def driver_response(vehicle: VehicleParams, driver: DriverParams, motion: VehicleMotion,
-                    seat_dof: bool = False, head_gravity: bool = False) -> DriverSeries:
-    """Seat and driver response to the body motion."""
+def body_motion(vehicle: VehicleParams, motion: VehicleMotion) -> BodyMotion:
+    """The part of a half-car run that the driver stage reads (the body at the seat point
+    from ``vehicle.pelvis_point_behind_cg_m``); views of ``motion``'s arrays, no copies."""
+    if not motion.success:
+        empty = np.zeros(0)
+        return BodyMotion(motion.sample_period_s, empty, empty, empty, empty, empty,
+                          motion.min_tyre_force_n, motion.lift_off, False, motion.message)
+    return BodyMotion(motion.sample_period_s, motion.body_heave_m,
+                      motion.body_heave_velocity_mps, motion.body_pitch_rad,
+                      motion.body_pitch_rate_radps,
+                      body_vertical_acceleration(vehicle.pelvis_point_behind_cg_m, motion),
+                      motion.min_tyre_force_n, motion.lift_off)
+
+
+def driver_response(vehicle: VehicleParams, driver: DriverParams,
+                    motion: VehicleMotion | BodyMotion, seat_dof: bool = False,
+                    head_gravity: bool = False) -> DriverSeries:
+    """Seat and driver response to the body motion (a half-car run, or its ``body_motion``)."""
+    if isinstance(motion, VehicleMotion):
+        motion = body_motion(vehicle, motion)
     if not motion.success:
         empty = np.zeros(0)
         return DriverSeries(motion.sample_period_s, empty, empty, empty, empty, empty,
@@ -246,7 +282,7 @@ def driver_response(vehicle: VehicleParams, driver: DriverParams, motion: Vehicl
         driver, vehicle, motion.body_heave_m, motion.body_heave_velocity_mps,
         motion.body_pitch_rad, motion.body_pitch_rate_radps, motion.sample_period_s, seat_dof,
         head_gravity, vehicle.gravity_mps2)
-    body = body_vertical_acceleration(vehicle.pelvis_point_behind_cg_m, motion)
+    body = motion.body_vertical_acceleration_mps2
     seat = head.seat_vertical
     series = DriverSeries(motion.sample_period_s, head.vertical, head.horizontal,
                           head.absolute_horizontal, body if seat is None else seat, body,

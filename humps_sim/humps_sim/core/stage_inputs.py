@@ -106,10 +106,45 @@ def _samples_because(prefix: str, options: RunOptions, what: str) -> str:
             f"{prefix}.request.sample_rate_hz = {options.sample_rate_hz:g} Hz")
 
 
-def check_road_excitation(prefix: str, options: RunOptions, wheelbase_m: Any,
-                          sample_period_s: Any, arrays: Mapping[str, Any],
-                          vehicle_wheelbase_m: float | None = None) -> dict[str, np.ndarray]:
-    """The half-car's input: wheelbase, half-step period, four arrays of 2 n - 1 samples."""
+def check_road_spans(prefix: str, options: RunOptions, wheelbase_m: Any, sample_period_s: Any,
+                     samples: Any, wheels: Mapping[str, tuple[Any, Mapping[str, Any]]],
+                     vehicle_wheelbase_m: float | None = None
+                     ) -> dict[str, tuple[int, dict[str, np.ndarray]]]:
+    """The half-car's input as spans (``core.spans``): wheelbase, half-step period, the grid's
+    length (2 n - 1), and per wheel (``wheels``: name -> (first index field name and value,
+    arrays)) arrays of one length whose span lies on the grid, every sample finite.
+
+    ``wheels`` maps a wheel's first-index field name (``front_first_index``) to
+    (its value, {array field name: values}).
+    """
+    _check_wheelbase(prefix, wheelbase_m, vehicle_wheelbase_m)
+    check_sample_period(f"{prefix}.sample_period_s", sample_period_s, options, half_step=True,
+                        rate_name=f"{prefix}.request.sample_rate_hz")
+    grid = 2 * options.samples - 1
+    because = _samples_because(prefix, options, f"2 x {options.samples} - 1 half steps")
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) \
+            or int(samples) != grid:
+        raise ParameterError(f"{prefix}.samples", samples, f"{grid} ({because})")
+    out = {}
+    for index_name, (first, arrays) in wheels.items():
+        names = list(arrays)
+        data = {name: np.asarray(arrays[name], dtype=np.float64) for name in names}
+        length = data[names[0]].size
+        for name in names[1:]:
+            if data[name].ndim != 1 or data[name].size != length:
+                raise ParameterError(f"len({prefix}.{name})", int(data[name].size),
+                                     f"{length}, len({prefix}.{names[0]}) (one span per wheel)")
+        if isinstance(first, bool) or not isinstance(first, (int, np.integer)) \
+                or not 0 <= int(first) <= grid - length:
+            raise ParameterError(f"{prefix}.{index_name}", first,
+                                 f"an integer in [0, {grid - length}] (the span of {length} "
+                                 f"samples must lie on the grid of {grid})")
+        checked = check_series(prefix, data, length, "the span's length")
+        out[index_name] = (int(first), checked)
+    return out
+
+
+def _check_wheelbase(prefix: str, wheelbase_m: Any, vehicle_wheelbase_m: float | None) -> None:
     if vehicle_wheelbase_m is None:
         _number(f"{prefix}.wheelbase_m", wheelbase_m, "a finite number > 0")
         if float(wheelbase_m) <= 0.0:
@@ -118,11 +153,6 @@ def check_road_excitation(prefix: str, options: RunOptions, wheelbase_m: Any,
         check_matches(f"{prefix}.wheelbase_m", wheelbase_m, vehicle_wheelbase_m,
                       "the wheelbase of the vehicle this node holds, cg_to_front_axle_m + "
                       "cg_to_rear_axle_m", "m")
-    check_sample_period(f"{prefix}.sample_period_s", sample_period_s, options, half_step=True,
-                        rate_name=f"{prefix}.request.sample_rate_hz")
-    samples = 2 * options.samples - 1
-    return check_series(prefix, arrays, samples,
-                        _samples_because(prefix, options, f"2 x {options.samples} - 1 half steps"))
 
 
 def _no_pull(prefix: str) -> str:
@@ -170,13 +200,48 @@ def check_vehicle_motion(prefix: str, options: RunOptions, unilateral_tyre: bool
     return out
 
 
-def check_driver_series(prefix: str, options: RunOptions, unilateral_tyre: bool,
-                        sample_period_s: Any, arrays: Mapping[str, Any],
-                        min_tyre_force_n: Any, lift_off: Any) -> dict[str, np.ndarray]:
-    """The comfort stage's input: period, n samples of every array, the tyre summary."""
+def check_body_motion(prefix: str, options: RunOptions, unilateral_tyre: bool,
+                      sample_period_s: Any, arrays: Mapping[str, Any],
+                      min_tyre_force_n: Any, lift_off: Any) -> dict[str, np.ndarray]:
+    """The driver's input: period, n samples of every array, the tyre summary (finite, never
+    negative for a unilateral tyre, ``lift_off`` agreeing with it)."""
     check_sample_period(f"{prefix}.sample_period_s", sample_period_s, options,
                         rate_name=f"{prefix}.request.sample_rate_hz")
     out = check_series(prefix, arrays, options.samples,
                        _samples_because(prefix, options, f"{options.samples} samples"))
+    _check_tyre(prefix, min_tyre_force_n, lift_off, unilateral_tyre, None)
+    return out
+
+
+SEAT_FIELD = "seat_vertical_acceleration_mps2"
+BODY_FIELD = "body_vertical_acceleration_mps2"
+
+
+def check_driver_series(prefix: str, options: RunOptions, unilateral_tyre: bool,
+                        sample_period_s: Any, arrays: Mapping[str, Any],
+                        min_tyre_force_n: Any, lift_off: Any) -> dict[str, np.ndarray]:
+    """The comfort stage's input: period, n samples of every array, the tyre summary.
+
+    Without the seat's own degree of freedom the seat moves with the body: its
+    array (``SEAT_FIELD``) is then empty and the body's is returned for it, or,
+    as in logs written before the seat array was left out, equal to the body's.
+    """
+    check_sample_period(f"{prefix}.sample_period_s", sample_period_s, options,
+                        rate_name=f"{prefix}.request.sample_rate_hz")
+    arrays = dict(arrays)
+    seat = np.asarray(arrays[SEAT_FIELD], dtype=np.float64)
+    seat_from_body = not options.seat_dof and seat.size == 0
+    if seat_from_body:
+        del arrays[SEAT_FIELD]
+    out = check_series(prefix, arrays, options.samples,
+                       _samples_because(prefix, options, f"{options.samples} samples"))
+    if seat_from_body:
+        out[SEAT_FIELD] = out[BODY_FIELD]
+    elif not options.seat_dof and not np.array_equal(out[SEAT_FIELD], out[BODY_FIELD]):
+        index = int(np.flatnonzero(out[SEAT_FIELD] != out[BODY_FIELD])[0])
+        raise ParameterError(f"{prefix}.{SEAT_FIELD}[{index}]", float(out[SEAT_FIELD][index]),
+                             f"empty, or {prefix}.{BODY_FIELD}[{index}] = "
+                             f"{float(out[BODY_FIELD][index]):g} ({prefix}.request.seat_dof is "
+                             "false: the seat moves with the body)")
     _check_tyre(prefix, min_tyre_force_n, lift_off, unilateral_tyre, None)
     return out

@@ -39,6 +39,7 @@ class Topic:
     message_count: int = 0
     offered_qos_profiles: str = ""
     type_hash: str = ""
+    schema_data: bytes = b""     # the recorded message definition (ros2msg text)
 
     @property
     def namespace(self) -> str:
@@ -104,6 +105,15 @@ class Log:
             except SchemaError:
                 missing.add(t.type_name)
         return sorted(missing)
+
+    def earlier_layouts(self, topics: Iterable[str] | None = None) -> list[Topic]:
+        """The topics of ``topics`` recorded with another layout of their type than the
+        installed one (their type hash differs: a log written before a message changed)."""
+        from humps_sim.io.schemas import type_hash
+
+        return [t for t in self.select(topics)
+                if t.type_hash and type_hash(t.type_name)
+                and t.type_hash != type_hash(t.type_name)]
 
     def select(self, topics) -> list[Topic]:
         if topics is None:
@@ -258,7 +268,7 @@ def open_log(path) -> Log:
         topics[channel.topic] = Topic(
             channel.topic, schema.name, channel.id, schema.encoding,
             counts.get(channel.id, 0), channel.metadata.get("offered_qos_profiles", ""),
-            channel.metadata.get("topic_type_hash", ""))
+            channel.metadata.get("topic_type_hash", ""), bytes(schema.data))
 
     rosbag2 = None
     for record in metadata:

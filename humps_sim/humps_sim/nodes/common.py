@@ -181,6 +181,11 @@ class ReadyReporter:
         """One more subscription that must have matched a publisher before the node is ready."""
         self._subscriptions.append(subscription)
 
+    def watch_output(self, publisher) -> None:
+        """One more output (subscribers may come later; the recorder's, if it records the
+        topic, must have matched before the node is ready)."""
+        self._outputs.append(publisher)
+
     def _recorded(self, publisher) -> int:
         """1 if the recorder subscribes to this publisher's topic, else 0."""
         return 0 if publisher.topic_name in self._not_recorded else self._recorder

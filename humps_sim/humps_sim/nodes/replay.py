@@ -158,6 +158,13 @@ def replay(logs, rate: float = 1.0, loop: bool = False, topics=None,
     if missing:
         raise LogError("cannot replay: this workspace lacks the type(s) " + ", ".join(missing)
                        + " (build or install the packages that define them)")
+    for log in logs:
+        for topic in log.earlier_layouts(names):
+            raise LogError(
+                f"cannot replay {log.path}: {topic.name} was recorded with an earlier layout of "
+                f"{topic.type_name} (type hash {topic.type_hash}; this workspace's is "
+                f"{schemas.type_hash(topic.type_name)}), which a node would misread; leave it "
+                "out with --topics (humps info lists the log's topics)")
     remaps = parse_remaps(remaps)
     start_ns = min(log.start_ns for log in logs if log.message_count) if any(
         log.message_count for log in logs) else 0

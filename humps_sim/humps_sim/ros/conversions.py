@@ -18,9 +18,10 @@ from humps_msgs.msg import (
     RoadExcitation,
     RunRequest,
     VehicleResponse,
+    VehicleSeries,
 )
 from humps_msgs.msg import HumpDesign as HumpDesignMsg
-from humps_sim.core import chain, stage_inputs
+from humps_sim.core import chain, spans, stage_inputs
 from humps_sim.core.params import (
     SHAPES,
     HumpDesign,
@@ -180,49 +181,110 @@ def echoed_run(request: RunRequest, prefix: str) -> tuple[HumpDesign, float, Run
     return design, speed, options
 
 
+_WHEELS = (("front_first_index", ("front_displacement_m", "front_velocity_mps")),
+           ("rear_first_index", ("rear_displacement_m", "rear_velocity_mps")))
+"""RoadExcitation's wheels: the first-index field and the span's arrays (rows of
+``chain.RoadExcitation.inputs``: front z, z', rear z, z')."""
+
+
 def excitation_to_msg(excitation: chain.RoadExcitation, request: RunRequest) -> RoadExcitation:
+    """The excitation as each wheel's non-zero span (``core.spans``), losslessly."""
     msg = RoadExcitation(run_id=request.run_id, request=request, success=True)
     msg.wheelbase_m = float(excitation.wheelbase_m)
     msg.sample_period_s = float(excitation.sample_period_s)
-    msg.front_displacement_m = to_array(excitation.inputs[0])
-    msg.front_velocity_mps = to_array(excitation.inputs[1])
-    msg.rear_displacement_m = to_array(excitation.inputs[2])
-    msg.rear_velocity_mps = to_array(excitation.inputs[3])
+    inputs = excitation.inputs
+    msg.samples = int(inputs.shape[1])
+    for wheel, (index_field, fields) in enumerate(_WHEELS):
+        rows = inputs[2 * wheel], inputs[2 * wheel + 1]
+        start, stop = spans.nonzero_span(*rows)
+        setattr(msg, index_field, start)
+        for name, row in zip(fields, rows):
+            setattr(msg, name, to_array(row[start:stop]))
     return msg
 
 
-_EXCITATION_FIELDS = ("front_displacement_m", "front_velocity_mps", "rear_displacement_m",
-                      "rear_velocity_mps")
-
-
-def excitation_from_msg(msg: RoadExcitation,
-                        vehicle_wheelbase_m: float | None = None) -> chain.RoadExcitation:
+def excitation_from_msg(msg: RoadExcitation, vehicle_wheelbase_m: float | None = None,
+                        check_options=None) -> chain.RoadExcitation:
     """The core excitation of a RoadExcitation, every field checked (``road_excitation.*``).
 
     ``vehicle_wheelbase_m``: the wheelbase of the vehicle the caller holds,
     which the message's must be (the road delayed the rear wheel by it).
+    ``check_options``: called with the run's options once the echoed request
+    is checked, before the spans are expanded (a stage's memory budget).
     """
     prefix = "road_excitation"
     _check_no_error(prefix, msg)
     design, speed, options = echoed_run(msg.request, prefix)
-    arrays = stage_inputs.check_road_excitation(
-        prefix, options, msg.wheelbase_m, msg.sample_period_s,
-        {name: from_array(getattr(msg, name)) for name in _EXCITATION_FIELDS},
+    if check_options is not None:
+        check_options(options)
+    wheels = stage_inputs.check_road_spans(
+        prefix, options, msg.wheelbase_m, msg.sample_period_s, msg.samples,
+        {index_field: (getattr(msg, index_field),
+                       {name: from_array(getattr(msg, name)) for name in fields})
+         for index_field, fields in _WHEELS},
         vehicle_wheelbase_m)
-    inputs = np.vstack([arrays[name] for name in _EXCITATION_FIELDS])
+    inputs = np.zeros((4, int(msg.samples)))
+    for wheel, (index_field, fields) in enumerate(_WHEELS):
+        first, arrays = wheels[index_field]
+        spans.expand_spans(msg.samples, first, [arrays[name] for name in fields],
+                           inputs[2 * wheel:2 * wheel + 2])
     return chain.RoadExcitation(design, speed, msg.wheelbase_m, msg.sample_period_s, inputs)
 
+
+_BODY_FIELDS = ("body_heave_m", "body_heave_velocity_mps", "body_pitch_rad",
+                "body_pitch_rate_radps", "body_vertical_acceleration_mps2")
+"""VehicleResponse's arrays: ``chain.BodyMotion``'s, what the driver stage reads."""
 
 _MOTION_FIELDS = ("body_heave_m", "body_heave_velocity_mps", "body_heave_acceleration_mps2",
                   "body_pitch_rad", "body_pitch_rate_radps", "body_pitch_acceleration_radps2",
                   "front_tyre_force_n", "rear_tyre_force_n")
+"""VehicleSeries's arrays: every series of ``chain.VehicleMotion``."""
 
 
-def motion_to_msg(motion: chain.VehicleMotion, request: RunRequest) -> VehicleResponse:
+def motion_to_msg(body: chain.BodyMotion, request: RunRequest) -> VehicleResponse:
+    """The half-car's pipeline output: the body motion the driver stage reads."""
     msg = VehicleResponse(run_id=request.run_id, request=request)
+    msg.sample_period_s = float(body.sample_period_s)
+    if body.success:
+        for name in _BODY_FIELDS:
+            setattr(msg, name, to_array(getattr(body, name)))
+    msg.min_tyre_force_n = float(body.min_tyre_force_n)
+    msg.lift_off = bool(body.lift_off)
+    msg.success = bool(body.success)
+    msg.error_msg = "" if body.success else body.message
+    return msg
+
+
+def motion_from_msg(msg: VehicleResponse) -> chain.BodyMotion:
+    """The core body motion of a VehicleResponse; a successful one has every field checked.
+
+    A failed response (``success`` false) carries no usable arrays: it is
+    passed on as a failure, with its reason, unchecked.
+    """
+    if not msg.success:
+        return chain.BodyMotion(msg.sample_period_s,
+                                *[from_array(getattr(msg, name)) for name in _BODY_FIELDS],
+                                min_tyre_force_n=msg.min_tyre_force_n, lift_off=msg.lift_off,
+                                success=False, message=msg.error_msg or "failed")
+    prefix = "vehicle_response"
+    _check_no_error(prefix, msg)
+    _, _, options = echoed_run(msg.request, prefix)
+    arrays = stage_inputs.check_body_motion(
+        prefix, options, bool(msg.request.unilateral_tyre), msg.sample_period_s,
+        {name: from_array(getattr(msg, name)) for name in _BODY_FIELDS},
+        msg.min_tyre_force_n, msg.lift_off)
+    return chain.BodyMotion(msg.sample_period_s, *[arrays[name] for name in _BODY_FIELDS],
+                            min_tyre_force_n=float(msg.min_tyre_force_n),
+                            lift_off=bool(msg.lift_off))
+
+
+def vehicle_series_to_msg(motion: chain.VehicleMotion, request: RunRequest) -> VehicleSeries:
+    """Every series of a half-car run (the companion topic vehicle_series)."""
+    msg = VehicleSeries(run_id=request.run_id, request=request)
     msg.sample_period_s = float(motion.sample_period_s)
-    for name in _MOTION_FIELDS:
-        setattr(msg, name, to_array(getattr(motion, name)))
+    if motion.success:
+        for name in _MOTION_FIELDS:
+            setattr(msg, name, to_array(getattr(motion, name)))
     msg.min_tyre_force_n = float(motion.min_tyre_force_n)
     msg.lift_off = bool(motion.lift_off)
     msg.success = bool(motion.success)
@@ -230,17 +292,14 @@ def motion_to_msg(motion: chain.VehicleMotion, request: RunRequest) -> VehicleRe
     return msg
 
 
-def motion_from_msg(msg: VehicleResponse) -> chain.VehicleMotion:
-    """The core motion of a VehicleResponse; a successful one has every field checked.
-
-    A failed response (``success`` false) carries no usable arrays: it is
-    passed on as a failure, with its reason, unchecked.
-    """
+def vehicle_series_from_msg(msg) -> chain.VehicleMotion:
+    """The core motion of a VehicleSeries (or of a VehicleResponse in the layout logs had
+    before the companion topic), every field of a successful one checked."""
     if not msg.success:
         return chain.VehicleMotion(msg.sample_period_s,
                                    *[from_array(getattr(msg, name)) for name in _MOTION_FIELDS],
                                    success=False, message=msg.error_msg or "failed")
-    prefix = "vehicle_response"
+    prefix = "vehicle_series"
     _check_no_error(prefix, msg)
     _, _, options = echoed_run(msg.request, prefix)
     arrays = stage_inputs.check_vehicle_motion(
@@ -263,10 +322,14 @@ _SERIES_FIELDS = ("head_vertical_acceleration_mps2", "head_horizontal_accelerati
 
 
 def series_to_msg(series: chain.DriverSeries, request: RunRequest) -> DriverResponse:
+    """The driver's series; the seat's left empty without the seat's own degree of freedom
+    (it is then the body's, which the message carries already)."""
     msg = DriverResponse(run_id=request.run_id, request=request)
     msg.sample_period_s = float(series.sample_period_s)
     if series.success:
         for name in _SERIES_FIELDS:
+            if name == stage_inputs.SEAT_FIELD and not request.seat_dof:
+                continue
             setattr(msg, name, to_array(getattr(series, name)))
     msg.min_tyre_force_n = float(series.min_tyre_force_n)
     msg.lift_off = bool(series.lift_off)

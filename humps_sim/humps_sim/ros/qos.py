@@ -78,6 +78,7 @@ IMU_TOPIC = "/imu/data"
 RUN_REQUESTS = "run_requests"
 ROAD_EXCITATION = "road_excitation"
 VEHICLE_RESPONSE = "vehicle_response"
+VEHICLE_SERIES = "vehicle_series"      # the half-car's other series, published while subscribed
 DRIVER_RESPONSE = "driver_response"
 COMFORT_METRICS = "comfort_metrics"
 RECORDER_PROGRESS = "recorder_progress"
