@@ -7,6 +7,16 @@
   match; with 20 initial announcements 100 ms apart and a lease
   announcement every 0.5 s it matches in under 0.5 s.
 
+  A participant is dropped by the others when they have heard nothing from
+  it for leaseDuration: Fast DDS's default, 20 s, let a node stopped for
+  20 s or more (SIGSTOP, a debugger, a machine that swaps) vanish from the
+  graph; its writers and readers were unmatched, the runs in flight to it
+  lost, and clients saw "the pipeline disconnected". With 120 s a pause of
+  up to two minutes costs nothing but the pause; the price is that a node
+  killed with SIGKILL stays in the others' graph for up to two minutes
+  (launch.sh stops the others then anyway, and they leave at once: a
+  stopping participant announces it).
+
   It is the default participant profile, so every ROS 2 node started with
   FASTRTPS_DEFAULT_PROFILES_FILE pointing here (ros_ws/env.sh does that
   unless the variable is already set) uses it. Fast DDS 2.14 reads
@@ -30,6 +40,10 @@
             <sec>0</sec>
             <nanosec>500000000</nanosec>
           </leaseAnnouncement>
+          <leaseDuration>
+            <sec>120</sec>
+            <nanosec>0</nanosec>
+          </leaseDuration>
         </discovery_config>
       </builtin>
     </rtps>

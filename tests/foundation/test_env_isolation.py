@@ -36,6 +36,9 @@ def test_env_sh_exports_localhost_discovery_and_profile(repo_root):
     assert disc.findtext(f'{FASTDDS_NS}initialAnnouncements/{FASTDDS_NS}count') == '20'
     assert disc.findtext(f'{FASTDDS_NS}initialAnnouncements/{FASTDDS_NS}period/{FASTDDS_NS}nanosec') == '100000000'
     assert disc.findtext(f'{FASTDDS_NS}leaseAnnouncement/{FASTDDS_NS}nanosec') == '500000000'
+    # A node paused for a minute (SIGSTOP, a debugger) stays in the graph (tests/hostile/
+    # test_stalled_stage.py).
+    assert disc.findtext(f'{FASTDDS_NS}leaseDuration/{FASTDDS_NS}sec') == '120'
 
 
 def test_env_sh_keeps_user_settings_and_puts_humps_on_path(repo_root):

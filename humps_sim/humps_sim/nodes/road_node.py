@@ -45,9 +45,14 @@ from humps_sim.ros import conversions, qos
 
 DEFAULT_MAX_RUNS_IN_FLIGHT = 16
 DEFAULT_MAX_QUEUED_RUNS = 20000
-# A run released but never answered (a later stage was restarted and lost
-# it) gives its place back after this long, so the gate cannot stay shut.
-LOST_RUN_AFTER_S = 300.0
+# A run released but never answered (a later stage was restarted and lost it)
+# must not keep its place.  The stages keep the order of the runs, so an
+# answer to a run says that every run released before it and still unanswered
+# is lost: their places come back at once.  When no answer at all has come for
+# this long, the oldest run's place comes back (one at a time, so that a
+# stalled pipeline holds at most one run more per period, never a burst); the
+# run released then, once answered, frees the rest by the order.
+QUIET_BEFORE_LOST_S = 10.0
 # How every refusal at the gate starts: the gate tells its own refusals on
 # comfort_metrics from answers to the runs it released.
 BUSY = "busy: "
@@ -73,7 +78,11 @@ class RoadNode(PipelineStage):
     def __init__(self):
         self._lock = threading.Condition()
         self._queue: collections.deque = collections.deque()
-        self._released: dict[int, list[float]] = {}   # run id -> release times (ids may repeat)
+        # Runs released and not yet answered, in the order released: [run id, release time]
+        # (ids may repeat: a program may send the same id twice).
+        self._released: collections.deque = collections.deque()
+        self._last_answer = time.monotonic()
+        self.runs_lost = 0
         self._stopping = False
         self.refused_busy = 0
         super().__init__("road")
@@ -127,28 +136,40 @@ class RoadNode(PipelineStage):
         if not msg.success and msg.error_msg.startswith(BUSY):
             return    # this node's own refusal: the run it answers was never released
         with self._lock:
-            times = self._released.get(msg.run_id)
-            if times:
-                times.pop(0)
-                if not times:
-                    del self._released[msg.run_id]
-                self._lock.notify_all()
+            position = next((i for i, (run_id, _) in enumerate(self._released)
+                             if run_id == msg.run_id), None)
+            if position is None:
+                return    # not a run this gate released (another program's, or answered)
+            self._last_answer = time.monotonic()
+            lost = [self._released.popleft()[0] for _ in range(position)]
+            self._released.popleft()
+            self._lock.notify_all()
+        if lost:
+            self._report_lost(lost, f"released before run {msg.run_id}, which was answered")
+
+    def _report_lost(self, run_ids, because: str) -> None:
+        self.runs_lost += len(run_ids)
+        shown = ", ".join(str(r) for r in run_ids[:3]) + (" ..." if len(run_ids) > 3 else "")
+        self.get_logger().warning(
+            f"{len(run_ids)} run(s) lost inside the pipeline ({shown}): {because}; their "
+            "places are given back (a stage paused, restarted or overloaded?)")
 
     def _room(self) -> bool:
         """A place in the pipeline is free (call with the lock held)."""
-        return sum(map(len, self._released.values())) < self.max_in_flight
+        return len(self._released) < self.max_in_flight
 
     def _forget_lost_runs(self, now: float) -> None:
-        for run_id in list(self._released):
-            times = [t for t in self._released[run_id] if now - t < LOST_RUN_AFTER_S]
-            if len(times) < len(self._released[run_id]):
-                self.get_logger().warning(
-                    f"run {run_id}: no answer on comfort_metrics {LOST_RUN_AFTER_S:g} s after it "
-                    "entered the pipeline (a later stage restarted?); its place is given back")
-            if times:
-                self._released[run_id] = times
-            else:
-                del self._released[run_id]
+        """After QUIET_BEFORE_LOST_S without an answer, the oldest run's place comes back
+        (call with the lock held)."""
+        if not self._released or self._room():
+            return
+        run_id, released_at = self._released[0]
+        if now - max(self._last_answer, released_at) < QUIET_BEFORE_LOST_S:
+            return
+        self._released.popleft()
+        self._last_answer = now
+        self._report_lost([run_id], f"no answer on comfort_metrics for "
+                                    f"{QUIET_BEFORE_LOST_S:g} s")
 
     def _work(self) -> None:
         while True:
@@ -159,7 +180,7 @@ class RoadNode(PipelineStage):
                 if self._stopping:
                     return
                 request = self._queue.popleft()
-                self._released.setdefault(request.run_id, []).append(time.monotonic())
+                self._released.append((request.run_id, time.monotonic()))
             try:
                 self.run_one(request)
             except Exception as exc:  # noqa: BLE001 - e.g. publishing during shutdown
