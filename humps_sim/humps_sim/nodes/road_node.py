@@ -10,6 +10,8 @@ arrival, however many arrive at once:
   (released to the half-car and not yet answered on ``comfort_metrics``,
   which this node watches), so no later stage's queue can overflow, however
   slow it is: a slow stage makes the others wait instead of dropping runs;
+  a run lost inside the pipeline gives its place back within seconds
+  (``humps_sim.ros.run_gate``);
 - a request that finds ``max_queued_runs`` runs already waiting is answered
   at once with a failure "busy: N runs queued, limit M", published straight
   on ``comfort_metrics`` (the answers' deep history): sent down the pipeline,
@@ -42,17 +44,10 @@ from humps_sim.nodes.common import (
 )
 from humps_sim.nodes.stage import PipelineStage
 from humps_sim.ros import conversions, qos
+from humps_sim.ros.run_gate import RunsInFlight
 
 DEFAULT_MAX_RUNS_IN_FLIGHT = 16
 DEFAULT_MAX_QUEUED_RUNS = 20000
-# A run released but never answered (a later stage was restarted and lost it)
-# must not keep its place.  The stages keep the order of the runs, so an
-# answer to a run says that every run released before it and still unanswered
-# is lost: their places come back at once.  When no answer at all has come for
-# this long, the oldest run's place comes back (one at a time, so that a
-# stalled pipeline holds at most one run more per period, never a burst); the
-# run released then, once answered, frees the rest by the order.
-QUIET_BEFORE_LOST_S = 10.0
 # How every refusal at the gate starts: the gate tells its own refusals on
 # comfort_metrics from answers to the runs it released.
 BUSY = "busy: "
@@ -78,10 +73,7 @@ class RoadNode(PipelineStage):
     def __init__(self):
         self._lock = threading.Condition()
         self._queue: collections.deque = collections.deque()
-        # Runs released and not yet answered, in the order released: [run id, release time]
-        # (ids may repeat: a program may send the same id twice).
-        self._released: collections.deque = collections.deque()
-        self._last_answer = time.monotonic()
+        self._in_flight: RunsInFlight | None = None     # made once the parameter is read
         self.runs_lost = 0
         self._stopping = False
         self.refused_busy = 0
@@ -91,6 +83,7 @@ class RoadNode(PipelineStage):
         self.max_in_flight = declare_count(
             self, "max_runs_in_flight", DEFAULT_MAX_RUNS_IN_FLIGHT, 1, qos.PIPELINE_DEPTH,
             "runs inside the pipeline at once (released, not yet answered) [1]")
+        self._in_flight = RunsInFlight(self.max_in_flight, now=time.monotonic())
         self.max_queued = declare_count(
             self, "max_queued_runs", DEFAULT_MAX_QUEUED_RUNS, 1, 10_000_000,
             "requests waiting at the gate before new ones are refused as busy [1]")
@@ -136,13 +129,9 @@ class RoadNode(PipelineStage):
         if not msg.success and msg.error_msg.startswith(BUSY):
             return    # this node's own refusal: the run it answers was never released
         with self._lock:
-            position = next((i for i, (run_id, _) in enumerate(self._released)
-                             if run_id == msg.run_id), None)
-            if position is None:
+            lost = self._in_flight.answered(msg.run_id, time.monotonic())
+            if lost is None:
                 return    # not a run this gate released (another program's, or answered)
-            self._last_answer = time.monotonic()
-            lost = [self._released.popleft()[0] for _ in range(position)]
-            self._released.popleft()
             self._lock.notify_all()
         if lost:
             self._report_lost(lost, f"released before run {msg.run_id}, which was answered")
@@ -156,20 +145,15 @@ class RoadNode(PipelineStage):
 
     def _room(self) -> bool:
         """A place in the pipeline is free (call with the lock held)."""
-        return len(self._released) < self.max_in_flight
+        return self._in_flight.room()
 
     def _forget_lost_runs(self, now: float) -> None:
-        """After QUIET_BEFORE_LOST_S without an answer, the oldest run's place comes back
+        """After the quiet period without an answer, the oldest run's place comes back
         (call with the lock held)."""
-        if not self._released or self._room():
-            return
-        run_id, released_at = self._released[0]
-        if now - max(self._last_answer, released_at) < QUIET_BEFORE_LOST_S:
-            return
-        self._released.popleft()
-        self._last_answer = now
-        self._report_lost([run_id], f"no answer on comfort_metrics for "
-                                    f"{QUIET_BEFORE_LOST_S:g} s")
+        run_id = self._in_flight.give_back_if_quiet(now)
+        if run_id is not None:
+            self._report_lost([run_id], f"no answer on comfort_metrics for "
+                                        f"{self._in_flight.quiet_before_lost_s:g} s")
 
     def _work(self) -> None:
         while True:
@@ -180,7 +164,7 @@ class RoadNode(PipelineStage):
                 if self._stopping:
                     return
                 request = self._queue.popleft()
-                self._released.append((request.run_id, time.monotonic()))
+                self._in_flight.release(request.run_id, time.monotonic())
             try:
                 self.run_one(request)
             except Exception as exc:  # noqa: BLE001 - e.g. publishing during shutdown
