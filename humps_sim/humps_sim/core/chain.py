@@ -183,8 +183,9 @@ class _Workspace:
     _local = threading.local()
     # Workspaces the threaded batches gave back, for the next batch: fresh
     # ones on every evaluation cost their page faults, and two threads
-    # faulting at once made each group three times slower (13-15 ms against
-    # 5 ms on 2026-12-22).  At most POOL_SIZE are kept (11 MB each for the
+    # faulting at once serialise in the kernel and made each group about three
+    # times slower (tests/bench/bench_core.py's 2-thread timing shows it).
+    # At most POOL_SIZE are kept (11 MB each for the
     # paper's 8 s runs).
     POOL_SIZE = 4
     _pool: list = []

@@ -45,10 +45,8 @@ unless the environment sets it to 0; numba's own default has been off since
 numba#8852, 2023, after the miscompilations of numba#8705 and #8681; any
 other value is an error naming it). It packs the half-car's and the
 metrics' per-lane arithmetic into AVX2 vectors where numba's loop
-vectoriser left it scalar: the half-car 11.1-11.5 -> 8.0-9.7 ms for three
-groups of four runs, the metrics 0.38 -> 0.26 ms per run (with the packed
-cascades), a population's run 1.9-2.2 -> 1.6-1.9 ms on one thread
-(doc/model.md, seventh round).  The setting is part of the build's stamp,
+vectoriser leaves it scalar (how much that gains: tests/bench/bench_core.py,
+figures in doc/performance.md).  The setting is part of the build's stamp,
 so a build made with the other one is stale, and
 ``tests/core/test_compiled.py`` holds the SLP build to the kernels compiled
 without it: bit for bit where a kernel is plain IEEE, within a few ulps

@@ -357,9 +357,9 @@ def _any_not_finite(W, b, probe_at):
 
     A lane's probe is non-zero exactly when its stage state or derivative
     holds a NaN or an infinity; the caller looks at single lanes only then.
-    Probing inside the derivative's SIMD loop, where a probe per lane
-    afterwards ran in scalar multiplies and adds, took 4 % off the
-    half-car's time (doc/model.md, seventh round).
+    The probe is formed inside the derivative's SIMD loop because a probe
+    per lane afterwards runs in scalar multiplies and adds (the half-car's
+    time: tests/bench/bench_core.py, doc/performance.md).
     """
     found = False
     for lane in range(W):
@@ -752,7 +752,7 @@ def modal_head_outputs(lam_re, lam_im, in_re, in_im, out_re, out_im, feedthrough
 
 # Samples per block of the modal pass (its block arrays hold the basis, and
 # every mode's inputs and states, for that many samples): 64, 128 and 256
-# measured alike, 512 1.7 times slower.
+# run alike, 512 markedly slower.
 MODAL_BLOCK = 128
 
 
@@ -767,8 +767,9 @@ def _modal_pass(M, R, arrays):
     then the outputs Re(C xi) + D y (vectorised over the samples).  Every
     value is formed by the same operations in the same order as in one pass
     step by step (plain IEEE, no fast-math), so the numbers are the same bit
-    for bit; the block passes are what vectorise (0.72 -> 0.45 ms per run
-    for the paper's driver, bit-identical).  With both counts known the
+    for bit; the block passes are what vectorise, which a single step-by-step
+    loop does not (doc/model.md; timed by tests/bench/bench_core.py's
+    evaluation).  With both counts known the
     compiler unrolls the loops over modes; modes and outputs beyond the
     data's are zero.
     """
@@ -950,8 +951,10 @@ def run_metrics(az, ax, ax_abs, seat, body, start, stop, sos_z, gain_z, sos_x, g
     The three cascades run side by side in one vector (``_packed_biquads``)
     when each has at most four sections (the paper's rates: Wk 4, Wd 3),
     one after the other otherwise; the sums and peaks are kept in locals and
-    the ring's slots are stepped, not taken modulo (with the SLP build 0.38
-    -> 0.26 ms per run, doc/model.md, seventh round).
+    the ring's slots are stepped, not taken modulo: one cascade after the
+    other leaves the filters' arithmetic scalar, and a sum kept in
+    ``result`` costs a load and a store per sample (doc/model.md, "The
+    comfort metrics: one pass"; timed by tests/bench/bench_core.py).
     """
     for m in range(M_SIZE):
         result[m] = 0.0
