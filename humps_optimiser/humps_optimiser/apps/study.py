@@ -277,7 +277,7 @@ def _fleet_ranges(spec, name, per_speed_rows) -> dict:
 
 def run_fleet_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, fleet_text,
                     population, generations, seed, pipeline_vehicle: str = "paper") -> dict:
-    """Presets and designs optimised for a fleet, per vehicle (issue 14).
+    """Presets and designs optimised for a fleet, per vehicle.
 
     Presets: each fleet vehicle with the core in this process (the pipeline
     holds one vehicle; the pipeline's own, if in the fleet, goes through it);

@@ -1,4 +1,4 @@
-"""``humps calibrate``: fit vehicle parameters to measured hump crossings (issue 15).
+"""``humps calibrate``: fit vehicle parameters to measured hump crossings.
 
     humps calibrate LOG.mcap|DATA.csv [...] --shape SHAPE|--preset NAME [--length M]
         [--height M] [--ramp-ratio A] [--speed-kmh V[,V...] | --estimate-speed]

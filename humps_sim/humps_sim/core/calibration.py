@@ -1,4 +1,4 @@
-"""Fit vehicle parameters to a measured hump crossing (``humps calibrate``, issue 15).
+"""Fit vehicle parameters to a measured hump crossing (``humps calibrate``).
 
 The pieces, all pure functions of arrays:
 

@@ -1,4 +1,4 @@
-"""A library of real vehicles as half-car parameter sets (issue 14).
+"""A library of real vehicles as half-car parameter sets.
 
 Each :class:`NamedVehicle` carries a :class:`~humps_sim.core.params.VehicleParams`
 and says where every value comes from (``source``) and what was taken,
