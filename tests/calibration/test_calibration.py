@@ -1,4 +1,4 @@
-"""``humps calibrate`` and core/calibration.py against synthetic crossings (issue 15).
+"""``humps calibrate`` and core/calibration.py against synthetic crossings.
 
 The truth is a vehicle that is not in the library (``synthetic_imu.truth_vehicle``:
 the E90 with springs +30 % / -22 % and dampers -28 % / -25 %), simulated with

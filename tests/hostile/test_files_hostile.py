@@ -1,4 +1,4 @@
-"""Hostile files against every command that reads one: the promises of issue 17, tried.
+"""Hostile files against every command that reads one: its promises about bad files, tried.
 
 Mutated logs (truncations at many offsets, byte flips, corrupted record
 lengths, non-regular files) against info, info --verify, analyze, replay,

@@ -1,5 +1,5 @@
 """Every option naming a file or folder to write refuses a missing folder: one line naming the
-option and the folder, exit 2, nothing created (issue 17: `simulate --out` made them silently).
+option and the folder, exit 2, nothing created (never made silently).
 
 Run in this process through the console script's function (``humps_sim.cli.main.main``): the
 check is argparse's, before any work, so no pipeline and no ROS are needed.

@@ -1,7 +1,7 @@
 """The at-rest gravity check is one policy for every command that reads an IMU CSV in the units
 given: imu-import, imu-analyze, imu-play and calibrate refuse (exit 1, one line, naming the file, the
 magnitude and --force) when the mean acceleration is far from 9.81 m/s^2, and with --force go
-on with one warning line (issue 17: the README's `--units g` on m/s^2 data gave 10x results).
+on with one warning line (`--units g` on m/s^2 data would give results 10x off).
 
 In this process, through the console script's function. imu-play is refused before it opens a
 ROS session, so no pipeline is needed; its --force case is not played here (test_node_imu.py

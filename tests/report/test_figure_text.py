@@ -1,5 +1,5 @@
-"""What the report's figures and tables write: lengths and heights one way everywhere (issue 17:
-"3.500 m" in one legend, "3.5 m" in another), and the VDV figure's reference lines.
+"""What the report's figures and tables write: lengths and heights one way everywhere (not
+"3.500 m" in one legend and "3.5 m" in another), and the VDV figure's reference lines.
 
 Unit level: the figure functions are called on a small study dict, and ``figures._save`` is
 wrapped to read each figure's legend and horizontal lines before it is closed. No core runs

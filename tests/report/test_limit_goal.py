@@ -30,7 +30,7 @@ def study():
     designs = [
         # Calm to the limit, harsh from limit + band: the goal met.
         design("good_hump", "preset", [0.3, 0.5, 0.7, 1.4, 1.6, 1.9]),
-        # The case of issue 17: calm enough, but never uncomfortable ("uncomfortable from never").
+        # Calm enough, but never uncomfortable ("uncomfortable from never").
         design("optimised_trapezoidal", "optimised", [0.3, 0.5, 0.7, 0.9, 1.0, 1.1]),
         # Too harsh below the limit, harsh above it: the comfort half is missed.
         design("harsh_hump", "preset", [0.9, 1.3, 1.5, 1.6, 1.7, 1.8]),
