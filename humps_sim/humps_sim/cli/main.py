@@ -33,7 +33,8 @@ LISTING_ORDER = ("humps_sim.cli.sim", "humps_sim.cli.vehicles", "humps_sim.cli.r
 # humps_sim's own commands and the module registering each, so that
 # `humps <command>` imports that module only: a fresh `humps evaluate` does
 # not pay for the report's plotting stack, rclpy or importlib.metadata's scan
-# of the venv (together about 0.3 s of a 1 s first call).  A test keeps this
+# of the venv (together a large share of a first call, which
+# tests/bench/bench_core.py times; figures in doc/performance.md).  A test keeps this
 # table equal to what the modules register.  Commands of other packages (the
 # optimiser's) are found through the entry points.
 OWN_COMMANDS = {
