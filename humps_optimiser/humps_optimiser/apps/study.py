@@ -25,10 +25,14 @@ from humps_sim.apps.study_results import (
     design_ranges,
     differences,
     limit_goal_misses,
+    limit_study_vehicle,
     local_maxima,
     relative_maximum,
+    simulated_speeds_text,
+    verdict_speeds_of,
 )
-from humps_sim.core.params import SHAPES
+from humps_sim.core.params import SHAPES, mps_to_kmh
+from humps_sim.core.speed_range import verdict_speeds
 from humps_sim.ros.session import ClientError, RosSession
 
 
@@ -47,7 +51,9 @@ class Remote:
         self.vehicle_name = vehicle_name
         self.evaluate_client = session.node.create_client(EvaluateDesign, "evaluate_design")
         if not session.spin_until(self.evaluate_client.service_is_ready, wait_s):
-            raise ClientError("no optimiser node answered (is the pipeline running?)", 3)
+            raise ClientError("no optimiser node answered"
+                              + (session.elsewhere("evaluate_design", service=True)
+                                 or " (is the pipeline running?)"), 3)
 
     def evaluate(self, shape, length_m, speeds_kmh, height_m=0.1, ramp_ratio=0.2) -> dict:
         from humps_msgs.srv import EvaluateDesign
@@ -215,12 +221,18 @@ def run_limit_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, pop
     from humps_sim.core.presets import PRESETS
 
     comfort, discomfort = DEFAULT_THRESHOLDS[metric]
+    # The verdict is decided at the limit and at limit + band: simulate both, whatever
+    # speeds the study uses, so that it is judged on computed values (the curve's).
+    asked = list(speeds_kmh)
+    speeds_kmh = verdict_speeds(asked, limit_kmh, band_kmh)
     out = {"settings": {"speed_limit_kmh": limit_kmh, "tolerance_band_kmh": band_kmh,
                         "metric": metric, "metric_unit": METRICS[metric][1],
                         "metric_meaning": METRICS[metric][2], "comfort_threshold": comfort,
-                        "discomfort_threshold": discomfort, "speeds_kmh": list(speeds_kmh),
+                        "discomfort_threshold": discomfort, "speeds_kmh": speeds_kmh,
+                        "speeds_kmh_requested": asked,
                         "objective": "goal", "population": population,
-                        "generations": generations, "seed": seed},
+                        "generations": generations, "seed": seed,
+                        "vehicle_name": remote.vehicle_name},
            "designs": []}
     log(f"[4/4] speed-limit study: {limit_kmh:g} km/h limit, {metric}, presets and optimised "
         "designs")
@@ -232,7 +244,7 @@ def run_limit_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, pop
                                "ramp_ratio": d.ramp_ratio, "source": preset.source,
                                "per_speed": evaluation["per_speed"],
                                **design_ranges(evaluation["per_speed"], metric, comfort,
-                                               discomfort, limit_kmh)})
+                                               discomfort, limit_kmh, band_kmh)})
     for shape in LIMIT_SHAPES:
         def progress(feedback, shape=shape):
             log(f"      {shape} (goal) generation {feedback.generation}/"
@@ -255,7 +267,10 @@ def run_limit_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, pop
                                "on_bound": result["on_bound"], "bound_note": result["bound_note"],
                                "per_speed": result["best_per_speed"],
                                **design_ranges(result["best_per_speed"], metric, comfort,
-                                               discomfort, limit_kmh)})
+                                               discomfort, limit_kmh, band_kmh)})
+    # The vehicle the runs report (the pipeline's, when none was named).
+    held = {r.get("vehicle_name") for d in out["designs"] for r in d["per_speed"]} - {"", None}
+    out["settings"]["vehicle_name"] = ", ".join(sorted(held)) or remote.vehicle_name or "paper"
     return out
 
 
@@ -270,7 +285,8 @@ def _fleet_ranges(spec, name, per_speed_rows) -> dict:
 
     member = next(m for m in spec.fleet if m.vehicle == name)
     out = design_ranges(per_speed_rows, spec.metric, member.comfort_threshold,
-                        spec.discomfort_threshold, spec.speed_limit_mps * 3.6)
+                        spec.discomfort_threshold, mps_to_kmh(spec.speed_limit_mps),
+                        mps_to_kmh(spec.tolerance_band_mps), member.slowed)
     out.update(vehicle=name, role=member.role, comfort_threshold=member.comfort_threshold)
     return out
 
@@ -306,13 +322,16 @@ def run_fleet_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, fle
     unit = METRICS[metric][1]
     config = default_config_dir()
     _, driver, options = load_config_dir(config)
+    asked = list(speeds_kmh)
+    speeds_kmh = verdict_speeds(asked, limit_kmh, band_kmh)
     speeds = [v / 3.6 for v in speeds_kmh]
     out = {"settings": {"speed_limit_kmh": limit_kmh, "tolerance_band_kmh": band_kmh,
                         "metric": metric, "metric_unit": unit,
                         "metric_meaning": METRICS[metric][2],
                         "comfort_threshold": DEFAULT_THRESHOLDS[metric][0],
                         "discomfort_threshold": spec.discomfort_threshold,
-                        "speeds_kmh": list(speeds_kmh), "objective": "goal (fleet)",
+                        "speeds_kmh": speeds_kmh, "speeds_kmh_requested": asked,
+                        "objective": "goal (fleet)",
                         "population": population, "generations": generations, "seed": seed,
                         "fleet": [{"vehicle": m.vehicle, "role": m.role,
                                    "comfort_threshold": m.comfort_threshold,
@@ -337,15 +356,20 @@ def run_fleet_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, fle
         evaluation = Evaluation(design, 0.0, 0.0, 0.0, (), tuple(
             (v, tuple(_Row(r) for r in rows)) for v, rows in by_vehicle_rows.items()))
         binding = binding_term(spec, evaluation)
+        vehicles = [dict(_fleet_ranges(spec, v, rows), per_speed=rows)
+                    for v, rows in by_vehicle_rows.items()]
+        # Each vehicle's verdict is judged on its own row's curve; the design meets every
+        # goal when each does, and the objective's rule on the speeds simulated agrees
+        # (they include the limit and limit + band).
         return {"name": name, "kind": kind, "shape": design.shape, "length_m": design.length_m,
                 "height_m": design.height_m, "ramp_ratio": design.ramp_ratio,
-                "goals_met": goals_met(spec, evaluation),
+                "goals_met": all(v["goal_met"] for v in vehicles),
+                "objective_goals_met": goals_met(spec, evaluation),
                 "binding_constraint": binding.describe(unit) if binding else "",
-                "vehicles": [dict(_fleet_ranges(spec, v, rows), per_speed=rows)
-                             for v, rows in by_vehicle_rows.items()], **extra}
+                "vehicles": vehicles, **extra}
 
     def rows_of(evaluation):
-        return [{"speed_mps": m.speed_mps, "speed_kmh": m.speed_mps * 3.6,
+        return [{"speed_mps": m.speed_mps, "speed_kmh": mps_to_kmh(m.speed_mps),
                  "rms_az_head": m.rms_az_head_mps2, "rms_ax_head": m.rms_ax_head_mps2,
                  "peak_az_head": m.peak_az_head_mps2, "iso_awz_wk": m.iso_awz_wk_mps2,
                  "iso_vdv_z": m.iso_vdv_z_mps175, "lift_off": m.lift_off,
@@ -410,7 +434,11 @@ def print_fleet_summary(fs: dict, stream=sys.stdout) -> None:
     p(f"Fleet speed-limit study: limit {st['speed_limit_kmh']:g} km/h, band "
       f"{st['tolerance_band_kmh']:g} km/h, metric {st['metric']} ({st['metric_unit']}); cars "
       f"uncomfortable >= {st['discomfort_threshold']:g} from limit + band, every vehicle "
-      "comfortable at or below the limit at its own threshold")
+      "comfortable at or below the limit at its own threshold (comf<=)")
+    p("vehicles: " + ", ".join(f"{f['vehicle']} ({f['role']}, comfortable <= "
+                               f"{f['comfort_threshold']:.3g})" for f in st.get("fleet", []))
+      + "; speeds simulated: "
+      + simulated_speeds_text(verdict_speeds_of(st, fs["designs"])))
     p(f"{'design':<24} {'vehicle':<14} {'role':<9} {'comf<=':>6} {'worst<=lim':>10} "
       f"{'uncomf. from':>12}  comfortable km/h")
     for d in fs["designs"]:
@@ -471,9 +499,12 @@ def print_summary(study: dict, stream=sys.stdout) -> None:
         ls = study["speed_limit_study"]
         st = ls["settings"]
         p("")
-        p(f"Speed-limit study: limit {st['speed_limit_kmh']:g} km/h, metric {st['metric']} "
+        p(f"Speed-limit study: limit {st['speed_limit_kmh']:g} km/h, band "
+          f"{st.get('tolerance_band_kmh') or 0:g} km/h, metric {st['metric']} "
           f"({st['metric_meaning']}, {st['metric_unit']}); comfortable <= "
           f"{st['comfort_threshold']:g}, uncomfortable >= {st['discomfort_threshold']:g}")
+        p(f"vehicle: {limit_study_vehicle(study)}; speeds simulated: "
+          + simulated_speeds_text(verdict_speeds_of(st, ls["designs"])))
         p(f"{'design':<22} {'shape':<11} {'L m':>6} {'H mm':>5} {'worst<=lim':>10} "
           f"{'uncomf. from':>12} {'above/below':>11}  comfortable km/h")
         for d in ls["designs"]:

@@ -86,24 +86,32 @@ METRIC_KEYS = {"iso_awz": "iso_awz_wk", "head_rms": "rms_az_head", "vdv": "iso_v
                "peak": "peak_az_head"}
 
 
-def design_ranges(per_speed, metric, comfort, discomfort, limit_kmh) -> dict:
-    """Passing-speed figures of one design on ``metric`` (see core.speed_range)."""
-    from humps_sim.core.speed_range import speed_ranges
+def design_ranges(per_speed, metric, comfort, discomfort, limit_kmh, band_kmh=0.0,
+                  slowed=True) -> dict:
+    """Passing-speed figures and the speed-limit verdict of one design on ``metric``, all
+    from the same curve (core.speed_range.limit_verdict)."""
+    from humps_sim.core.speed_range import limit_verdict, speed_ranges
 
     key = METRIC_KEYS[metric]
     speeds = [r["speed_kmh"] for r in per_speed]
     values = [r[key] for r in per_speed]
-    calm = speed_ranges(speeds, values, comfort, limit_kmh)
-    harsh = speed_ranges(speeds, values, discomfort, limit_kmh)
-    below = [v for s, v in zip(speeds, values) if s <= limit_kmh + 1e-9]
+    verdict = limit_verdict(speeds, values, limit_kmh, band_kmh or 0.0, comfort, discomfort,
+                            slowed)
+    ratio = (speed_ranges(speeds, values, comfort, limit_kmh).ratio_above_below
+             if len(speeds) >= 2 else None)
     return {
         "values": values,
-        "comfortable_kmh": [list(r) for r in calm.comfortable],
-        "comfort_crossings_kmh": list(calm.crossings),
-        "uncomfortable_from_kmh": harsh.uncomfortable_from,
-        "discomfort_crossings_kmh": list(harsh.crossings),
-        "worst_at_or_below_limit": max(below) if below else None,
-        "ratio_above_below": calm.ratio_above_below,
+        "speeds_simulated_kmh": speeds,
+        "comfortable_kmh": [list(r) for r in verdict.comfortable],
+        "comfort_crossings_kmh": list(verdict.comfort_crossings),
+        "uncomfortable_from_kmh": verdict.uncomfortable_from,
+        "discomfort_crossings_kmh": list(verdict.discomfort_crossings),
+        "worst_at_or_below_limit": verdict.worst_at_or_below_limit,
+        "value_at_limit": verdict.value_at_limit,
+        "value_at_limit_plus_band": verdict.value_at_limit_plus_band,
+        "ratio_above_below": ratio,
+        "goal_met": verdict.met,
+        "goal_misses": list(verdict.misses),
     }
 
 
@@ -111,37 +119,49 @@ def limit_goal_misses(design: dict, settings: dict) -> list[str] | None:
     """What a design of the speed-limit study misses of the study's goal; [] if it meets it.
 
     The goal is the one the study optimises for (the optimiser's 'goal'
-    objective with one vehicle, humps_optimiser.core.objectives.terms):
-    comfortable (metric <= comfort threshold) at every evaluated speed at or
-    below the limit, and uncomfortable (metric >= discomfort threshold) at
-    every evaluated speed from limit + band.  It is judged on the evaluated
-    speeds, as the optimiser judges it, so the report and the study's text
-    agree with the search; ``uncomfortable_from_kmh`` interpolates between
-    speeds and can hide a miss at one speed.  It is computed here from the
-    stored per-speed rows (not stored itself) so that results written before
-    this check are flagged too.  None: the design holds no per-speed rows.
+    objective with one vehicle): comfortable (metric <= comfort threshold) at
+    or below the limit, and uncomfortable (metric >= discomfort threshold) from
+    limit + band.  It is judged on the curve the design's row shows
+    (core.speed_range.limit_verdict): the speeds simulated, which the study
+    makes include the limit and limit + band, and the interpolation between
+    them, so that a design whose own row is comfortable only to a speed below
+    the limit is never "met".  It is computed here from the stored per-speed
+    rows, so that results written before this rule are judged by it too.  None:
+    the design holds no per-speed rows.
     """
+    from humps_sim.core.speed_range import limit_verdict
+
     rows = design.get("per_speed") or []
     if not rows:
         return None
     key = METRIC_KEYS[settings["metric"]]
-    limit = settings["speed_limit_kmh"]
-    harsh_from = limit + (settings.get("tolerance_band_kmh") or 0.0)
-    comfort, discomfort = settings["comfort_threshold"], settings["discomfort_threshold"]
-    # Same tolerance on the speeds as the optimiser's terms (1e-9 in m/s).
-    below = [(r["speed_kmh"], r[key]) for r in rows if r["speed_kmh"] <= limit + 1e-6]
-    above = [(r["speed_kmh"], r[key]) for r in rows if r["speed_kmh"] >= harsh_from - 1e-6]
-    out = []
-    worst = max(below, key=lambda sv: sv[1], default=None)
-    if worst is not None and worst[1] > comfort:
-        out.append(f"not comfortable at or below {limit:g} km/h ({worst[1]:.3g} > {comfort:g} "
-                   f"at {worst[0]:g} km/h)")
-    mildest = min(above, key=lambda sv: sv[1], default=None)
-    if mildest is not None and mildest[1] < discomfort:
-        out.append(f"not uncomfortable from {harsh_from:g} km/h ({mildest[1]:.3g} < "
-                   f"{discomfort:g} at {mildest[0]:g} km/h)")
-    return out
+    verdict = limit_verdict([r["speed_kmh"] for r in rows], [r[key] for r in rows],
+                            settings["speed_limit_kmh"], settings.get("tolerance_band_kmh") or 0.0,
+                            settings["comfort_threshold"], settings["discomfort_threshold"])
+    return list(verdict.misses)
 
+
+def limit_study_vehicle(study: dict) -> str:
+    """The vehicle of the speed-limit study's runs (results before it was stored there: the
+    study's)."""
+    ls = (study.get("speed_limit_study") or {}).get("settings") or {}
+    return (ls.get("vehicle_name") or (study.get("settings") or {}).get("vehicle_name")
+            or "paper")
+
+
+def verdict_speeds_of(settings: dict, designs=()) -> list:
+    """The speeds a study's verdicts were decided on: those its designs' rows hold (the
+    settings' for results that hold no rows)."""
+    speeds = sorted({round(r["speed_kmh"], 6) for d in designs
+                     for rows in ([d.get("per_speed") or []]
+                                  + [v.get("per_speed") or [] for v in d.get("vehicles", [])])
+                     for r in rows})
+    return speeds or list(settings.get("speeds_kmh") or [])
+
+
+def simulated_speeds_text(speeds_kmh) -> str:
+    """'10, 20, 30, 40, 60 km/h': the speeds a verdict's table or figure was decided on."""
+    return ", ".join(f"{s:g}" for s in speeds_kmh) + " km/h"
 
 
 # -- the results folder ---------------------------------------------------------------------
@@ -199,8 +219,11 @@ def write_results(study: dict, out: Path) -> list[Path]:
             writer = csv.writer(handle)
             writer.writerow(["name", "kind", "shape", "length_m", "height_m", "ramp_ratio",
                              "worst_at_or_below_limit", "uncomfortable_from_kmh",
-                             "comfortable_kmh", "ratio_above_below", "goal_met", "goal_missed"])
+                             "comfortable_kmh", "ratio_above_below", "goal_met", "goal_missed",
+                             "vehicle", "metric", "comfort_threshold", "discomfort_threshold",
+                             "speeds_simulated_kmh"])
             settings = study["speed_limit_study"]["settings"]
+            vehicle = limit_study_vehicle(study)
             for d in study["speed_limit_study"]["designs"]:
                 misses = limit_goal_misses(d, settings)
                 writer.writerow([d["name"], d["kind"], d["shape"], d["length_m"], d["height_m"],
@@ -208,7 +231,9 @@ def write_results(study: dict, out: Path) -> list[Path]:
                                  d["uncomfortable_from_kmh"],
                                  ";".join(f"{a:.1f}-{b:.1f}" for a, b in d["comfortable_kmh"]),
                                  d["ratio_above_below"], "" if misses is None else not misses,
-                                 "; ".join(misses or ())])
+                                 "; ".join(misses or ()), vehicle, settings["metric"],
+                                 settings["comfort_threshold"], settings["discomfort_threshold"],
+                                 ";".join(f"{r['speed_kmh']:g}" for r in d.get("per_speed", []))])
     if "fleet_study" in study:
         path = out / "fleet_study.csv"
         files.append(path)
@@ -217,7 +242,9 @@ def write_results(study: dict, out: Path) -> list[Path]:
             writer.writerow(["design", "kind", "shape", "length_m", "height_m", "ramp_ratio",
                              "vehicle", "role", "comfort_threshold", "worst_at_or_below_limit",
                              "uncomfortable_from_kmh", "comfortable_kmh", "design_goals_met",
-                             "binding_constraint"])
+                             "binding_constraint", "metric", "discomfort_threshold",
+                             "vehicle_goal_met", "speeds_simulated_kmh"])
+            fleet_settings = study["fleet_study"]["settings"]
             for d in study["fleet_study"]["designs"]:
                 for v in d["vehicles"]:
                     writer.writerow([d["name"], d["kind"], d["shape"], d["length_m"],
@@ -225,5 +252,9 @@ def write_results(study: dict, out: Path) -> list[Path]:
                                      v["comfort_threshold"], v["worst_at_or_below_limit"],
                                      v["uncomfortable_from_kmh"],
                                      ";".join(f"{a:.1f}-{b:.1f}" for a, b in v["comfortable_kmh"]),
-                                     d["goals_met"], d["binding_constraint"]])
+                                     d["goals_met"], d["binding_constraint"],
+                                     fleet_settings["metric"],
+                                     fleet_settings["discomfort_threshold"], v.get("goal_met", ""),
+                                     ";".join(f"{r['speed_kmh']:g}"
+                                              for r in v.get("per_speed", []))])
     return files

@@ -32,6 +32,11 @@ from humps_sim.apps.report.formatting import (  # noqa: E402
     length_text,
     size_text,
 )
+from humps_sim.apps.study_results import (  # noqa: E402
+    limit_study_vehicle,
+    simulated_speeds_text,
+    verdict_speeds_of,
+)
 from humps_sim.core import chain, comfort, iso2631, road  # noqa: E402
 from humps_sim.core.params import DriverParams, HumpDesign, RunOptions, VehicleParams  # noqa: E402
 
@@ -610,14 +615,21 @@ def fig_speed_limit(study, model: Model, out_dir: Path):
     ax.set_xlabel("speed v [km/h]")
     ax.set_ylabel(f"{st.get('metric_meaning', metric_key)} [{unit}]")
     ax.set_ylim(bottom=0)
+    ax.set_title(f"vehicle {limit_study_vehicle(study)}, {st.get('metric', metric_key)}; "
+                 f"simulated at {simulated_speeds_text(verdict_speeds_of(st, ls['designs']))}",
+                 fontsize=9, pad=16)
     _legend_below(fig, ax, 2)
     return _save(fig, out_dir, Figure(
         "speed_limit_study.png",
         "Speed-limit study: presets and optimised designs for "
-        f"{st.get('speed_limit_kmh', 30):g} km/h",
-        f"{st.get('metric_meaning', metric_key)} against speed of the real presets (dashed) and "
+        f"{st.get('speed_limit_kmh', 30):g} km/h, vehicle {limit_study_vehicle(study)}",
+        f"{st.get('metric_meaning', metric_key)} ({st.get('metric', metric_key)}) of the "
+        f"vehicle {limit_study_vehicle(study)} against speed of the real presets (dashed) and "
         "the designs optimised for the limit (solid, goal attainment on length and height), "
-        "with the comfort and discomfort thresholds, the limit and the tolerance band."))
+        f"with the comfort ({st.get('comfort_threshold', 0):g} {unit}) and discomfort "
+        f"({st.get('discomfort_threshold', 0):g} {unit}) thresholds, the limit and the "
+        "tolerance band; markers at the speeds simulated, "
+        f"{simulated_speeds_text(verdict_speeds_of(st, ls['designs']))}."))
 
 
 def fig_fleet(study, model: Model, out_dir: Path):
@@ -647,7 +659,8 @@ def fig_fleet(study, model: Model, out_dir: Path):
         if role["role"] in ("car", "van"):
             ax.axhline(st["discomfort_threshold"], color="r", linestyle="-.", linewidth=1.2)
         ax.axvline(st["speed_limit_kmh"], color="k", linewidth=1.0)
-        ax.set_title(f"{name} ({role['role']})", fontsize=10)
+        ax.set_title(f"{name} ({role['role']}, comfortable <= "
+                     f"{role['comfort_threshold']:.3g} {unit})", fontsize=9)
         ax.set_ylabel(f"[{unit}]")
         ax.set_ylim(bottom=0)
         if k // cols == rows_n - 1:
@@ -659,10 +672,14 @@ def fig_fleet(study, model: Model, out_dir: Path):
         "fleet_speed_limit_study.png",
         f"Fleet speed-limit study: each vehicle over the presets and the fleet-optimised design "
         f"({st.get('speed_limit_kmh', 30):g} km/h limit)",
-        f"{st.get('metric_meaning', metric_key)} against speed for each vehicle of the fleet: "
-        "presets dashed, the design optimised for the whole fleet solid; green: the vehicle's "
-        "comfort threshold, red: the discomfort a car must feel from limit + band; black: the "
-        "limit."))
+        f"{st.get('metric_meaning', metric_key)} ({st.get('metric', metric_key)}) against "
+        "speed for each vehicle of the fleet ("
+        + ", ".join(f"{f['vehicle']}: {f['role']}, comfortable at most "
+                    f"{f['comfort_threshold']:.3g} {unit}" for f in st.get("fleet", []))
+        + "): presets dashed, the design optimised for the whole fleet solid; green: the "
+        "vehicle's comfort threshold, red: the discomfort a car must feel from limit + band "
+        f"({st.get('discomfort_threshold', 0):g} {unit}); black: the limit; markers at the "
+        f"speeds simulated, {simulated_speeds_text(verdict_speeds_of(st, fs['designs']))}."))
 
 
 def build_all(study, model: Model, out_dir: Path, threshold: float, level_label: str):

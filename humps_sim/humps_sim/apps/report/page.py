@@ -16,7 +16,12 @@ import math
 from dataclasses import dataclass, field
 
 from humps_sim.apps.report.formatting import height_value, length_text, length_value
-from humps_sim.apps.study_results import limit_goal_misses
+from humps_sim.apps.study_results import (
+    limit_goal_misses,
+    limit_study_vehicle,
+    simulated_speeds_text,
+    verdict_speeds_of,
+)
 from humps_sim.core.iso2631_limits import COMFORT_REACTIONS, comfort_reaction
 from humps_sim.core.speed_range import speed_ranges
 
@@ -328,21 +333,24 @@ def limit_tables(study: dict) -> list:
     st = ls["settings"]
     unit = st.get("metric_unit", "")
     t = Table("speed_limit",
-              f"Speed-limit study: {st['speed_limit_kmh']:g} km/h limit, {st['metric']} "
-              f"({st['metric_meaning']}, {unit})",
+              f"Speed-limit study: {st['speed_limit_kmh']:g} km/h limit, vehicle "
+              f"{limit_study_vehicle(study)}, {st['metric']} ({st['metric_meaning']}, {unit})",
               ["design", "kind", "shape", "L [m]", "H [mm]", "ramp ratio",
                f"worst <= limit [{unit}]", "comfortable [km/h]", "comfort crossings [km/h]",
                "uncomfortable from [km/h]", "discomfort crossings [km/h]", "above / below",
                "goal"])
     harsh_from = st["speed_limit_kmh"] + (st.get("tolerance_band_kmh") or 0.0)
-    t.note = (f"Comfortable: {st['metric']} <= {st['comfort_threshold']:g} {unit}; "
+    t.note = (f"Vehicle: {limit_study_vehicle(study)}. Speeds simulated: "
+              f"{simulated_speeds_text(verdict_speeds_of(st, designs))}. "
+              f"Comfortable: {st['metric']} <= {st['comfort_threshold']:g} {unit}; "
               f"uncomfortable: >= {st['discomfort_threshold']:g} {unit}. 'Uncomfortable from' "
               "is the speed from which the design stays uncomfortable up to the last speed; "
               "every crossing of each threshold is listed (linear interpolation between the "
               "speeds evaluated). 'above / below': mean metric above the limit over the mean "
-              f"at or below it. 'goal': the study's goal, comfortable at every speed evaluated "
-              f"at or below {st['speed_limit_kmh']:g} km/h and uncomfortable at every one from "
-              f"{harsh_from:g} km/h; 'goal missed' says which half is missed.")
+              f"at or below it. 'goal': the study's goal, comfortable at or below "
+              f"{st['speed_limit_kmh']:g} km/h and uncomfortable from {harsh_from:g} km/h, "
+              "judged on the curve of the row (the limit and limit + band are simulated); "
+              "'goal missed' says which half is missed.")
     missed = [d["name"] for d in designs if limit_goal_misses(d, st)]
     if missed:
         t.note += f" Goal missed by {', '.join(missed)}."
@@ -381,14 +389,16 @@ def fleet_tables(study: dict) -> list:
                "design meets every goal", "binding constraint"])
     fleet = ", ".join(f"{f['vehicle']} ({f['role']}, run by the {f['evaluated_by']})"
                       for f in st.get("fleet", []))
-    t.note = (f"Fleet: {fleet}. Cars and vans must be comfortable at or below the limit and "
+    t.note = (f"Fleet: {fleet}. Metric: {st['metric']} ({unit}). Speeds simulated: "
+              f"{simulated_speeds_text(verdict_speeds_of(st, fs['designs']))}. "
+              f"Cars and vans must be comfortable at or below the limit and "
               f"uncomfortable (>= {st['discomfort_threshold']:g} {unit}) from limit + band "
               f"({st['speed_limit_kmh'] + st['tolerance_band_kmh']:g} km/h); buses and "
               "emergency vehicles only comfortable at or below the limit, at their own "
-              "threshold. 'Binding constraint': the requirement with the least margin, or the "
-              "one missed by most." + ("" if fs.get("any_design_meets_every_goal") else
-                                        " No design, preset or optimised, meets every goal "
-                                        "of this fleet."))
+              "threshold. Each verdict is judged on the curve of its vehicle's row. 'Binding "
+              "constraint': the requirement with the least margin, or the one missed by "
+              "most." + ("" if fs.get("any_design_meets_every_goal") else
+                         " No design, preset or optimised, meets every goal of this fleet."))
     for d in fs["designs"]:
         for i, v in enumerate(d["vehicles"]):
             frm = v.get("uncomfortable_from_kmh")
