@@ -82,3 +82,55 @@ def test_help_explains_units():
     assert proc.returncode == 0
     for text in ("[m]", "[km/h]", "[Hz]", "[s]"):
         assert text in proc.stdout
+
+
+def test_evaluate_table_shows_the_iso_value_and_comfort_reaction():
+    """The figures the speed-limit thresholds use are in the text table, not only in --json."""
+    from humps_sim.core.iso2631_limits import comfort_reaction
+
+    proc = humps("evaluate", "--preset", "uk_round_top", "--vehicle", "city_bus",
+                 "--speeds-kmh", "20,30")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert "ISO a_wz" in lines[2] and "ISO 2631-1 comfort" in lines[2]
+    data = json.loads(humps("evaluate", "--preset", "uk_round_top", "--vehicle", "city_bus",
+                            "--speeds-kmh", "20,30", "--json").stdout)
+    rows = [line for line in lines if line.strip().startswith(("20.0", "30.0"))]
+    assert len(rows) == 2
+    for line, r in zip(rows, data["per_speed"]):
+        awz = r["iso_awz_wk_head"]
+        assert f"{awz:9.4f}  {comfort_reaction(awz)}" in line
+        assert comfort_reaction(awz)      # a reaction, not an empty cell
+
+
+def test_json_speeds_are_the_speeds_asked_for():
+    proc = humps("evaluate", "--preset", "us_14ft", "--speeds-kmh", "30,22.5,41.3", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert [r["speed_kmh"] for r in json.loads(proc.stdout)["per_speed"]] == [30, 22.5, 41.3]
+    proc = humps("simulate", "--preset", "us_14ft", "--speed-kmh", "30", "--json")
+    assert json.loads(proc.stdout)["per_speed"][0]["speed_kmh"] == 30
+
+
+@pytest.mark.parametrize("option, value, guess", [
+    ("--height", "100", "0.1"), ("--height", "75", "0.075"), ("--length", "3700", "3.7")])
+def test_a_length_in_millimetres_gets_the_metres_hint(option, value, guess):
+    proc = humps("evaluate", "--shape", "circular", "--length", "3.7", option, value,
+                 "--speeds-kmh", "30")
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"(in metres: did you mean {guess}?)" in lines[0], proc.stderr
+    # A value merely out of range gets no such guess.
+    proc = humps("evaluate", "--shape", "circular", "--length", "3.7", "--height", "-1")
+    assert proc.returncode == 2 and "did you mean" not in proc.stderr
+
+
+def test_a_closed_stdout_ends_quietly_with_0():
+    """`humps evaluate ... | head -1`: as `ls | head`, no BrokenPipeError traceback."""
+    exe = shutil.which("humps")
+    for words in ("evaluate --preset us_14ft --speeds-kmh 10:60:5",
+                  "evaluate --preset us_14ft --speeds-kmh 10:60:5 --json", "vehicles"):
+        proc = subprocess.run(["bash", "-c", f"set -o pipefail; {exe} {words} | head -1"],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stderr == "", proc.stderr
+        assert len(proc.stdout.splitlines()) == 1

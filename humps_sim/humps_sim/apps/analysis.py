@@ -21,6 +21,7 @@ import sys
 from dataclasses import dataclass
 from typing import Callable
 
+from humps_sim.core.params import mps_to_kmh
 from humps_sim.ros.log_messages import typed_messages
 
 DRIVER_RESPONSE = "humps_msgs/msg/DriverResponse"
@@ -86,7 +87,7 @@ def _describe_request(request) -> dict:
     return {"shape": conversions.SHAPE_NAMES.get(design.shape, f"unknown({design.shape})"),
             "length_m": design.length_m, "height_m": design.height_m,
             "ramp_ratio": design.ramp_ratio, "speed_mps": request.speed_mps,
-            "speed_kmh": request.speed_mps * 3.6,
+            "speed_kmh": mps_to_kmh(request.speed_mps),
             "vehicle_name": request.vehicle_name, "road_class": request.road_class,
             "road_seed": int(request.road_seed)}
 

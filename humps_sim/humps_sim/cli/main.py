@@ -27,7 +27,8 @@ COMMAND_GROUP = "humps.commands"
 LISTING_ORDER = ("humps_sim.cli.sim", "humps_sim.cli.vehicles", "humps_sim.cli.request",
                  "humps_sim.cli.mcap", "humps_sim.cli.imu", "humps_sim.cli.calibrate",
                  "humps_sim.cli.report", "humps_sim.cli.topics", "humps_sim.cli.param",
-                 "humps_optimiser.cli.optimise", "humps_optimiser.cli.study")
+                 "humps_optimiser.cli.compare", "humps_optimiser.cli.optimise",
+                 "humps_optimiser.cli.study")
 
 
 # humps_sim's own commands and the module registering each, so that
@@ -101,7 +102,9 @@ def main(argv=None) -> int:
         parser = build_parser(words[0] if words else None)
         args = parser.parse_args(words)
         command = args.command
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # here, where a closed pipe is caught, not at the interpreter's exit
+        return code
     except ParameterError as exc:
         print(f"humps {command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -113,6 +116,23 @@ def main(argv=None) -> int:
         what = "terminated (SIGTERM)" if code == 143 else "interrupted"
         print(f"humps {command}: {what}", file=sys.stderr)
         return code
+    except BrokenPipeError:
+        # The reader went away (`humps evaluate | head -1`): what it wanted it has, so
+        # end quietly with 0, as `ls | head` does.  Point stdout at /dev/null first, so
+        # that the interpreter's last flush of the unread rest fails no more.
+        return stdout_closed()
+
+
+def stdout_closed() -> int:
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+    return 0
 
 
 if __name__ == "__main__":

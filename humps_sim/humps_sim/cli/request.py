@@ -50,8 +50,10 @@ def cmd_request(args) -> int:
             if time.monotonic() > deadline:
                 raise CommandError(
                     f"no pipeline answered on {node.resolve_topic_name('run_requests')} within "
-                    f"{args.timeout:g} s (is ros_ws/launch.sh running with the same "
-                    "ROS_DOMAIN_ID and namespace?)", EXIT_NO_PIPELINE)
+                    f"{args.timeout:g} s" + (session.elsewhere("run_requests") or
+                                             " (is ros_ws/launch.sh running with the same "
+                                             "ROS_DOMAIN_ID and namespace?)"),
+                    EXIT_NO_PIPELINE)
             session.spin_once()
         request = RunRequest(design=conversions.design_to_msg(design),
                              speed_mps=args.speed_kmh / 3.6,
@@ -94,6 +96,11 @@ def cmd_request(args) -> int:
         print(f"  RMS a_z body {metrics['rms_az_body']:.4f} m/s^2   min tyre force "
               f"{metrics['min_tyre_force_n']:.0f} N   lift-off "
               f"{'yes' if metrics['lift_off'] else 'no'}")
+        from humps_sim.core.iso2631_limits import comfort_reaction
+
+        awz = pending.result.iso_awz_wk_mps2
+        print(f"  ISO 2631-1 a_wz head (Wk) {awz:.4f} m/s^2   comfort (Annex C): "
+              f"{comfort_reaction(awz) or 'not defined'}")
     else:
         print(f"run {metrics['run_id']} failed: {metrics['message']}", file=sys.stderr)
     return EXIT_OK if metrics["success"] else EXIT_FAILED

@@ -95,16 +95,22 @@ def print_table(result, options, stream=sys.stdout, vehicle_name: str = "paper",
           f"({options.samples} samples at {options.sample_rate_hz:g} Hz)", file=stream)
     print(f"vehicle: {vehicle_name}   road: "
           + (surface.describe() if surface is not None else "smooth"), file=stream)
+    from humps_sim.core.iso2631_limits import comfort_reaction
+
     print(f"{'speed':>7} {'RMS az':>8} {'RMS ax':>8} {'peak az':>8} {'RMS az':>8} "
-          f"{'min tyre':>9} {'lift':>5}", file=stream)
+          f"{'min tyre':>9} {'lift':>5} {'ISO a_wz':>9}  ISO 2631-1 comfort", file=stream)
     print(f"{'km/h':>7} {'head':>8} {'head':>8} {'head':>8} {'body':>8} {'force N':>9} "
-          f"{'off':>5}   (accelerations in m/s^2)", file=stream)
+          f"{'off':>5} {'Wk head':>9}  (Annex C, of a_wz)   (accelerations in m/s^2)",
+          file=stream)
     for run in result.runs:
         m = run.metrics
         if run.success:
+            awz = m.get("iso_awz_wk_head")
             print(f"{m['speed_kmh']:7.1f} {m['rms_az_head']:8.4f} {m['rms_ax_head']:8.5f} "
                   f"{m['peak_az_head']:8.3f} {m['rms_az_body']:8.4f} {m['min_tyre_force_n']:9.0f} "
-                  f"{'yes' if m['lift_off'] else 'no':>5}", file=stream)
+                  f"{'yes' if m['lift_off'] else 'no':>5} "
+                  + (f"{awz:9.4f}  {comfort_reaction(awz)}" if awz is not None else f"{'-':>9}"),
+                  file=stream)
         else:
             print(f"{m['speed_kmh']:7.1f}  FAILED: {run.message}", file=stream)
     if result.objective is not None:

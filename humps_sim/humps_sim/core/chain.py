@@ -18,7 +18,15 @@ import numpy as np
 
 from . import comfort, halfcar, iso2631, iso8608, kernels, road
 from . import driver as driver_model
-from .params import DriverParams, HumpDesign, ParameterError, RunOptions, VehicleParams, check_speed
+from .params import (
+    DriverParams,
+    HumpDesign,
+    ParameterError,
+    RunOptions,
+    VehicleParams,
+    check_speed,
+    mps_to_kmh,
+)
 
 
 @dataclass(frozen=True)
@@ -578,7 +586,7 @@ def _finish_runs(vehicle, driver, options, keep_series, excitations, motions) ->
             result.metrics = {"min_tyre_force_n": series.min_tyre_force_n,
                               "lift_off": series.lift_off}
         result.metrics["speed_mps"] = excitation.speed_mps
-        result.metrics["speed_kmh"] = excitation.speed_mps * 3.6
+        result.metrics["speed_kmh"] = mps_to_kmh(excitation.speed_mps)
         if keep_series:
             result.time_s = np.arange(options.samples) * options.sample_period_s
             result.excitation, result.vehicle, result.driver = excitation, motion, series

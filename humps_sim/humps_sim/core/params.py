@@ -66,8 +66,23 @@ def check_range(name: str, value: Any, low: float, high: float,
     too_low = value <= low if low_open else value < low
     too_high = value >= high if high_open else value > high
     if too_low or too_high:
-        raise ParameterError(name, value, allowed)
+        raise ParameterError(name, value, allowed + metres_hint(name, value, low, high))
     return value
+
+
+def metres_hint(name: str, value: float, low: float, high: float) -> str:
+    """' (in metres: did you mean 0.1?)' for a length in metres given in mm (or cm).
+
+    A hump's height typed as 100 (mm) is a thousand times its metres; the hint is
+    given when the value read as mm, else as cm, falls inside the range.
+    """
+    if not name.endswith("_m") or value <= high:
+        return ""
+    for factor in (1000.0, 100.0):
+        guess = value / factor
+        if low < guess < high or guess == high:
+            return f" (in metres: did you mean {guess:g}?)"
+    return ""
 
 
 def _validate_all(obj, rules: Mapping[str, str]) -> None:
@@ -328,6 +343,14 @@ def check_speed(name: str, speed_mps: Any) -> float:
 
 def kmh_to_mps(speed_kmh: float) -> float:
     return float(speed_kmh) / 3.6
+
+
+def mps_to_kmh(speed_mps: float) -> float:
+    """km/h of a speed that travelled in m/s: 30 km/h comes back as 30.0, not as
+    30.000000000000004 (x / 3.6 * 3.6 is off in the last bit).  Rounded to 1e-9 km/h,
+    far below any speed anyone asks for (and 0.3 nm/s), so the speed asked for is
+    the speed reported."""
+    return round(float(speed_mps) * 3.6, 9)
 
 
 PAPER_SPEEDS_KMH = tuple(range(10, 61, 5))

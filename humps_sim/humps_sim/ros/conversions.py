@@ -27,6 +27,7 @@ from humps_sim.core.params import (
     ParameterError,
     RunOptions,
     check_speed,
+    mps_to_kmh,
     replace,
 )
 
@@ -405,7 +406,7 @@ _SPEED_ROW_FIELDS = (
 
 
 def _speed_row(msg, *extra) -> dict:
-    row = {"speed_kmh": msg.speed_mps * 3.6}
+    row = {"speed_kmh": mps_to_kmh(msg.speed_mps)}
     row.update((key, getattr(msg, field)) for key, field in _SPEED_ROW_FIELDS + extra)
     return row
 

@@ -44,7 +44,7 @@ from humps_sim.apps.study_results import (
     parse_record,
     relative_maximum,
 )
-from humps_sim.core.params import SHAPES
+from humps_sim.core.params import SHAPES, mps_to_kmh
 
 RUN_REQUEST = "humps_msgs/msg/RunRequest"
 COMFORT_METRICS = "humps_msgs/msg/ComfortMetrics"
@@ -139,7 +139,7 @@ def design_key(shape: str, length_m: float, height_m: float, ramp_ratio: float) 
 
 def row_of_metrics(msg) -> dict:
     """A ComfortMetrics message as a study.json per-speed row (plus the log's extras)."""
-    return {"speed_kmh": msg.speed_mps * 3.6, "rms_az_head": msg.rms_az_head_mps2,
+    return {"speed_kmh": mps_to_kmh(msg.speed_mps), "rms_az_head": msg.rms_az_head_mps2,
             "rms_ax_head": msg.rms_ax_head_mps2, "peak_az_head": msg.peak_az_head_mps2,
             "rms_az_body": msg.rms_az_body_mps2, "min_tyre_force_n": msg.min_tyre_force_n,
             "lift_off": bool(msg.lift_off), "iso_awz_wk": msg.iso_awz_wk_mps2,
