@@ -38,6 +38,7 @@ setup(
         'humps.commands': [
             'optimise = humps_optimiser.cli.optimise:add_commands',
             'study = humps_optimiser.cli.study:add_commands',
+            'compare = humps_optimiser.cli.compare:add_commands',
         ],
     },
 )

@@ -27,7 +27,13 @@ def test_the_own_command_table_is_what_the_modules_register():
 def test_every_command_of_every_package_is_still_listed():
     listed = set(cli_main.build_parser()._subparsers._group_actions[0].choices)
     assert set(cli_main.OWN_COMMANDS) <= listed
-    assert {"optimise", "study", "evaluate-remote"} <= listed
+    assert {"optimise", "study", "evaluate-remote", "compare"} <= listed
+
+
+def test_every_command_module_has_its_listing_place():
+    """A package's new command module (compare) is placed in `humps --help`'s order, not
+    left to follow in name order."""
+    assert set(cli_main.command_modules()) <= set(cli_main.LISTING_ORDER)
 
 
 def in_fresh_python(code: str) -> list:

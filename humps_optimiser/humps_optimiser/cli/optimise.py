@@ -163,7 +163,9 @@ def cmd_evaluate_remote(args) -> int:
         if not session.spin_until(client.service_is_ready, args.wait):
             raise CommandError("no optimiser answered on "
                                f"{session.node.resolve_service_name('evaluate_design')} within "
-                               f"{args.wait:g} s", EXIT_NO_SERVER)
+                               f"{args.wait:g} s"
+                               + session.elsewhere("evaluate_design", service=True),
+                               EXIT_NO_SERVER)
         surface = road_from_args(args)
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
                                          speeds_mps=[v / 3.6 for v in (args.speeds_kmh or [])],

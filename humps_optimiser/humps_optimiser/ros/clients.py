@@ -138,9 +138,10 @@ def run_optimise(session: RosSession, goal, wait_s: float, progress=None, timeou
     client = ActionClient(session.node, OptimiseHump, "optimise_hump")
     if not session.spin_until(client.server_is_ready, wait_s):
         topic = session.node.resolve_topic_name('optimise_hump')
-        raise ClientError(f"no optimiser answered on {topic} within {wait_s:g} s "
-                           "(is ros_ws/launch.sh running with the same ROS_DOMAIN_ID and "
-                           "namespace?)", EXIT_NO_SERVER)
+        raise ClientError(f"no optimiser answered on {topic} within {wait_s:g} s"
+                          + (session.elsewhere("optimise_hump/_action/send_goal", service=True)
+                             or " (is ros_ws/launch.sh running with the same ROS_DOMAIN_ID and "
+                                "namespace?)"), EXIT_NO_SERVER)
     try:
         handle = send_goal(client, goal, session.spin_until,
                            feedback_callback=(lambda m: progress(m.feedback)) if progress else None,
@@ -206,9 +207,10 @@ def set_cluster(session: RosSession, address: str, wait_s: float) -> None:
     client = session.node.create_client(SetParameters, "optimiser/set_parameters")
     name = session.node.resolve_service_name("optimiser/set_parameters")
     if not session.spin_until(client.service_is_ready, wait_s):
-        raise ClientError(f"no optimiser answered on {name} within {wait_s:g} s (is "
-                           "ros_ws/launch.sh running with the same ROS_DOMAIN_ID and "
-                           "namespace?)", EXIT_NO_SERVER)
+        raise ClientError(f"no optimiser answered on {name} within {wait_s:g} s"
+                          + (session.elsewhere("optimiser/set_parameters", service=True)
+                             or " (is ros_ws/launch.sh running with the same ROS_DOMAIN_ID "
+                                "and namespace?)"), EXIT_NO_SERVER)
     request = SetParameters.Request(parameters=[Parameter(
         name="cluster", value=ParameterValue(type=ParameterType.PARAMETER_STRING,
                                              string_value=value))])

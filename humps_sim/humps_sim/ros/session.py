@@ -95,6 +95,30 @@ class RosSession:
             self.executor.spin_once(timeout_sec=0.05)
         return True
 
+    def elsewhere(self, name: str, service: bool = False, settle_s: float = 0.5) -> str:
+        """Where else ``name`` (a relative topic or service) is served, as advice:
+        '; found a pipeline in /nc: add --namespace /nc', or '' when it is nowhere else.
+
+        A command that waited in vain in its own namespace looks at the graph once
+        (discovery has had the wait to fill it), so a pipeline started with another
+        --namespace is named instead of leaving the user to guess.
+        """
+        own = (self.node.resolve_service_name(name) if service
+               else self.node.resolve_topic_name(name))
+        self.spin_until(lambda: False, settle_s)
+        if service:
+            names = [n for n, _ in self.node.get_service_names_and_types()
+                     if self.node.count_services(n) > 0]
+        else:
+            names = [n for n, _ in self.node.get_topic_names_and_types()
+                     if self.node.count_subscribers(n) > 0]
+        found = sorted({n[:-len(name) - 1] or "/" for n in names
+                        if n.endswith("/" + name) and n != own})
+        if not found:
+            return ""
+        what = "an optimiser" if service else "a pipeline"
+        return (f"; found {what} in {', '.join(found)}: add --namespace {found[0]}")
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
