@@ -200,3 +200,47 @@ def test_reader_finds_a_topic_declared_mid_chunk_among_others(tmp_path):
     assert np.array_equal(rb.acceleration, b.acceleration[100:]) and rb.frame_id == "bb"
     with pytest.raises(mcap_io.ImuLogError, match="several Imu topics"):
         mcap_io.read_imu_mcap(path)
+
+
+def test_every_missing_column_mapping_is_in_one_line(tmp_path):
+    """Two --columns items naming no column, and no time column: all three at once, so a
+    user fixes them in one go instead of one per run."""
+    csv = write(tmp_path / "phone.csv", "t,acc_x,acc_z\n0,0.1,9.8\n")
+    with pytest.raises(CsvError) as info:
+        read_imu_csv(csv, columns="ax_mps2=accx,az_mps2=accz,gx_radps=gyro_x")
+    message = str(info.value)
+    assert "\n" not in message
+    for needle in ("--columns ax_mps2=accx: no column 'accx'",
+                   "--columns az_mps2=accz: no column 'accz'",
+                   "--columns gx_radps=gyro_x: no column 'gyro_x'",
+                   "no time column 'time_s'", "no acceleration column",
+                   "the header has: t, acc_x, acc_z"):
+        assert needle in message, message
+    proc = humps("imu-import", csv, "--out", tmp_path / "x.mcap", "--columns",
+                 "ax_mps2=accx,az_mps2=accz")
+    assert proc.returncode == 2
+    [line] = proc.stderr.strip().splitlines()
+    assert "no column 'accx'" in line and "no column 'accz'" in line and "time_s" in line
+
+
+def test_imu_analyze_windows_name_when_the_worst_was(tmp_path):
+    """A hump 12 s into a 30 s drive: the worst 4 s window is the one around it."""
+    rate = 100.0
+    t = np.arange(0, 30, 1 / rate)
+    rng = np.random.default_rng(5)
+    az = G + 0.05 * rng.standard_normal(t.size)
+    bump = (t > 12.0) & (t < 12.6)
+    az[bump] += 4.0 * np.sin(np.pi * (t[bump] - 12.0) / 0.6) * np.sin(2 * np.pi * 3 * t[bump])
+    rows = "\n".join(f"{a:.4f},0,0,{b:.5f}" for a, b in zip(t, az))
+    csv = write(tmp_path / "drive.csv", "time_s,ax_mps2,ay_mps2,az_mps2\n" + rows + "\n")
+    proc = humps("imu-analyze", csv, "--window", "4", "--hop", "1")
+    assert proc.returncode == 0, proc.stderr
+    [line] = [x for x in proc.stdout.splitlines() if "windows of 4 s" in x]
+    worst = line.split("the worst at ")[1].split(" s from")[0]
+    start, end = (float(x) for x in worst.split("-"))
+    assert end - start == pytest.approx(4.0, abs=0.02)
+    assert start <= 12.0 and end >= 12.6
+    data = json.loads(humps("imu-analyze", csv, "--window", "4", "--hop", "1",
+                            "--json").stdout)["imu_summary"]["windows"]
+    top = max(data, key=lambda w: w["awz_wk"])
+    assert (top["window_start_s"], top["window_end_s"]) == pytest.approx((start, end), abs=0.006)

@@ -231,9 +231,13 @@ def cmd_analyze(args) -> int:
     else:
         print(format_summary(summary))
         if summary["windows"]:
-            awz = [w['awz_wk'] or 0 for w in summary['windows']]
-            print(f"  {len(summary['windows'])} windows of {args.window:g} s every "
-                  f"{args.hop:g} s: awz (Wk) from {min(awz):.3f} to {max(awz):.3f} m/s^2")
+            windows = summary["windows"]
+            awz = [w['awz_wk'] or 0 for w in windows]
+            worst = windows[awz.index(max(awz))]
+            print(f"  {len(windows)} windows of {args.window:g} s every "
+                  f"{args.hop:g} s: awz (Wk) from {min(awz):.3f} to {max(awz):.3f} m/s^2; "
+                  f"the worst at {worst['window_start_s']:.2f}-{worst['window_end_s']:.2f} s "
+                  "from the first sample")
         print(f"analyzed in {elapsed:.2f} s")
     return EXIT_OK if summary.get("success") else EXIT_FAILED
 

@@ -279,20 +279,24 @@ def iter_imu_csv(path, columns: str | dict | None = None, units: str | dict | No
                 user_units = ",".join([u for u in (user_units or "").split(",") if u.strip()]
                                       + extra)
         unit = parse_units(user_units) if not isinstance(user_units, dict) else user_units
-        index = _column_index(path, names, mapping, header)
+        index, problems = _column_index(path, names, mapping, header)
         if TIME in index and sample_rate_hz is not None:
             raise CsvError(f"{path}: has a time column '{_label(names, index[TIME])}' and "
                            "--sample-rate was given too: use one of them")
+        # Every column problem at once, in one line: a user fixing them one run at a
+        # time would otherwise meet the next only after the first.
         if TIME not in index and sample_rate_hz is None:
-            raise CsvError(f"{path}: no time column '{TIME}'"
-                           + (f" in the header ({', '.join(names)})" if header else "")
-                           + f"; name it with --columns {TIME}=NAME or give --sample-rate HZ")
+            problems.append(f"no time column '{TIME}' (name it with --columns {TIME}=NAME or "
+                            "give --sample-rate HZ)")
         wanted = [name for name in CANONICAL if name in index]
         positions = [index[name] for name in wanted]
         present = "".join(axis for axis, name in zip("xyz", ACCELERATIONS) if name in index)
         if not present:
-            raise CsvError(f"{path}: no acceleration column ({', '.join(ACCELERATIONS)}); name "
-                           "one with --columns, e.g. --columns az_mps2=acc_z")
+            problems.append(f"no acceleration column ({', '.join(ACCELERATIONS)}; name one "
+                            "with --columns, e.g. --columns az_mps2=acc_z)")
+        if problems:
+            raise CsvError(f"{path}: " + "; ".join(problems)
+                           + (f"; the header has: {', '.join(names)}" if header else ""))
         width = max(positions) + 1
         source = {"source": str(path), "columns": ",".join(f"{k}={_label(names, v)}"
                                                             for k, v in index.items()),
@@ -401,9 +405,10 @@ def _label(names, position) -> str:
     return f"#{position}"
 
 
-def _column_index(path, names: list, mapping: dict, header: bool) -> dict:
-    """{canonical: position} from the header and the --columns mapping."""
-    index = {}
+def _column_index(path, names: list, mapping: dict, header: bool) -> tuple:
+    """({canonical: position} from the header and the --columns mapping, [every --columns
+    item naming no column of the header])."""
+    index, problems = {}, []
     for name in CANONICAL:
         target = mapping.get(name, name if header else None)
         if target is None:
@@ -413,12 +418,11 @@ def _column_index(path, names: list, mapping: dict, header: bool) -> dict:
         elif target in names:
             index[name] = names.index(target)
         elif name in mapping:
-            raise CsvError(f"{path}: --columns {name}={target}: no column '{target}' in the "
-                           f"header ({', '.join(names)})")
+            problems.append(f"--columns {name}={target}: no column '{target}'")
     if not header and not mapping:
         raise CsvError(f"{path}: without a header row, give the columns' positions with "
                        "--columns, e.g. time_s=0,az_mps2=1")
-    return index
+    return index, problems
 
 
 __all__ = ["read_imu_csv", "iter_imu_csv", "gravity_problem", "mean_acceleration_mps2",
