@@ -145,6 +145,8 @@ if [ -n "$vehicle" ]; then
     echo "launch.sh: --vehicle $vehicle: $(tail -n 1 "$log_dir/vehicle_params.err")" >&2
     exit 2
   fi
+  # A note about the file (a calibration that did not identify its parameters) is shown.
+  cat "$log_dir/vehicle_params.err" >&2
   rm -f "$log_dir/vehicle_params.err"
   vehicle_params=(--params-file "$vehicle_file")
   vehicle_name="$(sed -n 's/^ *vehicle_name: *\([^ #]*\).*/\1/p' "$vehicle_file" | head -n 1)"

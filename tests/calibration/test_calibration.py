@@ -142,6 +142,50 @@ def test_tyre_stiffness_from_a_slow_crossing_is_flagged(work):
         assert result["identifiable"][suspension] is True
 
 
+def test_a_fit_that_does_not_identify_writes_no_file_unless_forced(work, tmp_path):
+    """The slow crossing cannot determine the tyre stiffness: no vehicle file and exit 1;
+    with --force the file says so, and every command loading it repeats it in one line."""
+    from humps_sim.core.vehicles import calibration_note
+
+    design = HumpDesign("sinusoidal", 3.7, 0.1)
+    data = imu_log(truth_series(work, design, 8.0), IMU_BEHIND_CG_M, 100.0, seed=4)
+    path = write_log(work / "slow_out.csv", data)
+    fit = ",".join([*SUSPENSION, "front_tyre_stiffness_npm", "rear_tyre_stiffness_npm"])
+    out = tmp_path / "my_car.yaml"
+    base = ["calibrate", path, *design_args(design), "--start-vehicle", START,
+            "--imu-position-m", IMU_BEHIND_CG_M, "--speed-kmh", 8, "--fit", fit, "--out", out]
+    code, text, err = run_humps(base)
+    assert code == 1
+    assert not out.exists()
+    [line] = err.strip().splitlines()
+    assert line.startswith("humps calibrate: error: the fit did not identify "
+                           "front_tyre_stiffness_npm") and "not written (--force" in line
+    assert "warning: front_tyre_stiffness_npm is not identifiable" in text
+    code, text, err = run_humps([*base, "--force", "--json"])
+    assert code == 0, err
+    assert json.loads(text)["parameters_identified"] is False
+    assert "identified: false" in out.read_text()
+    note = calibration_note(out)
+    assert note and "front_tyre_stiffness_npm" in note
+    load_vehicle_file(out)                   # still a vehicle file
+    config = tmp_path / "config"
+    config.mkdir()
+    (config / "vehicle.yaml").write_text(out.read_text())
+    (config / "driver.yaml").write_text("driver: {}\n")
+    (config / "run.yaml").write_text("run: {}\n")
+    for words, loaded in (
+            (["evaluate", "--preset", "us_14ft", "--speeds-kmh", "20", "--vehicle-file", out],
+             out),
+            (["simulate", "--preset", "us_14ft", "--speed-kmh", "20", "--config", config],
+             config / "vehicle.yaml"),
+            (["compare", "--preset", "us_14ft", "--speeds-kmh", "20", "--vehicle-file", out],
+             out),
+            (["vehicles", "--params", out], out)):     # what ros_ws/launch.sh --vehicle runs
+        code, _, err = run_humps(words)
+        assert code == 0, (words, err)
+        assert err.strip().splitlines() == [f"note: {calibration_note(loaded)}"], (words, err)
+
+
 def test_several_crossings_fitted_together(work):
     """One log with two crossings (each its own speed) and another file: one vehicle."""
     truth = truth_vehicle()
@@ -178,6 +222,11 @@ def test_fitted_yaml_round_trips_into_an_evaluation(work):
     result = calibrate_json([path], ROUND_TOP, "--speed-kmh", 20, "--out", out,
                             "--report", report)
     loaded = load_vehicle_file(out)
+    # Every fitted parameter identified: the file says so, and nobody is warned.
+    from humps_sim.core.vehicles import calibration_note
+
+    assert result["parameters_identified"] is True and "identified: true" in out.read_text()
+    assert calibration_note(out) is None
     for f in fields(VehicleParams):
         assert getattr(loaded, f.name) == pytest.approx(result["vehicle"][f.name], rel=1e-12)
     for name, value in result["fitted"].items():

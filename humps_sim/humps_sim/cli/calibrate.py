@@ -16,6 +16,7 @@ a bad option is one line, exit 2.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -34,7 +35,6 @@ from humps_sim.cli.common import (
 )
 from humps_sim.cli.imu import (
     _add_csv_arguments,
-    _add_force_argument,
     _csv_options,
     _warn,
     gravity_verdict,
@@ -214,14 +214,19 @@ def cmd_calibrate(args) -> int:
     summary = cal.result_summary(result)
     summary["start_vehicle"] = start_name
     summary["imu_position_m"] = args.imu_position_m
-    if args.out is not None:
+    not_identified = tuple(k for k in result.fitted if not result.identifiable[k])
+    summary["parameters_identified"] = not not_identified
+    # A vehicle whose parameters the crossings did not determine is not a calibrated
+    # vehicle: no file unless --force, and then one that says so to whoever loads it.
+    refused = args.out is not None and bool(not_identified) and not args.force
+    if args.out is not None and not refused:
         out = Path(args.out)
         inputs = ", ".join(str(p) for p in args.inputs)
         out.write_text(vehicle_to_yaml(
             result.vehicle, f"calibrated from {start_name}",
             f"humps calibrate of {inputs} ({design.describe()}); fitted "
             + ", ".join(f"{k} = {v:.6g} +- {result.standard_error[k]:.3g}"
-                        for k, v in result.fitted.items())))
+                        for k, v in result.fitted.items()), not_identified))
         summary["out"] = str(out)
     if args.report is not None:
         from humps_sim.apps.calibration_report import draw_report
@@ -237,6 +242,11 @@ def cmd_calibrate(args) -> int:
         for path in summary.get("report", []):
             print(f"figure: {path}")
         print(f"calibrated in {summary['calibrate_time_s']:.2f} s")
+    if refused:
+        print(f"humps calibrate: error: the fit did not identify {', '.join(not_identified)}: "
+              f"{args.out} not written (--force writes it, marked as not identified)",
+              file=sys.stderr)
+        return EXIT_FAILED
     return EXIT_OK if result.success else EXIT_FAILED
 
 
@@ -302,6 +312,10 @@ def add_commands(sub) -> None:
     g.add_argument("--rotation", type=float, nargs=3, default=(0.0, 0.0, 0.0),
                    metavar=("ROLL", "PITCH", "YAW"), help="then rotated by these [deg]")
     _add_csv_arguments(p, "DATA.csv")
-    _add_force_argument(p, "fit to")
+    p.add_argument("--force", action="store_true",
+                   help="fit to a CSV even when its mean acceleration is not about 9.81 m/s^2 "
+                        "in the units given (wrong --units, or gravity removed); and write "
+                        "--out even when the fit did not identify every parameter (the file "
+                        "says so, and every command loading it repeats it)")
     p.set_defaults(func=_guard(cmd_calibrate))
 

@@ -298,6 +298,27 @@ def road_from_args(args):
     return road_surface(getattr(args, "road_class", None), getattr(args, "road_seed", 0) or 0)
 
 
+_NOTED_FILES: set = set()
+
+
+def note_vehicle_file(path) -> None:
+    """Say once, in one line on stderr, that a vehicle file's calibration did not
+    identify its parameters (humps calibrate --force wrote it so)."""
+    from humps_sim.core.vehicles import calibration_note
+
+    key = os.path.abspath(str(path))
+    if key in _NOTED_FILES:
+        return
+    _NOTED_FILES.add(key)
+    note = calibration_note(path)
+    if note:
+        print(f"note: {note}", file=sys.stderr)
+
+
+def forget_noted_files() -> None:
+    _NOTED_FILES.clear()
+
+
 def vehicle_from_args(args):
     """(name, VehicleParams) of --vehicle / --vehicle-file, or (None, None) for neither."""
     name = getattr(args, "vehicle", None)
@@ -309,7 +330,9 @@ def vehicle_from_args(args):
     if path is not None:
         from humps_sim.core.vehicles import vehicle_from_file
 
-        return vehicle_from_file(path)
+        found = vehicle_from_file(path)
+        note_vehicle_file(path)
+        return found
     return None, None
 
 
@@ -324,7 +347,9 @@ def vehicle_name_from_args(args) -> str:
     if path is not None:
         from humps_sim.core.vehicles import vehicle_from_file
 
-        return vehicle_from_file(path)[0]
+        name = vehicle_from_file(path)[0]
+        note_vehicle_file(path)
+        return name
     return ""
 
 
@@ -366,6 +391,7 @@ def models_from_args(args, with_vehicle_name: bool = False):
     name = "paper"
     if config is not None:
         vehicle, driver, options = load_config_dir(config)
+        note_vehicle_file(os.path.join(config, "vehicle.yaml"))
         from humps_sim.core.vehicles import vehicle_name_in_file
 
         name = vehicle_name_in_file(os.path.join(config, "vehicle.yaml")) or \

@@ -16,7 +16,7 @@ import argparse
 import importlib
 import sys
 
-from humps_sim.cli.common import EXIT_USAGE, CommandError
+from humps_sim.cli.common import EXIT_USAGE, CommandError, forget_noted_files
 from humps_sim.core.params import ParameterError
 
 COMMAND_GROUP = "humps.commands"
@@ -97,6 +97,7 @@ def main(argv=None) -> int:
     # either ends in one line and 130 / 143, never a traceback.
     signal.signal(signal.SIGTERM, raise_terminated)
     command = "(starting)"
+    forget_noted_files()    # each command says its notes once (also when called in-process)
     try:
         words = sys.argv[1:] if argv is None else list(argv)
         parser = build_parser(words[0] if words else None)

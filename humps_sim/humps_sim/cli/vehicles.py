@@ -55,9 +55,11 @@ def params_yaml(choice: str) -> str:
 
         raise ParameterError("vehicle", choice, "a vehicle of `humps vehicles` ("
                              + ", ".join(vehicle_names()) + ") or an existing YAML file")
+    from humps_sim.cli.common import note_vehicle_file
     from humps_sim.core.vehicles import vehicle_to_yaml
 
     name, params = vehicle_from_file(path)
+    note_vehicle_file(path)
     return vehicle_to_yaml(params, name, f"file {path.resolve()}")
 
 

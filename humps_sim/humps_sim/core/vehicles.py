@@ -443,19 +443,24 @@ def load_vehicle_file(path: str | Path) -> VehicleParams:
                 raise ParameterError(f"{node}.ros__parameters.vehicle", None,
                                      "a mapping of vehicle parameters")
             return _params_from_mapping(ros["vehicle"], "vehicle")
-    # vehicle_name names the set (vehicle_name_in_file); it is no parameter.
-    data = {k: v for k, v in data.items() if k != "vehicle_name"}
+    # vehicle_name names the set (vehicle_name_in_file), calibration says how it was
+    # fitted (calibration_note); neither is a parameter.
+    data = {k: v for k, v in data.items() if k not in ("vehicle_name", "calibration")}
     if isinstance(data.get("vehicle"), dict) and len(data) == 1:
         return _params_from_mapping(data["vehicle"], "vehicle")
     return _params_from_mapping(data, "vehicle")
 
 
-def vehicle_to_yaml(params: VehicleParams, name: str = "", source: str = "") -> str:
+def vehicle_to_yaml(params: VehicleParams, name: str = "", source: str = "",
+                    not_identified: tuple | None = None) -> str:
     """The ROS 2 parameter-file text for ``params`` (the vehicle.yaml layout).
 
     ``name`` and ``source`` go into comments; :func:`load_vehicle_file`
     reads the text back to equal parameters (floats are written with
-    ``repr``, which round-trips exactly).
+    ``repr``, which round-trips exactly).  ``not_identified`` (a calibration's):
+    the fitted parameters the fit could not determine, stored as
+    ``calibration.identified`` and ``calibration.not_identified`` beside the
+    parameters, so that whoever loads the file is told (:func:`calibration_note`).
     """
     lines = ["# Half-car parameters, SI units: kg, m, N/m, N s/m, kg m^2, m/s^2."]
     if name:
@@ -468,6 +473,9 @@ def vehicle_to_yaml(params: VehicleParams, name: str = "", source: str = "") -> 
         # The nodes report it in every run (RunRequest/ComfortMetrics.vehicle_name)
         # and refuse a request naming another vehicle.
         lines.append(f"    vehicle_name: {name}")
+    if not_identified is not None:
+        lines += ["    calibration:", f"      identified: {'false' if not_identified else 'true'}",
+                  f"      not_identified: '{', '.join(not_identified)}'"]
     lines.append("    vehicle:")
     for f in fields(VehicleParams):
         lines.append(f"      {f.name}: {float(getattr(params, f.name))!r}")
@@ -493,6 +501,29 @@ def vehicle_name_in_file(path: str | Path) -> str | None:
     return None
 
 
+def calibration_note(path: str | Path) -> str | None:
+    """One line for a vehicle file whose calibration did not identify its parameters
+    (``calibration.identified: false``), else None."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError):
+        return None
+    if not isinstance(data, dict):
+        return None
+    candidates = [data] + [s["ros__parameters"] for s in data.values()
+                           if isinstance(s, dict) and isinstance(s.get("ros__parameters"), dict)]
+    for candidate in candidates:
+        calibration = candidate.get("calibration")
+        if isinstance(calibration, dict) and calibration.get("identified") is False:
+            which = str(calibration.get("not_identified") or "").strip()
+            return (f"{path}: its calibration did not identify "
+                    + (which if which else "its parameters")
+                    + " (written with --force): results with it are uncertain")
+    return None
+
+
 def vehicle_from_file(path: str | Path) -> tuple[str, VehicleParams]:
     """(name, parameters) of a vehicle file: its ``vehicle_name``, else the file's stem.
 
@@ -505,6 +536,7 @@ def vehicle_from_file(path: str | Path) -> tuple[str, VehicleParams]:
 
 
 __all__ = ["NamedVehicle", "vehicle_names", "vehicle_name_in_file", "vehicle_from_file",
+           "calibration_note",
            "get_vehicle", "load_vehicle_file",
            "vehicle_to_yaml", "DAMPER_REFERENCE_SPEED_MPS", "vertical_fraction", "arm_ratio",
            "degressive_secant", "tmeasy_guess_stiffness", "tmeasy_guess_damping"]
