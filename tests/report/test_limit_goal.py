@@ -22,7 +22,7 @@ def design(name, kind, values):
     rows = [{"speed_kmh": v, "iso_awz_wk": a} for v, a in zip(SETTINGS["speeds_kmh"], values)]
     d = {"name": name, "kind": kind, "shape": "trapezoidal", "length_m": 6.08,
          "height_m": 0.026, "ramp_ratio": 0.15, "per_speed": rows}
-    d.update(design_ranges(rows, "iso_awz", 0.8, 1.25, 30.0))
+    d.update(design_ranges(rows, "iso_awz", 0.8, 1.25, 30.0, 10.0))
     return d
 
 

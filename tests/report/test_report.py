@@ -429,3 +429,34 @@ def test_a_truncated_log_gives_one_line(study_run, ros_env, tmp_path):
     shutil.copy(broken, empty)
     empty.write_bytes(b"\x89MCAP0\r\n")
     _one_line_error(humps(ros_env, "report", empty))
+
+
+@pytest.mark.slow
+def test_quick_study_verdicts_agree_with_their_rows_and_name_what_they_used(study, live_page):
+    """run.sh --quick's own study (optimised designs included): the limit and limit + band
+    simulated, each 'met' only where its row shows it, and the tables say on what."""
+    from humps_sim.apps.study_results import limit_goal_misses
+
+    ls, fs = study["speed_limit_study"], study["fleet_study"]
+    limit = ls["settings"]["speed_limit_kmh"]
+    harsh = limit + ls["settings"]["tolerance_band_kmh"]
+    for part, rows in (("limit", [(d, True) for d in ls["designs"]]),
+                       ("fleet", [(v, v["role"] in ("car", "van"))
+                                  for d in fs["designs"] for v in d["vehicles"]])):
+        for row, slowed in rows:
+            speeds = [r["speed_kmh"] for r in row["per_speed"]]
+            assert limit in speeds and harsh in speeds, (part, speeds)
+            calm = any(a <= min(speeds) and b >= limit for a, b in row["comfortable_kmh"])
+            frm = row["uncomfortable_from_kmh"]
+            shown = calm and (not slowed or (frm is not None and frm <= harsh))
+            assert row["goal_met"] == shown, (part, row.get("name", row.get("vehicle")))
+    for d in ls["designs"]:
+        assert (limit_goal_misses(d, ls["settings"]) == []) == d["goal_met"]
+    table = rows_by(markdown_tables(live_page)["speed_limit"], "design")
+    for d in ls["designs"]:
+        assert (table[(d["name"],)]["goal"] == "met") == d["goal_met"]
+    speeds_text = ", ".join(f"{s:g}" for s in ls["settings"]["speeds_kmh"]) + " km/h"
+    assert f"vehicle paper, {ls['settings']['metric']}" in live_page
+    assert f"Vehicle: paper. Speeds simulated: {speeds_text}." in live_page
+    assert "Speeds simulated: " + ", ".join(
+        f"{s:g}" for s in fs["settings"]["speeds_kmh"]) + " km/h" in live_page

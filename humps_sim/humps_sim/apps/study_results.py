@@ -86,7 +86,7 @@ METRIC_KEYS = {"iso_awz": "iso_awz_wk", "head_rms": "rms_az_head", "vdv": "iso_v
                "peak": "peak_az_head"}
 
 
-def design_ranges(per_speed, metric, comfort, discomfort, limit_kmh, band_kmh=0.0,
+def design_ranges(per_speed, metric, comfort, discomfort, limit_kmh, band_kmh,
                   slowed=True) -> dict:
     """Passing-speed figures and the speed-limit verdict of one design on ``metric``, all
     from the same curve (core.speed_range.limit_verdict)."""

@@ -407,7 +407,8 @@ def rebuild(record: dict, runs: Runs):
             rows = d["per_speed"] = b.rows(d.get("per_speed"))
             if len(rows) >= 2:
                 d.update(design_ranges(rows, st["metric"], st["comfort_threshold"],
-                                       st["discomfort_threshold"], st["speed_limit_kmh"]))
+                                       st["discomfort_threshold"], st["speed_limit_kmh"],
+                                       st.get("tolerance_band_kmh") or 0.0))
             else:
                 for key in ("values", "comfortable_kmh", "comfort_crossings_kmh",
                             "discomfort_crossings_kmh"):
