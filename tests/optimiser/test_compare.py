@@ -208,6 +208,14 @@ def test_through_the_pipeline_the_numbers_are_the_in_process_ones(pipeline, ros_
                        for v in d["vehicles"]]
     assert strip(remote) == strip(local)
     assert remote["recommendation"] == local["recommendation"]
+    # A street without the pipeline's vehicle: said, and run here.
+    proc = subprocess.run(["humps", "compare", "--vehicle", "bmw_e90", "--preset", "us_14ft",
+                           "--speeds-kmh", "20", "--via", "pipeline", "--namespace", namespace,
+                           "--json"], capture_output=True, text=True, timeout=300, env=ros_env)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.strip() == ("note: the pipeline holds paper, no vehicle of this street: "
+                                   "every vehicle runs in this process")
+    assert json.loads(proc.stdout)["vehicles"][0]["evaluated_by"] == "process"
 
 
 @pytest.mark.slow

@@ -191,3 +191,50 @@ def test_design_ranges_and_verdict_are_one_evaluation():
     assert design_ranges(calm, "iso_awz", comfort, discomfort, 30.0, 10.0, slowed=False)[
         "goal_met"]
     assert not design_ranges(calm, "iso_awz", comfort, discomfort, 30.0, 10.0)["goal_met"]
+
+
+def test_every_verdict_table_and_figure_names_vehicle_metric_thresholds_and_speeds(studies,
+                                                                                  tmp_path):
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from humps_sim.apps.report import figures, page
+
+    ls, fs = studies["quick"]
+    study = {"speed_limit_study": ls, "fleet_study": fs, "settings": {}}
+    speeds = ", ".join(f"{s:g}" for s in ls["settings"]["speeds_kmh"]) + " km/h"
+    fleet_speeds = ", ".join(f"{s:g}" for s in fs["settings"]["speeds_kmh"]) + " km/h"
+    assert speeds == "10, 20, 30, 40, 60 km/h" == fleet_speeds
+    # The report's tables.
+    [limit] = page.limit_tables(study)
+    assert "vehicle paper" in limit.title and "iso_awz" in limit.title
+    assert f"Vehicle: paper. Speeds simulated: {speeds}." in limit.note
+    assert "<= 0.8 m/s^2" in limit.note and ">= 1.25 m/s^2" in limit.note
+    [fleet] = page.fleet_tables(study)
+    assert f"Speeds simulated: {fleet_speeds}." in fleet.note and "Metric: iso_awz" in fleet.note
+    assert all(name in fleet.note for name in ("bmw_e90", "jeep_cherokee", "city_bus",
+                                               "uaz_ambulance"))
+    # The figures' captions.
+    with matplotlib.pyplot.rc_context(figures.STYLE):
+        fig = figures.fig_speed_limit(study, None, tmp_path)
+        fleet_fig = figures.fig_fleet(study, None, tmp_path)
+    assert "vehicle paper" in fig.title
+    for text in ("vehicle paper", "iso_awz", "(0.8 m/s²)", "(1.25 m/s²)", speeds):
+        assert text in fig.caption, text
+    for text in ("bmw_e90: car, comfortable at most 0.8", "city_bus: bus, comfortable at most "
+                 "0.63", "uaz_ambulance: emergency, comfortable at most 0.5", "(1.25 m/s²)",
+                 fleet_speeds):
+        assert text in fleet_fig.caption, text
+    # humps study's text summary.
+    out = io.StringIO()
+    study_app.print_summary({**study, "circular_vs_half_sine": {}, "optimisation": {},
+                             "relative_maximum": {}, "settings": {"speeds_kmh": [10, 60]},
+                             "notes": {"window": "w", "lift_off": "l"}}, out)
+    text = out.getvalue()
+    assert f"vehicle: paper; speeds simulated: {speeds}" in text
+    assert "metric iso_awz" in text and "comfortable <= 0.8, uncomfortable >= 1.25" in text
+    assert ("vehicles: bmw_e90 (car, comfortable <= 0.8), jeep_cherokee (car, comfortable <= "
+            "0.8), city_bus (bus, comfortable <= 0.63), uaz_ambulance (emergency, comfortable "
+            f"<= 0.5); speeds simulated: {fleet_speeds}") in text

@@ -151,6 +151,9 @@ def evaluate_street(street, designs: dict, speeds_kmh, args):
                                 for name, rs in per_design.items()}
                 where[held] = "pipeline"
                 remaining.remove(held)
+            else:
+                print(f"note: the pipeline holds {held}, no vehicle of this street: every "
+                      "vehicle runs in this process", file=sys.stderr)
         finally:
             remote.close()
     if remaining:
