@@ -14,6 +14,7 @@
   <!-- Python libraries, by their rosdep keys (a "-pip" key where rosdistro has none) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pymoo-pip</exec_depend>
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
