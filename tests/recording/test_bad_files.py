@@ -161,3 +161,74 @@ def test_reader_raises_log_error_not_library_errors(broken):
     log = open_log(broken["corrupt_chunk"])
     with pytest.raises(LogError, match="CRC"):
         list(typed_messages(log, [t.name for t in log.topics.values()]))
+
+
+def _imu_log(tmp_path, ros_env, n=1000):
+    """A log written by `humps imu-import` (n sensor_msgs/Imu messages)."""
+    rows = ["time_s,ax_mps2,ay_mps2,az_mps2"] + [
+        f"{i / 100:.2f},0.01,0.0,{9.80665 + 0.5 * (i % 7) / 7:.5f}" for i in range(n)]
+    csv = tmp_path / "imu.csv"
+    csv.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "imu.mcap"
+    proc = run(["humps", "imu-import", str(csv), "--out", str(out)], ros_env)
+    assert proc.returncode == 0 and f"wrote {n} sensor_msgs/Imu" in proc.stdout, proc.stderr
+    return out
+
+
+def _with_first_chunk_size(path, value, out):
+    """A copy of the log whose first chunk's uncompressed-size field is ``value``."""
+    with open(path, "rb") as f:
+        first = min(i.chunk_start_offset for i in make_reader(f).get_summary().chunk_indexes)
+    data = bytearray(path.read_bytes())
+    assert data[first] == 0x06                  # a chunk opens there
+    at = first + 9 + 16                         # opcode, length, message start and end times
+    original = int.from_bytes(data[at:at + 8], "little")
+    data[at:at + 8] = (value(original) % 2 ** 64).to_bytes(8, "little")
+    out.write_bytes(bytes(data))
+    return out
+
+
+@pytest.mark.parametrize("log", ["imu-import", "recorded session"])
+@pytest.mark.parametrize("size", ["huge", "one more", "one less", "zero"])
+def test_recover_keeps_a_chunk_whose_uncompressed_size_alone_is_corrupted(
+        log, size, small_log, ros_env, tmp_path):
+    """The size field is only a hint for the decompressor (a reader verifying CRCs reads
+    the chunk): every message the reader still verifies is kept, unaltered and in order."""
+    source = _imu_log(tmp_path, ros_env) if log == "imu-import" else small_log
+    change = {"huge": lambda s: s + 2 ** 40, "one more": lambda s: s + 1,
+              "one less": lambda s: s - 1, "zero": lambda s: 0}[size]
+    damaged = _with_first_chunk_size(source, change, tmp_path / "damaged.mcap")
+    original = [(r.topic.name, r.log_time, r.data) for r in open_log(source).records()]
+    verify = run(["humps", "info", "--verify", str(damaged)], ros_env)
+    assert f"every chunk passes its CRC ({len(original)} messages read)" in verify.stdout, \
+        verify.stdout + verify.stderr
+    fixed = tmp_path / "fixed.mcap"
+    proc = run(["humps", "mcap-recover", str(damaged), str(fixed)], ros_env)
+    assert proc.returncode == 0, proc.stderr
+    recovered = [(r.topic.name, r.log_time, r.data) for r in open_log(fixed).records()]
+    assert recovered == original
+    assert f"recovered {len(original)} messages of the {len(original)}" in proc.stdout, proc.stdout
+    assert "1 chunk(s) had a corrupted length or uncompressed-size field" in proc.stdout
+
+
+def _ros2_profile_log(path, encoding, with_schema):
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="test")
+        schema = (w.register_schema("Point", "jsonschema" if encoding == "json" else "ros2msg",
+                                    b"{}" if encoding == "json" else b"float64 x\n")
+                  if with_schema else 0)
+        channel = w.register_channel("/points", encoding, schema)
+        w.add_message(channel, log_time=1, data=b'{"x": 1}', publish_time=1)
+        w.finish()
+    return path
+
+
+@pytest.mark.parametrize("encoding,with_schema", [("json", True), ("cdr", False)])
+def test_recover_of_an_mcap_that_is_not_a_ros2_log_names_the_file(
+        encoding, with_schema, ros_env, tmp_path):
+    """Profile ros2, but a JSON channel or a CDR channel without a schema."""
+    path = _ros2_profile_log(tmp_path / "points.mcap", encoding, with_schema)
+    proc = run(COMMANDS["mcap-recover"](path, tmp_path), ros_env)
+    assert_one_line_error(proc, str(path), "not a ROS 2 log", "/points")
+    assert not (tmp_path / "out.mcap").exists()

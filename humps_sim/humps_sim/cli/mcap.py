@@ -151,8 +151,8 @@ def cmd_recover(args) -> int:
           f"({result.duration_s:.3f} s of log) into {args.fixed}: {result.chunks_kept} chunks "
           f"verified by their CRC, {result.chunks_lost} lost")
     if result.chunks_repaired:
-        print(f"  {result.chunks_repaired} chunk(s) had a corrupted length field; their own "
-              "fields and CRC verified them, so they are kept")
+        print(f"  {result.chunks_repaired} chunk(s) had a corrupted length or uncompressed-size "
+              "field; their own fields and CRC verified them, so they are kept")
     for skipped in result.skipped[:10]:
         print(f"  skipped bytes {skipped.start} to {skipped.end} of {result.source_size} "
               f"({skipped.end - skipped.start} bytes): {skipped.reason}")

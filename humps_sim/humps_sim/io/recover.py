@@ -17,7 +17,10 @@ uncompressed records pass the chunk's CRC.  Messages are only kept from
 chunks that pass their CRC (the recorder writes every message in a chunk,
 and a chunk's CRC covers its uncompressed records), so nothing kept is
 altered.  A chunk whose outer length field alone is corrupted is still
-kept: its own fields give its length and its CRC verifies it.  Schemas and
+kept: its own fields give its length and its CRC verifies it; so is one
+whose uncompressed-size field alone is corrupted (the size is a hint for
+the decompressor; the records are decompressed without trusting it and the
+CRC over them verifies them, as a reader checking CRCs does).  Schemas and
 channels come from the chunks read and, when it is intact, the summary (a
 channel first declared in a lost chunk is still known).  The output has the
 summary, the rosbag2 metadata (rebuilt from what was recovered) and the
@@ -72,7 +75,7 @@ class RecoverResult:
     reason: str             # why reading ended / what was skipped, in one phrase
     chunks_kept: int = 0
     chunks_lost: int = 0
-    chunks_repaired: int = 0   # kept although their length field was corrupted (CRC passed)
+    chunks_repaired: int = 0   # kept although a length or size field was corrupted (CRC passed)
     skipped: list[Skipped] = field(default_factory=list)
     unknown_channel: int = 0   # verified messages whose channel is nowhere defined
     expected: int | None = None  # messages the intact summary counts (None: no summary)
@@ -91,31 +94,50 @@ class _Bad(Exception):
 
 
 def _decompress(compression: str, data, size: int) -> bytes:
+    """The chunk's records; ``size`` (the chunk's own field) is only a hint.
+
+    zstd is first given ``size`` as the output bound (a frame without its
+    content size needs one); when that fails the field may be the corrupted
+    part, so the frame is decompressed again as a stream, bounded by
+    MAX_UNCOMPRESSED, and the caller's CRC decides.
+    """
     if compression == "zstd":
         import zstandard
 
-        out = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    elif compression == "lz4":
+        if 0 < size <= MAX_UNCOMPRESSED:
+            try:
+                return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+            except zstandard.ZstdError:
+                pass
+        reader = zstandard.ZstdDecompressor().stream_reader(bytes(data))
+        parts, total = [], 0
+        while part := reader.read(1 << 20):    # never one buffer of the bound's size
+            parts.append(part)
+            total += len(part)
+            if total > MAX_UNCOMPRESSED:
+                raise _Bad("chunk decompresses to more than 4 GiB")
+        return b"".join(parts)
+    if compression == "lz4":
         import lz4.frame
 
-        out = lz4.frame.decompress(data)
-    else:
-        out = bytes(data)
-    return out
+        return lz4.frame.decompress(data)
+    return bytes(data)
 
 
 def _chunk_at(buf, pos: int, end: int, outer_length: int | None):
-    """(records bytes, next offset, whether the length field was wrong) of a verified chunk.
+    """(records bytes, next offset, whether a length or size field was wrong) of a verified
+    chunk.
 
     The chunk's own fields give its length; ``outer_length`` (the record's
-    length field) may disagree when only it is corrupted, and the CRC then
-    decides.  Raises _Bad.
+    length field) may disagree when only it is corrupted, and so may the
+    uncompressed-size field: the CRC then decides.  Without a CRC (0: not
+    computed) every field must agree.  Raises _Bad.
     """
     body = pos + 9
     if body + _CHUNK_FIXED > end:
         raise _Bad("chunk runs past the end of the data")
     _, _, size, crc, clen = struct.unpack_from("<QQQII", buf, body)
-    if clen > 8 or size > MAX_UNCOMPRESSED:
+    if clen > 8 or (not crc and size > MAX_UNCOMPRESSED):
         raise _Bad("chunk fields out of range")
     cpos = body + _CHUNK_FIXED
     if cpos + clen + 8 > end:
@@ -134,11 +156,11 @@ def _chunk_at(buf, pos: int, end: int, outer_length: int | None):
         records = _decompress(compression, buf[dpos:dpos + dlen], size)
     except _READ_ERRORS as exc:
         raise _Bad(f"chunk does not decompress ({type(exc).__name__})") from None
-    if len(records) != size:
-        raise _Bad("chunk decompresses to another size than it says")
+    if len(records) != size and not crc:
+        raise _Bad("chunk without CRC decompresses to another size than it says")
     if crc and zlib.crc32(records) != crc:
         raise _Bad("chunk fails its CRC")
-    return records, body + implied, implied != outer_length
+    return records, body + implied, implied != outer_length or len(records) != size
 
 
 def _inner_records(records: bytes):
@@ -227,7 +249,7 @@ def recover(source, destination) -> RecoverResult:
         except OSError as exc:
             raise LogError(f"{destination}: cannot write: {exc.strerror or exc}") from None
         try:
-            result = _walk(buf, end, size, indexed, schemas, channels, writer,
+            result = _walk(source, buf, end, size, indexed, schemas, channels, writer,
                            ReadDataStream, Schema, Channel, Message, Metadata)
         except LogError:
             writer.finish()
@@ -247,7 +269,7 @@ def recover(source, destination) -> RecoverResult:
     return result
 
 
-def _walk(buf, end, size, indexed, schemas, channels, writer, ReadDataStream, Schema,
+def _walk(source, buf, end, size, indexed, schemas, channels, writer, ReadDataStream, Schema,
           Channel, Message, Metadata) -> RecoverResult:
     topics: dict[int, object] = {}
     result = RecoverResult(0, 0, 0, 0, False, 0, size, "end of file")
@@ -260,7 +282,7 @@ def _walk(buf, end, size, indexed, schemas, channels, writer, ReadDataStream, Sc
             if channel is None:
                 result.unknown_channel += 1
                 return
-            topic = _add_topic(writer, channel, schemas)
+            topic = _add_topic(source, writer, channel, schemas)
             topics[record.channel_id] = topic
         writer.write(topic, record.data, record.log_time, record.publish_time, record.sequence)
 
@@ -335,7 +357,8 @@ def _walk(buf, end, size, indexed, schemas, channels, writer, ReadDataStream, Sc
                          f"byte {first.start}: {first.reason}")
     elif result.chunks_repaired:
         result.complete = False
-        result.reason = f"{result.chunks_repaired} chunk length field(s) corrupted; repaired"
+        result.reason = (f"{result.chunks_repaired} chunk length or size field(s) corrupted; "
+                         "repaired")
     return result
 
 
@@ -360,10 +383,11 @@ def _resync(buf, start: int, end: int, indexed: list[int]) -> int:
             pos += 1
 
 
-def _add_topic(writer, channel, schemas):
+def _add_topic(source, writer, channel, schemas):
     schema = schemas.get(channel.schema_id)
     if channel.message_encoding != "cdr" or schema is None:
-        raise LogError(f"not a ROS 2 log: topic {channel.topic} is not CDR with a schema")
+        raise LogError(f"{source}: not a ROS 2 log: topic {channel.topic} is not CDR with a "
+                       "schema")
     meta = channel.metadata
     # The recorded schema text, not the installed one: the recovered file
     # describes the data as it was recorded.
