@@ -1,6 +1,8 @@
 # Run defaults: the paper-compatible run (8 s at 0.5 ms: 16001 samples; RMS over the whole run).
 # duration_s [s], sample_rate_hz [Hz], window_start_s / window_end_s [s] (end <= 0: end of run),
-# unilateral_tyre: tyres cannot pull on the road; seat_dof: add the seat mass;
+# unilateral_tyre: true: tyres cannot pull on the road, for every vehicle; false: the vehicle's
+# tyre (the paper's bilateral one for paper, unilateral for every other; humps_sim/doc/vehicles.md);
+# seat_dof: add the seat mass;
 # head_gravity: add the head's pendulum term of Eq. 41.
 /**:
   ros__parameters:

@@ -100,6 +100,9 @@ def test_recovers_suspension_of_a_vehicle_not_in_the_library(work, design, speed
                 "speed_standard_error_kmh", "identifiable", "evaluations"):
         assert key in result
     assert set(result["fitted"]) == set(SUSPENSION)
+    # A real car's model: the unilateral tyre (the rule for every vehicle but paper), as
+    # the truth's (simulate with a config naming its vehicle "truth").
+    assert result["tyre"] == "unilateral"
     for name in SUSPENSION:
         true, fitted, se = getattr(truth, name), result["fitted"][name], \
             result["standard_error"][name]

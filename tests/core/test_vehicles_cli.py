@@ -69,11 +69,61 @@ def test_evaluate_each_vehicle_on_the_round_top_preset(name):
     assert data["vehicle_name"] == name
     assert data["road"] is None
     params = get_vehicle(name).params
+    # The vehicle's tyre: the paper's bilateral one for paper, unilateral for a real vehicle.
+    unilateral = name != "paper"
+    assert data["tyre"] == ("unilateral" if unilateral else "bilateral")
+    assert data["options"]["unilateral_tyre"] is unilateral
     expected = chain.simulate(preset("uk_round_top").design, [20 / 3.6, 40 / 3.6], params,
-                              keep_series=False)
+                              options=RunOptions(unilateral_tyre=unilateral), keep_series=False)
     got = [r["rms_az_head"] for r in data["per_speed"]]
     assert got == [r.metrics["rms_az_head"] for r in expected.runs]
     assert data["vehicle"]["body_mass_kg"] == params.body_mass_kg
+
+
+def test_a_library_vehicle_gets_the_unilateral_tyre_and_no_negative_tyre_force():
+    """bmw_e90 over the UK round-top hump: at 60 km/h the bilateral tyre pulls the wheel
+    onto the road with about -6.3 kN, which no tyre can do; the default is the unilateral
+    tyre, which lets the wheel leave the road (lift-off, contact force 0)."""
+    base = ["evaluate", "--vehicle", "bmw_e90", "--preset", "uk_round_top"]
+    data = json.loads(humps(*base, "--json").stdout)
+    assert data["tyre"] == "unilateral" and data["options"]["unilateral_tyre"] is True
+    forces = [r["min_tyre_force_n"] for r in data["per_speed"]]
+    assert len(forces) == 11 and min(forces) >= 0.0, forces
+    assert data["per_speed"][-1]["speed_kmh"] == pytest.approx(60) and data["per_speed"][-1]["lift_off"]
+    text = humps(*base).stdout
+    assert "vehicle: bmw_e90   tyre: unilateral" in text
+    assert "a wheel left the road" in text and "Try --unilateral-tyre" not in text
+    # The paper's tyre on request: the pull the default avoids.
+    pulled = json.loads(humps(*base, "--bilateral-tyre", "--json", "--speeds-kmh", "60").stdout)
+    assert pulled["tyre"] == "bilateral"
+    assert pulled["per_speed"][0]["min_tyre_force_n"] < -5000.0
+    text = humps(*base, "--bilateral-tyre", "--speeds-kmh", "60").stdout
+    assert "tyre: bilateral" in text and "Try --unilateral-tyre" in text
+
+
+@pytest.mark.parametrize("args", [[], ["--vehicle", "paper"]])
+def test_paper_keeps_the_papers_bilateral_tyre_and_numbers(args):
+    """The paper's car, named or by default: the bilateral tyre of the paper's model, and
+    the numbers of the core's paper run (RunOptions(): the paper's study is unchanged)."""
+    design = HumpDesign("circular", 3.5)
+    data = json.loads(humps("evaluate", "--shape", "circular", "--length", "3.5", "--json",
+                            *args).stdout)
+    assert data["vehicle_name"] == "paper" and data["tyre"] == "bilateral"
+    assert data["options"]["unilateral_tyre"] is False
+    expected = chain.simulate(design, [v / 3.6 for v in range(10, 61, 5)], keep_series=False)
+    assert data["objective"] == expected.objective
+    assert [r["rms_az_head"] for r in data["per_speed"]] == \
+        [r.metrics["rms_az_head"] for r in expected.runs]
+    unilateral = json.loads(humps("evaluate", "--shape", "circular", "--length", "3.5",
+                                  "--json", "--unilateral-tyre", "--speeds-kmh", "60",
+                                  *args).stdout)
+    assert unilateral["tyre"] == "unilateral"
+
+
+def test_both_tyre_flags_are_refused_in_one_line():
+    proc = humps("evaluate", "--preset", "uk_round_top", "--unilateral-tyre", "--bilateral-tyre")
+    assert proc.returncode == 2
+    assert "not allowed with argument" in proc.stderr and "Traceback" not in proc.stderr
 
 
 def test_vehicle_file_equals_the_named_vehicle(tmp_path):
@@ -156,8 +206,10 @@ def test_road_class_in_evaluate_equals_the_core_with_that_road():
     assert data["road"] == {"class": "C", "seed": 4, "standard": "ISO 8608"}
     design = preset("uk_round_top").design
     params = get_vehicle("bmw_e90").params
-    rough = chain.run(design, 30 / 3.6, params, surface=iso8608.RoadSurface("C", 4)).metrics
-    smooth = chain.run(design, 30 / 3.6, params).metrics
+    real = RunOptions(unilateral_tyre=True)    # a real vehicle's tyre
+    rough = chain.run(design, 30 / 3.6, params, options=real,
+                      surface=iso8608.RoadSurface("C", 4)).metrics
+    smooth = chain.run(design, 30 / 3.6, params, options=real).metrics
     assert data["per_speed"][0]["rms_az_head"] == rough["rms_az_head"]
     assert rough["rms_az_head"] != smooth["rms_az_head"]
 

@@ -147,6 +147,7 @@ def test_fleet_of_real_vehicles_ranges_agree_with_dense_scans():
     slowed.  The result names the ambulance's comfort as binding, and each vehicle's
     comfortable range and 'uncomfortable from' agree with a dense scan of the same design."""
     options = RunOptions(duration_s=4.0)
+    real_tyre = RunOptions(duration_s=4.0, unilateral_tyre=True)
     driver = DriverParams()
     names = ("bmw_e90", "uaz_ambulance")
     vehicles = {n: get_vehicle(n).params for n in names}
@@ -169,10 +170,12 @@ def test_fleet_of_real_vehicles_ranges_agree_with_dense_scans():
         member = next(m for m in spec.fleet if m.vehicle == name)
         rows = dict(result.best.by_vehicle)[name]
         # The evaluated figures are the core's own for that vehicle.
-        direct = chain.run(design, rows[2].speed_mps, vehicles[name], driver, options,
+        # (with the unilateral tyre: the fleet's real vehicles get it, as everywhere)
+        direct = chain.run(design, rows[2].speed_mps, vehicles[name], driver, real_tyre,
                            keep_series=False).metrics
         assert rows[2].iso_awz_wk_mps2 == direct["iso_awz_wk_head"]
-        scan = chain.simulate(design, dense, vehicles[name], driver, options, keep_series=False)
+        scan = chain.simulate(design, dense, vehicles[name], driver, real_tyre,
+                              keep_series=False)
         values = [r.metrics["iso_awz_wk_head"] for r in scan.runs]
         for threshold in (member.comfort_threshold, spec.discomfort_threshold):
             coarse = speed_ranges([r.speed_mps for r in rows],
@@ -184,3 +187,23 @@ def test_fleet_of_real_vehicles_ranges_agree_with_dense_scans():
         s = summaries[name]
         fine_comfort = speed_ranges(dense, values, member.comfort_threshold)
         assert len(s.comfortable_mps) == len(fine_comfort.comfortable)
+
+
+def test_the_core_runs_each_fleet_vehicle_with_its_own_tyre():
+    """Unilateral for a real vehicle (no negative contact force), the paper's bilateral
+    tyre for paper: the rule of every other command (params.vehicle_unilateral_tyre)."""
+    from humps_optimiser.core.fleet import core_evaluations
+    from humps_sim.core.presets import preset
+
+    design, speeds = preset("uk_round_top").design, [60 / 3.6]
+    options = RunOptions(duration_s=4.0)
+    for name, unilateral in (("bmw_e90", True), ("paper", False)):
+        vehicle = get_vehicle(name).params
+        row = core_evaluations([design], speeds, name, vehicle, DriverParams(),
+                               options)[0].per_speed[0]
+        direct = chain.run(design, speeds[0], vehicle, DriverParams(),
+                           RunOptions(duration_s=4.0, unilateral_tyre=unilateral),
+                           keep_series=False).metrics
+        assert row.min_tyre_force_n == direct["min_tyre_force_n"], name
+        assert row.rms_az_head_mps2 == direct["rms_az_head"], name
+        assert (row.min_tyre_force_n >= 0.0) == unilateral, (name, row.min_tyre_force_n)

@@ -12,12 +12,14 @@ from humps_msgs.msg import RunRequest
 from humps_msgs.srv import EvaluateDesign
 from humps_sim.core import chain
 from humps_sim.core.iso8608 import RoadSurface
-from humps_sim.core.params import HumpDesign
+from humps_sim.core.params import HumpDesign, RunOptions
+from humps_sim.core.presets import preset
 from humps_sim.core.vehicles import get_vehicle
 from humps_sim.ros import conversions
 from humps_sim.ros.reliable_calls import call_service, send_goal
 
 VEHICLE = "bmw_e90"
+REAL_TYRE = RunOptions(unilateral_tyre=True)     # every vehicle's but paper's
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +93,12 @@ def test_humps_request_names_the_vehicle(pipeline, ros_env):
             "--speed-kmh", "30", "--timeout", "60"]
     ok = subprocess.run(base, capture_output=True, text=True, env=ros_env, timeout=120)
     assert ok.returncode == 0, ok.stderr
-    assert f"vehicle {VEHICLE}, smooth road" in ok.stdout
+    # The pipeline's vehicle's tyre, asked of its half-car node: unilateral for a real car.
+    assert f"vehicle {VEHICLE}, unilateral tyre, smooth road" in ok.stdout
+    bilateral = subprocess.run(base + ["--bilateral-tyre"], capture_output=True, text=True,
+                               env=ros_env, timeout=120)
+    assert bilateral.returncode == 0, bilateral.stderr
+    assert f"vehicle {VEHICLE}, bilateral tyre, smooth road" in bilateral.stdout
     refused = subprocess.run(base + ["--vehicle", "city_bus"], capture_output=True, text=True,
                              env=ros_env, timeout=120)
     assert refused.returncode == 1
@@ -105,9 +112,18 @@ def test_evaluate_design_refuses_another_vehicle(pipeline, ros_client):
                                      speeds_mps=[20 / 3.6], vehicle_name="jeep_cherokee")
     response = call_service(service, request, wait_for, 60)
     assert not response.success and "jeep_cherokee" in response.error_msg
+    # The optimiser runs its vehicle with that vehicle's tyre: unilateral for a real car, so
+    # bmw_e90 over the round-top hump at 60 km/h leaves the road and never pulls on it.
     request.vehicle_name = ""
+    request.design = conversions.design_to_msg(preset("uk_round_top").design)
+    request.speeds_mps = [60 / 3.6]
     response = call_service(service, request, wait_for, 120)
     assert response.success and response.per_speed[0].vehicle_name == VEHICLE
+    expected = chain.run(preset("uk_round_top").design, 60 / 3.6, get_vehicle(VEHICLE).params,
+                         options=REAL_TYRE).metrics
+    got = response.per_speed[0]
+    assert got.min_tyre_force_n == expected["min_tyre_force_n"] == 0.0 and got.lift_off
+    assert got.rms_az_head_mps2 == expected["rms_az_head"]
 
 
 @pytest.mark.slow
@@ -144,9 +160,11 @@ def test_fleet_goal_pipeline_and_core_vehicles(pipeline, ros_client):
     ambulance = [m for m in result.fleet_per_speed if m.vehicle_name == "uaz_ambulance"]
     car = [m for m in result.fleet_per_speed if m.vehicle_name == VEHICLE]
     assert len(ambulance) == len(car) == 3
-    expected = chain.run(design, speeds[1], get_vehicle("uaz_ambulance").params).metrics
+    expected = chain.run(design, speeds[1], get_vehicle("uaz_ambulance").params,
+                         options=REAL_TYRE).metrics
     assert ambulance[1].iso_awz_wk_mps2 == expected["iso_awz_wk_head"]
-    expected_car = chain.run(design, speeds[1], get_vehicle(VEHICLE).params).metrics
+    expected_car = chain.run(design, speeds[1], get_vehicle(VEHICLE).params,
+                             options=REAL_TYRE).metrics
     assert car[1].iso_awz_wk_mps2 == expected_car["iso_awz_wk_head"]
     assert car[1].run_id != 0 and ambulance[1].run_id == 0
     for value in result.fleet_uncomfortable_from_mps:

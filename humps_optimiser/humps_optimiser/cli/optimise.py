@@ -28,7 +28,7 @@ from humps_sim.cli.common import (
     road_from_args,
     vehicle_name_from_args,
 )
-from humps_sim.core.params import SHAPES
+from humps_sim.core.params import SHAPES, tyre_name, vehicle_unilateral_tyre
 from humps_sim.ros.session import EXIT_NO_SERVER, RosSession
 
 
@@ -126,7 +126,7 @@ def cmd_optimise(args) -> int:
               f"{data['baseline_objective']:.5f} m/s^2; {data['evaluations']} designs, "
               f"{data['runs']} runs, {data['retries']} retries")
         print(f"objective: {data['objective_note']}")
-        print(f"vehicle (pipeline): {data['vehicle_name']}; road: "
+        print(f"vehicle (pipeline): {data['vehicle_name']}, {data['tyre']} tyre; road: "
               + (f"ISO 8608 class {data['road_class']}" if data["road_class"] else "smooth"))
         if not data["feasible"]:
             print(f"INFEASIBLE: no design met the constraint; the closest misses it by "
@@ -186,12 +186,17 @@ def cmd_evaluate_remote(args) -> int:
             "error_msg": response.error_msg, "per_speed": rows,
             "objective": response.objective_mps2 if response.success else None,
             "mean_rms_az_head": response.mean_rms_az_mps2 if response.success else None,
-            "mean_rms_ax_head": response.mean_rms_ax_mps2 if response.success else None}
+            "mean_rms_ax_head": response.mean_rms_ax_mps2 if response.success else None,
+            # The optimiser runs each vehicle with its own tyre (params.vehicle_unilateral_tyre).
+            "tyre": {name: tyre_name(vehicle_unilateral_tyre(name))
+                     for name in sorted({r["vehicle_name"] for r in rows})}}
     if args.json:
         print(json.dumps(data, indent=2))
     elif response.success:
         names = {r.get("vehicle_name") for r in rows}
-        print(f"{design.describe()} via the pipeline (vehicle {', '.join(sorted(names))}):")
+        print(f"{design.describe()} via the pipeline (vehicle "
+              + ", ".join(f"{n}, {tyre_name(vehicle_unilateral_tyre(n))} tyre"
+                          for n in sorted(names)) + "):")
         for r in rows:
             print(f"  {r['speed_kmh']:5.1f} km/h  RMS az {r['rms_az_head']:.4f}  RMS ax "
                   f"{r['rms_ax_head']:.5f} m/s^2  lift-off {'yes' if r['lift_off'] else 'no'}")

@@ -23,7 +23,7 @@ from humps_sim.cli.common import (
     positive_number,
     vehicle_name_from_args,
 )
-from humps_sim.core.params import PAPER_SPEEDS_KMH
+from humps_sim.core.params import PAPER_SPEEDS_KMH, tyre_name, vehicle_unilateral_tyre
 from humps_sim.ros.recorder_record import publish_record
 from humps_sim.ros.session import RosSession
 
@@ -64,6 +64,9 @@ def cmd_study(args) -> int:
                 args.seed, held)
             study["wall_time_s"] = time.monotonic() - started
         study["settings"]["vehicle_name"] = study_vehicle(study)
+        # The optimiser's runs use the vehicle's tyre (params.vehicle_unilateral_tyre).
+        study["settings"]["tyre"] = tyre_name(vehicle_unilateral_tyre(
+            study["settings"]["vehicle_name"] or "paper"))
         # Into the study's own log too (when a recorder runs in the namespace), so that
         # `humps report LOG.mcap` knows the settings and which designs were GA or sweep.
         outcome = publish_record(session.node, session.spin_once, STUDY_RECORD_TOPIC,

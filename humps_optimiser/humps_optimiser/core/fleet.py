@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from humps_optimiser.core.search import Evaluation, EvaluationError
 from humps_sim.core import chain
 from humps_sim.core.comfort import objective as paper_objective
+from humps_sim.core.params import replace, vehicle_unilateral_tyre
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,11 @@ def speed_metrics(metrics: dict, vehicle_name: str) -> SpeedMetrics:
 
 def core_evaluations(designs, speeds_mps, vehicle_name, vehicle, driver, options,
                      surface=None, workers: int = 1) -> list[Evaluation]:
-    """Evaluations of ``designs`` for one vehicle with the core; a failed run raises."""
+    """Evaluations of ``designs`` for one vehicle with the core; a failed run raises.
+
+    The tyre is the vehicle's, as the optimiser's pipeline runs have it
+    (``params.vehicle_unilateral_tyre``: unilateral for every vehicle but paper)."""
+    options = replace(options, unilateral_tyre=vehicle_unilateral_tyre(vehicle_name))
     results = chain.simulate_batch(designs, speeds_mps, vehicle, driver, options,
                                    workers=workers, surface=surface)
     out = []

@@ -63,6 +63,7 @@ from humps_sim.core.params import (
     RunOptions,
     VehicleParams,
     check_speed,
+    vehicle_unilateral_tyre,
 )
 from humps_sim.nodes.common import (
     DataclassParameters,
@@ -336,7 +337,7 @@ class OptimiserNode(Node):
         """The fields every run of a goal or call shares; bad values raise ParameterError."""
         conversions.check_vehicle_name(vehicle_name, self.vehicle_name, "vehicle_name")
         template = RunRequest(vehicle_name=self.vehicle_name, road_class=road_class.upper(),
-                              road_seed=road_seed)
+                              road_seed=road_seed, unilateral_tyre=self._unilateral_tyre())
         conversions.road_surface_of(template)
         if template.road_class and self.get_parameter("cluster").value:
             raise ParameterError("road_class", road_class,
@@ -344,11 +345,17 @@ class OptimiserNode(Node):
                                  "smooth roads only)")
         return template
 
+    def _unilateral_tyre(self) -> bool:
+        # The vehicle's tyre, bilateral for paper only (a goal has no tyre of its own, so
+        # every client knows the tyre of the runs from the vehicle's name).
+        return vehicle_unilateral_tyre(self.vehicle_name)
+
     def _evaluator(self, speeds, on_wait=None, template: RunRequest | None = None):
         run_timeout = self.get_parameter("run_timeout_s").value
         per_run = self.get_parameter("per_run_timeout_s").value
         cluster = self.get_parameter("cluster").value
-        template = template or RunRequest(vehicle_name=self.vehicle_name)
+        template = template or RunRequest(vehicle_name=self.vehicle_name,
+                                          unilateral_tyre=self._unilateral_tyre())
         if cluster:
             return ClusterEvaluator(
                 self._connection(cluster), speeds, self.vehicle.snapshot(),

@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 import time
 
+from humps_sim.core.params import tyre_name, vehicle_unilateral_tyre
 from humps_sim.ros.session import EXIT_NO_SERVER, ClientError, RosSession
 
 CANCEL_WAIT_S = 10.0
@@ -80,6 +81,8 @@ def result_to_dict(result, shape: str) -> dict:
         "goals_met": result.goals_met,
         "binding_constraint": result.binding_constraint,
         "vehicle_name": result.vehicle_name,
+        # The optimiser runs each vehicle with its own tyre (params.vehicle_unilateral_tyre).
+        "tyre": tyre_name(vehicle_unilateral_tyre(result.vehicle_name)),
         "road_class": result.road_class,
         "fleet": fleet_to_list(result),
         "units": {"length": "m", "acceleration": "m/s^2", "objective": "m/s^2",

@@ -25,6 +25,7 @@ from humps_sim.cli.common import (
     EXIT_USAGE,
     CommandError,
     add_design_arguments,
+    add_tyre_arguments,
     design_from_args,
     non_negative_number,
     one_line_errors,
@@ -100,7 +101,7 @@ def _stream_config(args):
                         rotation_rpy_deg=tuple(args.rotation), head_estimate=False)
 
 
-def _crossings(args, design, speeds, start, config):
+def _crossings(args, design, speeds, start, config, unilateral_tyre):
     """Every crossing of every input, as the fit's CrossingData."""
     from dataclasses import replace
 
@@ -139,15 +140,16 @@ def _crossings(args, design, speeds, start, config):
         speed = None if speeds is None else speeds[i] / 3.6
         data = cal.crossing_data(series, c, design, speed, not args.no_pitch_rate, label)
         if speed is None:
-            v, t0 = cal.estimate_speed(start, data, args.imu_position_m)
+            v, t0 = cal.estimate_speed(start, data, args.imu_position_m,
+                                       unilateral_tyre=unilateral_tyre)
             data = replace(data, speed_mps=v, front_event_s=t0)
         out.append(data)
     return out
 
 
 def _table(summary: dict, vehicle_name: str) -> str:
-    lines = [f"calibrated from {vehicle_name}: {len(summary['crossings'])} crossing(s), "
-             f"{summary['evaluations']} model runs"]
+    lines = [f"calibrated from {vehicle_name} ({summary['tyre']} tyre): "
+             f"{len(summary['crossings'])} crossing(s), {summary['evaluations']} model runs"]
     lines.append(f"  {'parameter':<32}{'start':>12}{'fitted':>12}{'std err':>11}{'rel':>7}  "
                  "identifiable")
     for name, value in summary["fitted"].items():
@@ -193,6 +195,7 @@ def _table(summary: dict, vehicle_name: str) -> str:
 def cmd_calibrate(args) -> int:
     from humps_sim.apps.imu_offline import json_ready
     from humps_sim.core import calibration as cal
+    from humps_sim.core.params import vehicle_unilateral_tyre
     from humps_sim.core.vehicles import vehicle_to_yaml
 
     started = time.perf_counter()
@@ -206,11 +209,14 @@ def cmd_calibrate(args) -> int:
     names = _fit_names(args.fit)
     speeds = _speeds(args.speed_kmh)
     config = _stream_config(args)
-    crossings = _crossings(args, design, speeds, start, config)
+    # A real car's data: unilateral unless the start is the paper's car (params' rule).
+    unilateral = (vehicle_unilateral_tyre(start_name) if args.unilateral_tyre is None
+                  else args.unilateral_tyre)
+    crossings = _crossings(args, design, speeds, start, config, unilateral)
     result = cal.fit_vehicle(start, crossings, names, args.imu_position_m,
                              fit_time_offset=not args.fix_time_offset, starts=args.starts,
                              seed=args.seed, workers=args.workers,
-                             keep_series=args.report is not None)
+                             keep_series=args.report is not None, unilateral_tyre=unilateral)
     summary = cal.result_summary(result)
     summary["start_vehicle"] = start_name
     summary["imu_position_m"] = args.imu_position_m
@@ -261,6 +267,7 @@ def add_commands(sub) -> None:
     p.add_argument("--start-vehicle", required=True, metavar="NAME|FILE.yaml",
                    help="library vehicle (see doc/vehicles.md) or vehicle file to start from; "
                         "the parameters not fitted are taken from it")
+    add_tyre_arguments(p)
     p.add_argument("--fit", default=None, metavar="NAME,...",
                    help="VehicleParams fields to fit (default front/rear_spring_stiffness_npm, "
                         "front/rear_damper_extension_nspm; a damper's compression rate follows "

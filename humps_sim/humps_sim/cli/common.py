@@ -253,8 +253,7 @@ def add_run_arguments(parser: argparse.ArgumentParser, pipeline_defaults: bool =
                         help="start of the metrics window [s] (default 0)")
     parser.add_argument("--window-end", type=float, default=None, metavar="S",
                         help="end of the metrics window [s] (default: end of the run)")
-    parser.add_argument("--unilateral-tyre", action="store_true", default=None,
-                        help="tyres cannot pull on the road (default: bilateral, as the paper)")
+    add_tyre_arguments(parser)
     parser.add_argument("--seat-dof", action="store_true", default=None,
                         help="add the seat mass between body and driver (assumed k_s, c_s)")
     if not pipeline_defaults:
@@ -262,6 +261,19 @@ def add_run_arguments(parser: argparse.ArgumentParser, pipeline_defaults: bool =
                             help="add the head's pendulum term m5 g lh (Eq. 41)")
     add_vehicle_arguments(parser, pipeline=pipeline_defaults)
     add_road_arguments(parser)
+
+
+def add_tyre_arguments(parser: argparse.ArgumentParser) -> None:
+    """--unilateral-tyre | --bilateral-tyre; neither: the vehicle's tyre
+    (``params.with_vehicle_tyre``: bilateral for paper, unilateral for every other)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--unilateral-tyre", dest="unilateral_tyre", action="store_true",
+                       default=None,
+                       help="the tyre may leave the road, it never pulls on it (the default for "
+                            "every vehicle but paper)")
+    group.add_argument("--bilateral-tyre", dest="unilateral_tyre", action="store_false",
+                       help="the paper's tyre, which may pull the wheel onto the road (the "
+                            "default for the paper's vehicle only)")
 
 
 def add_vehicle_arguments(parser: argparse.ArgumentParser, pipeline: bool = False) -> None:
@@ -360,6 +372,7 @@ def models_from_args(args, with_vehicle_name: bool = False):
         VehicleParams,
         check_run_memory,
         replace,
+        with_vehicle_tyre,
     )
 
     config = args.config or default_config_dir()
@@ -383,8 +396,7 @@ def models_from_args(args, with_vehicle_name: bool = False):
     changes = {}
     for flag, field in (("duration", "duration_s"), ("sample_rate", "sample_rate_hz"),
                        ("window_start", "window_start_s"), ("window_end", "window_end_s"),
-                       ("unilateral_tyre", "unilateral_tyre"), ("seat_dof", "seat_dof"),
-                       ("head_gravity", "head_gravity")):
+                       ("seat_dof", "seat_dof"), ("head_gravity", "head_gravity")):
         value = getattr(args, flag, None)
         if value is not None:
             changes[field] = value
@@ -395,6 +407,7 @@ def models_from_args(args, with_vehicle_name: bool = False):
     chosen_name, chosen = vehicle_from_args(args)
     if chosen is not None:
         name, vehicle = chosen_name, chosen
+    options = with_vehicle_tyre(options, name, getattr(args, "unilateral_tyre", None))
     if with_vehicle_name:
         return vehicle, driver, options, name
     return vehicle, driver, options

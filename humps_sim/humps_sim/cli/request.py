@@ -26,7 +26,7 @@ RESEND_AFTER_S = 5.0
 
 def cmd_request(args) -> int:
     from humps_msgs.msg import RunRequest
-    from humps_sim.core.params import RunOptions, check_speed
+    from humps_sim.core.params import RunOptions, check_speed, tyre_name
     from humps_sim.ros import conversions
     from humps_sim.ros.pipeline_client import PipelineClient
     from humps_sim.ros.session import RosSession
@@ -53,11 +53,12 @@ def cmd_request(args) -> int:
                     f"{args.timeout:g} s (is ros_ws/launch.sh running with the same "
                     "ROS_DOMAIN_ID and namespace?)", EXIT_NO_PIPELINE)
             session.spin_once()
+        unilateral = _request_tyre(args, vehicle_name, session, deadline)
         request = RunRequest(design=conversions.design_to_msg(design),
                              speed_mps=args.speed_kmh / 3.6,
                              duration_s=args.duration or 0.0,
                              sample_rate_hz=args.sample_rate or 0.0,
-                             unilateral_tyre=bool(args.unilateral_tyre),
+                             unilateral_tyre=unilateral,
                              seat_dof=bool(args.seat_dof),
                              window_start_s=args.window_start or 0.0,
                              window_end_s=args.window_end or 0.0,
@@ -81,13 +82,14 @@ def cmd_request(args) -> int:
     finally:
         session.close()
     if args.json:
-        print(json.dumps(metrics, indent=2))
+        print(json.dumps(dict(metrics, tyre=tyre_name(unilateral)), indent=2))
     elif metrics["success"]:
         print(f"run {metrics['run_id']}: {design.describe()} at {args.speed_kmh:g} km/h, "
               f"window {metrics['window_start_s']:g}-{metrics['window_end_s']:g} s")
         road = (f"ISO 8608 class {metrics['road_class']} road (seed {metrics['road_seed']})"
                 if metrics["road_class"] else "smooth road")
-        print(f"  vehicle {metrics['vehicle_name'] or '(not named)'}, {road}")
+        print(f"  vehicle {metrics['vehicle_name'] or '(not named)'}, "
+              f"{tyre_name(unilateral)} tyre, {road}")
         print(f"  RMS a_z head {metrics['rms_az_head']:.4f} m/s^2   RMS a_x head "
               f"{metrics['rms_ax_head']:.5f} m/s^2   peak a_z head {metrics['peak_az_head']:.3f} "
               f"m/s^2")
@@ -97,6 +99,22 @@ def cmd_request(args) -> int:
     else:
         print(f"run {metrics['run_id']} failed: {metrics['message']}", file=sys.stderr)
     return EXIT_OK if metrics["success"] else EXIT_FAILED
+
+
+def _request_tyre(args, vehicle_name: str, session, deadline: float) -> bool:
+    """The run's tyre: --unilateral-tyre/--bilateral-tyre, else the rule for the vehicle
+    (``params.vehicle_unilateral_tyre``): the one named, else the pipeline's, asked of
+    its half-car node (the request's bool cannot say "the vehicle's tyre")."""
+    from humps_sim.cli.param import _Remote, node_name
+    from humps_sim.core.params import vehicle_unilateral_tyre
+
+    if args.unilateral_tyre is not None:
+        return bool(args.unilateral_tyre)
+    if not vehicle_name:
+        remote = _Remote(session, node_name("halfcar", args.namespace),
+                         max(deadline - time.monotonic(), 1.0))
+        vehicle_name = remote.values(["vehicle_name"])[0].string_value
+    return vehicle_unilateral_tyre(vehicle_name)
 
 
 def add_commands(sub) -> None:

@@ -54,7 +54,7 @@ PER_SPEED_KEYS = ("speed_kmh", "rms_az_head", "rms_ax_head", "peak_az_head", "pe
 
 def result_to_json(result, vehicle, options, vehicle_name: str = "paper", surface=None) -> dict:
     """The JSON object of ``humps simulate/evaluate --json``."""
-    from humps_sim.core.params import as_dict
+    from humps_sim.core.params import as_dict, tyre_name
 
     per_speed = []
     for run in result.runs:
@@ -77,6 +77,7 @@ def result_to_json(result, vehicle, options, vehicle_name: str = "paper", surfac
         "mean_rms_ax_head": _mean([r["rms_ax_head"] for r in per_speed]),
         "window": {"start_s": start, "end_s": end, "samples": options.samples},
         "options": as_dict(options),
+        "tyre": tyre_name(options.unilateral_tyre),
         "units": {"acceleration": "m/s^2", "force": "N", "speed_kmh": "km/h", "speed_mps": "m/s"},
         "success": result.success,
         "message": result.message,
@@ -90,10 +91,12 @@ def _mean(values):
 
 def print_table(result, options, stream=sys.stdout, vehicle_name: str = "paper",
                 surface=None) -> None:
+    from humps_sim.core.params import tyre_name
+
     start, end = options.window()
     print(f"design: {result.design.describe()}   window: {start:g}-{end:g} s "
           f"({options.samples} samples at {options.sample_rate_hz:g} Hz)", file=stream)
-    print(f"vehicle: {vehicle_name}   road: "
+    print(f"vehicle: {vehicle_name}   tyre: {tyre_name(options.unilateral_tyre)}   road: "
           + (surface.describe() if surface is not None else "smooth"), file=stream)
     print(f"{'speed':>7} {'RMS az':>8} {'RMS ax':>8} {'peak az':>8} {'RMS az':>8} "
           f"{'min tyre':>9} {'lift':>5}", file=stream)
@@ -111,8 +114,12 @@ def print_table(result, options, stream=sys.stdout, vehicle_name: str = "paper",
         print(f"objective (Eq. 45, 0.5 mean RMS az + 0.5 mean RMS ax): "
               f"{result.objective:.5f} m/s^2", file=stream)
     if any(r.metrics.get("lift_off") for r in result.runs):
-        print("note: a tyre force went through zero (lift-off); with the default bilateral "
-              "tyre the wheel was pulled onto the road. Try --unilateral-tyre.", file=stream)
+        if options.unilateral_tyre:
+            print("note: a wheel left the road (lift-off; the unilateral tyre's force is then "
+                  "0)", file=stream)
+        else:
+            print("note: a tyre force went through zero (lift-off); with the bilateral tyre the "
+                  "wheel was pulled onto the road. Try --unilateral-tyre.", file=stream)
 
 
 def write_series_csv(path: Path, run) -> None:

@@ -303,12 +303,12 @@ def detect_crossings(series: SeatSeries, threshold_sigma: float = 8.0,
 
 def imu_point_response(vehicle: VehicleParams, design: HumpDesign, speed_mps: float,
                        duration_s: float, imu_behind_cg_m: float,
-                       sample_rate_hz: float = SIM_RATE_HZ):
+                       sample_rate_hz: float = SIM_RATE_HZ, unilateral_tyre: bool = False):
     """The model at the IMU: time (s, front axle meets the hump at 0), vertical
     acceleration (m/s^2) and pitch rate (rad/s), or None when the run diverged."""
     options = RunOptions(duration_s=duration_s, sample_rate_hz=sample_rate_hz)
     excitation = chain.road_excitation(design, speed_mps, options, vehicle.wheelbase_m)
-    motion = chain.vehicle_response(vehicle, excitation)
+    motion = chain.vehicle_response(vehicle, excitation, unilateral_tyre)
     if not motion.success:
         return None
     time = np.arange(options.samples) * options.sample_period_s
@@ -365,11 +365,11 @@ def _sim_duration(data: CrossingData, speed_mps: float) -> float:
 
 def predicted(vehicle: VehicleParams, data: CrossingData, speed_mps: float,
               front_event_s: float, imu_behind_cg_m: float,
-              sample_rate_hz: float = SIM_RATE_HZ):
+              sample_rate_hz: float = SIM_RATE_HZ, unilateral_tyre: bool = False):
     """Model vertical acceleration and pitch rate at the measured times (rest before the
     front axle meets the hump at ``front_event_s``); None when the run diverged."""
     run = imu_point_response(vehicle, data.design, speed_mps, _sim_duration(data, speed_mps),
-                             imu_behind_cg_m, sample_rate_hz)
+                             imu_behind_cg_m, sample_rate_hz, unilateral_tyre)
     if run is None:
         return None
     tau, acc, rate = run
@@ -381,7 +381,8 @@ def predicted(vehicle: VehicleParams, data: CrossingData, speed_mps: float,
 
 
 def estimate_speed(vehicle: VehicleParams, data: CrossingData, imu_behind_cg_m: float,
-                   low_kmh: float = 5.0, high_kmh: float = 120.0) -> tuple[float, float]:
+                   low_kmh: float = 5.0, high_kmh: float = 120.0,
+                   unilateral_tyre: bool = False) -> tuple[float, float]:
     """A first speed (m/s) and front-axle event (s) from the start vehicle.
 
     The rear axle meets the hump a wheelbase / speed after the front one, and
@@ -398,7 +399,7 @@ def estimate_speed(vehicle: VehicleParams, data: CrossingData, imu_behind_cg_m: 
     def search(speeds, offsets, best):
         for v in speeds:
             run = imu_point_response(vehicle, data.design, float(v), _sim_duration(data, v),
-                                     imu_behind_cg_m, 500.0)
+                                     imu_behind_cg_m, 500.0, unilateral_tyre)
             if run is None:
                 continue
             tau, acc, _ = run
@@ -457,14 +458,16 @@ class CalibrationResult:
     success: bool
     message: str
     series: list = field(default_factory=list)
+    unilateral_tyre: bool = False      # the tyre law of the model fitted
 
 
 class _Problem:
     """Parameter vector <-> vehicle and crossing values; residuals; Jacobian."""
 
     def __init__(self, start: VehicleParams, crossings, names, imu_behind_cg_m, fit_offset,
-                 sample_rate_hz, workers):
+                 sample_rate_hz, workers, unilateral_tyre=False):
         self.start = start
+        self.unilateral_tyre = bool(unilateral_tyre)
         self.crossings = list(crossings)
         self.names = list(names)
         self.imu = float(imu_behind_cg_m)
@@ -523,7 +526,7 @@ class _Problem:
         t0, v = self.crossing_values(x, i)
         with self._count_lock:
             self.evaluations += 1
-        out = predicted(vehicle, c, v, t0, self.imu, self.rate)
+        out = predicted(vehicle, c, v, t0, self.imu, self.rate, self.unilateral_tyre)
         if out is None:
             # A diverged run: a large, finite residual keeps the solver away from it.
             return np.full(self.sizes[i], 1e3)
@@ -590,7 +593,7 @@ def _starting_points(size_vehicle: int, total: int, starts: int, seed: int) -> l
 def fit_vehicle(start: VehicleParams, crossings, fit=DEFAULT_FIT, imu_behind_cg_m: float = 0.0,
                 fit_time_offset: bool = True, starts: int = 3, seed: int = 0,
                 sample_rate_hz: float = SIM_RATE_HZ, workers: int = 1,
-                keep_series: bool = True) -> CalibrationResult:
+                keep_series: bool = True, unilateral_tyre: bool = False) -> CalibrationResult:
     """Fit ``fit`` (VehicleParams fields) to ``crossings`` (:class:`CrossingData`).
 
     Parameters are searched as log(value / start value) within a factor of
@@ -624,7 +627,7 @@ def fit_vehicle(start: VehicleParams, crossings, fit=DEFAULT_FIT, imu_behind_cg_
         if not (c.speed_mps > 0.0):
             raise ParameterError("speed_mps", c.speed_mps, "> 0 (estimate it first)")
     problem = _Problem(start, crossings, names, imu_behind_cg_m, fit_time_offset,
-                       sample_rate_hz, workers)
+                       sample_rate_hz, workers, unilateral_tyre)
     m = sum(problem.sizes)
     if m <= problem.size:
         raise CalibrationError(f"{m} samples for {problem.size} parameters: too few")
@@ -710,7 +713,8 @@ def fit_vehicle(start: VehicleParams, crossings, fit=DEFAULT_FIT, imu_behind_cg_
                             "estimate is not reliable (give --speed-kmh)")
         per_crossing.append(entry)
         if keep_series:
-            out = predicted(vehicle, c, v, t0, imu_behind_cg_m, sample_rate_hz)
+            out = predicted(vehicle, c, v, t0, imu_behind_cg_m, sample_rate_hz,
+                            unilateral_tyre)
             series.append({"time_s": c.time_s, "measured_mps2": c.vertical_mps2,
                            "simulated_mps2": out[0] if out else None,
                            "measured_pitch_rate_radps": c.pitch_rate_radps,
@@ -738,7 +742,7 @@ def fit_vehicle(start: VehicleParams, crossings, fit=DEFAULT_FIT, imu_behind_cg_
         starts=[{"cost": float(r.cost), "nfev": int(r.nfev), "status": int(r.status)}
                 for r in runs],
         warnings=warnings, success=bool(best.success), message=str(best.message),
-        series=series)
+        series=series, unilateral_tyre=bool(unilateral_tyre))
 
 
 def result_summary(result: CalibrationResult) -> dict:
@@ -772,6 +776,7 @@ def result_summary(result: CalibrationResult) -> dict:
         "warnings": result.warnings,
         "success": result.success,
         "message": result.message,
+        "tyre": "unilateral" if result.unilateral_tyre else "bilateral",
         "vehicle": {f.name: float(getattr(result.vehicle, f.name)) for f in fields(VehicleParams)},
     }
 

@@ -288,6 +288,39 @@ class RunOptions:
         return self.window_start_s, end
 
 
+PAPER_VEHICLE_NAME = "paper"
+"""The name of the paper's car (``VehicleParams()``, the library's ``paper``)."""
+
+
+def vehicle_unilateral_tyre(vehicle_name: str) -> bool:
+    """Whether a vehicle's runs use the unilateral tyre unless the user chooses: every
+    vehicle's but the paper's.
+
+    The paper's tyre is bilateral (a spring that also pulls), and reproducing the
+    paper's figures needs it, so ``paper`` keeps it.  A real tyre cannot pull the
+    wheel down onto the road: with the bilateral tyre a real car's wheel that should
+    leave the road is held to it by a negative contact force (``bmw_e90`` over the UK
+    round-top hump at 60 km/h: -6271 N), so every other vehicle (the library's, a
+    vehicle file, a config's edited vehicle.yaml) gets the unilateral one.
+    """
+    return vehicle_name != PAPER_VEHICLE_NAME
+
+
+def with_vehicle_tyre(options: RunOptions, vehicle_name: str,
+                      unilateral: bool | None = None) -> RunOptions:
+    """``options`` with the tyre the rule gives: ``unilateral`` where the user chose one
+    (True or False), else unilateral if ``options`` ask for it (a run.yaml's
+    ``unilateral_tyre: true``) or :func:`vehicle_unilateral_tyre` says so."""
+    if unilateral is None:
+        unilateral = options.unilateral_tyre or vehicle_unilateral_tyre(vehicle_name)
+    return replace(options, unilateral_tyre=bool(unilateral))
+
+
+def tyre_name(unilateral: bool) -> str:
+    """How the output names the tyre law of a run."""
+    return "unilateral" if unilateral else "bilateral"
+
+
 RUN_BYTES_PER_SAMPLE = 1200
 """Peak memory one stage (or the in-process chain) needs per output sample of a run [B].
 
@@ -404,5 +437,6 @@ __all__ = [
     "RunOptions", "check_speed", "kmh_to_mps", "PAPER_SPEEDS_KMH", "replace",
     "load_yaml_section", "load_vehicle", "load_driver", "load_run_options",
     "load_config_dir", "as_dict", "check_positive", "check_range",
-    "check_non_negative",
+    "check_non_negative", "PAPER_VEHICLE_NAME", "vehicle_unilateral_tyre", "with_vehicle_tyre",
+    "tyre_name",
 ]
