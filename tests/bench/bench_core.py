@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / "core"))
+sys.path.insert(0, str(HERE.parent / "reference"))
 
 from reference import reference_run  # noqa: E402
 from scipy_baseline import scipy_batch  # noqa: E402

@@ -1,5 +1,6 @@
 import sys
 from pathlib import Path
 
-# reference.py lives beside the tests; it is test code, not product code.
-sys.path.insert(0, str(Path(__file__).parent))
+# The accurate reference integration and its stored numbers (tests/reference/)
+# are test code, not product code.
+sys.path.insert(0, str(Path(__file__).parents[1] / "reference"))
