@@ -164,6 +164,7 @@ def _numbers(value, path=""):
 # only a user's own vehicle file reaches.
 _EVERY_BUILD = """
 import json
+import sys
 from humps_sim.core import chain, iso8608
 from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign, RunOptions, VehicleParams
 from humps_sim.core.vehicles import get_vehicle
@@ -180,7 +181,8 @@ cases = {
                          iso8608.road_surface("C", 3)),
 }
 out = {}
-for name, (design, case_speeds, vehicle, options, surface) in cases.items():
+for name in sys.argv[1:] or cases:
+    design, case_speeds, vehicle, options, surface = cases[name]
     runs = chain.run_many([(design, v) for v in case_speeds], vehicle, None, options,
                           keep_series=False, surface=surface)
     assert all(r.success for r in runs), name
@@ -192,20 +194,41 @@ print(json.dumps(out))
 @pytest.mark.slow
 def test_the_slp_build_gives_the_numbers_of_the_kernels_compiled_without_slp(tmp_path):
     """The chain's builds (``_EVERY_BUILD``) with the ahead-of-time build
-    (SLP on) and in a process compiling each kernel afresh without SLP (numba's default,
-    a cache of its own: numba's cache does not know the setting).  Plain IEEE kernels give
+    (SLP on) and in processes compiling each kernel afresh without SLP (numba's default,
+    caches of their own: numba's cache does not know the setting).  Plain IEEE kernels give
     the same bits; the metrics' fast-math sums, which SLP may reassociate, within 4 ulps
     (measured 2026-12-22: 1 ulp, in a few ISO 2631 fields; nothing else moved).
-    The guard against an SLP miscompilation, and the proof that the build is the JIT's."""
+    The guard against an SLP miscompilation, and the proof that the build is the JIT's.
+
+    The compilation is the cost (the runs take milliseconds), so the cases are split
+    between two no-SLP processes running at once, one per core, each compiling what its
+    cases reach (the kernels both reach are compiled in both); the build's process runs
+    beside them."""
+    no_slp = {"HUMPS_KERNELS": "jit", "NUMBA_SLP_VECTORIZE": "0"}
+    jobs = {"build, SLP": ({"HUMPS_KERNELS": "aot"}, []),
+            "JIT, no SLP, paper springs": (
+                dict(no_slp, NUMBA_CACHE_DIR=str(tmp_path / "cache_0")),
+                ["paper lanes", "ISO 8608 class C"]),
+            "JIT, no SLP, the other builds": (
+                dict(no_slp, NUMBA_CACHE_DIR=str(tmp_path / "cache_1")),
+                ["linear lanes, seat", "one run"])}
+    procs = {name: subprocess.Popen([sys.executable, "-c", _EVERY_BUILD, *cases],
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                    env=dict(os.environ, **env))
+             for name, (env, cases) in jobs.items()}
     outputs = {}
-    for name, env in (("build, SLP", {"HUMPS_KERNELS": "aot"}),
-                      ("JIT, no SLP", {"HUMPS_KERNELS": "jit", "NUMBA_SLP_VECTORIZE": "0",
-                                       "NUMBA_CACHE_DIR": str(tmp_path / "cache")})):
-        proc = subprocess.run([sys.executable, "-c", _EVERY_BUILD], capture_output=True,
-                              text=True, timeout=900, env=dict(os.environ, **env))
-        assert proc.returncode == 0, proc.stderr[-3000:]
-        outputs[name] = _numbers(json.loads(proc.stdout))
-    built, plain = outputs["build, SLP"], outputs["JIT, no SLP"]
+    try:
+        for name, proc in procs.items():
+            stdout, stderr = proc.communicate(timeout=900)
+            assert proc.returncode == 0, f"{name}: {stderr[-3000:]}"
+            outputs[name] = json.loads(stdout)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    built = _numbers(outputs.pop("build, SLP"))
+    plain = _numbers({case: rows for part in outputs.values() for case, rows in part.items()})
     assert built.keys() == plain.keys()
     assert sum(isinstance(v, float) for v in built.values()) > 400
     moved = []

@@ -47,7 +47,18 @@ def _build(root: Path) -> Path:
     assert build.returncode == 0, build.stdout + build.stderr
     shutil.rmtree(source)
     shutil.rmtree(root / "build")
-    return root / "install" / "humps_sim"
+    prefix = root / "install" / "humps_sim"
+    # The kernels' ahead-of-time build is made for this machine by setup.sh and is no part
+    # of the package (setup.py installs none), so the installed copy would compile every
+    # kernel just in time (about 50 s), which is not what this test is about: the build
+    # is copied beside the installed kernels.py, whose stamp (the source's SHA-256) then
+    # holds it current.
+    core = next(prefix.glob("lib/python3*/site-packages/humps_sim/core"))
+    built = sorted((REPO / "humps_sim" / "humps_sim" / "core").glob("_kernels_aot*"))
+    assert built, "no ahead-of-time build in the checkout (run ros_ws/setup.sh)"
+    for path in built:
+        shutil.copy2(path, core / path.name)
+    return prefix
 
 
 def run_installed(prefix: Path, cwd: Path, *args):
@@ -74,6 +85,16 @@ def test_config_and_docs_are_installed(installed):
         assert (installed / "lib" / "humps_sim" / exe).is_file(), exe
 
 
+def test_the_installed_copy_computes_with_the_copied_build(installed, tmp_path):
+    code = ("import sys; from humps_sim.core import kernels; "
+            "print(kernels.run_metrics.uses_build, kernels.__file__)")
+    env = dict(os.environ, PYTHONPATH=str(next(installed.glob("lib/python3*/site-packages"))))
+    probe = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=60, cwd=tmp_path)
+    assert probe.stdout.split()[0] == "True", probe.stdout + probe.stderr
+    assert str(installed) in probe.stdout
+
+
 def test_evaluate_reads_the_installed_config(installed, tmp_path):
     vehicle_file = installed / "share" / "humps_sim" / "config" / "vehicle.yaml"
     document = yaml.safe_load(vehicle_file.read_text())
@@ -92,10 +113,6 @@ def test_without_any_config_the_fallback_is_said(installed, tmp_path):
     moved = tmp_path / "moved"
     shutil.move(str(config), str(moved))
     try:
-        # The speeds of the test above: the installed copy has no ahead-of-time build,
-        # so its kernels are compiled just in time, and with the same runs this call
-        # loads them from the numba cache the first call wrote (1 s) instead of
-        # compiling the single-run path afresh (42-49 s in a clean-clone run).
         result = run_installed(installed, tmp_path, "evaluate", "--shape", "half_sine",
                                "--length", "3.5", "--speeds-kmh", "20,40", "--json")
     finally:
