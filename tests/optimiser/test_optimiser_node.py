@@ -227,6 +227,8 @@ def test_humps_optimise_cli_json(pipeline, ros_env):
     assert data["evaluations"] == 4  # 3 grid lengths + the 3.5 m baseline
     assert data["best_length_m"] in (3.0, 3.75, 4.5)
     assert "generation 1/1" in proc.stderr
+    # The paper's car keeps the paper's bilateral tyre through the optimiser too.
+    assert data["vehicle_name"] == "paper" and data["tyre"] == "bilateral"
 
 
 def test_limit_objective_through_the_pipeline_matches_a_grid(action):

@@ -105,7 +105,7 @@ def test_humps_request_names_the_vehicle(pipeline, ros_env):
     assert "vehicle_name = 'city_bus'" in refused.stderr
 
 
-def test_evaluate_design_refuses_another_vehicle(pipeline, ros_client):
+def test_evaluate_design_refuses_another_vehicle(pipeline, ros_client, ros_env):
     service = ros_client.node.create_client(EvaluateDesign, f"{pipeline[1]}/evaluate_design")
     assert service.wait_for_service(timeout_sec=30)
     request = EvaluateDesign.Request(design=conversions.design_to_msg(HumpDesign("circular", 4)),
@@ -124,6 +124,11 @@ def test_evaluate_design_refuses_another_vehicle(pipeline, ros_client):
     got = response.per_speed[0]
     assert got.min_tyre_force_n == expected["min_tyre_force_n"] == 0.0 and got.lift_off
     assert got.rms_az_head_mps2 == expected["rms_az_head"]
+    remote = subprocess.run(["humps", "evaluate-remote", "--preset", "uk_round_top",
+                             "--speeds-kmh", "60", "--namespace", pipeline[1]],
+                            capture_output=True, text=True, env=ros_env, timeout=180)
+    assert remote.returncode == 0, remote.stderr
+    assert f"(vehicle {VEHICLE}, unilateral tyre)" in remote.stdout, remote.stdout
 
 
 @pytest.mark.slow

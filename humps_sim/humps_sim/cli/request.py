@@ -111,9 +111,14 @@ def _request_tyre(args, vehicle_name: str, session, deadline: float) -> bool:
     if args.unilateral_tyre is not None:
         return bool(args.unilateral_tyre)
     if not vehicle_name:
-        remote = _Remote(session, node_name("halfcar", args.namespace),
-                         max(deadline - time.monotonic(), 1.0))
-        vehicle_name = remote.values(["vehicle_name"])[0].string_value
+        try:
+            remote = _Remote(session, node_name("halfcar", args.namespace),
+                             max(deadline - time.monotonic(), 1.0))
+            vehicle_name = remote.values(["vehicle_name"])[0].string_value
+        except CommandError as exc:
+            raise CommandError(f"{exc}; the run's tyre follows the pipeline's vehicle: give "
+                               "--vehicle NAME, --unilateral-tyre or --bilateral-tyre to "
+                               "send it without asking", exc.code) from None
     return vehicle_unilateral_tyre(vehicle_name)
 
 
