@@ -163,8 +163,10 @@ def test_reader_raises_log_error_not_library_errors(broken):
         list(typed_messages(log, [t.name for t in log.topics.values()]))
 
 
-def _imu_log(tmp_path, ros_env, n=1000):
-    """A log written by `humps imu-import` (n sensor_msgs/Imu messages)."""
+@pytest.fixture(scope="module")
+def imu_import_log(tmp_path_factory, ros_env):
+    """A log written by `humps imu-import` (1000 sensor_msgs/Imu messages), made once."""
+    tmp_path, n = tmp_path_factory.mktemp("imu_import"), 1000
     rows = ["time_s,ax_mps2,ay_mps2,az_mps2"] + [
         f"{i / 100:.2f},0.01,0.0,{9.80665 + 0.5 * (i % 7) / 7:.5f}" for i in range(n)]
     csv = tmp_path / "imu.csv"
@@ -191,10 +193,10 @@ def _with_first_chunk_size(path, value, out):
 @pytest.mark.parametrize("log", ["imu-import", "recorded session"])
 @pytest.mark.parametrize("size", ["huge", "one more", "one less", "zero"])
 def test_recover_keeps_a_chunk_whose_uncompressed_size_alone_is_corrupted(
-        log, size, small_log, ros_env, tmp_path):
+        log, size, small_log, imu_import_log, ros_env, tmp_path):
     """The size field is only a hint for the decompressor (a reader verifying CRCs reads
     the chunk): every message the reader still verifies is kept, unaltered and in order."""
-    source = _imu_log(tmp_path, ros_env) if log == "imu-import" else small_log
+    source = imu_import_log if log == "imu-import" else small_log
     change = {"huge": lambda s: s + 2 ** 40, "one more": lambda s: s + 1,
               "one less": lambda s: s - 1, "zero": lambda s: 0}[size]
     damaged = _with_first_chunk_size(source, change, tmp_path / "damaged.mcap")
