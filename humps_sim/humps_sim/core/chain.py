@@ -199,6 +199,13 @@ def vehicle_responses(vehicle: VehicleParams, excitations, unilateral_tyre: bool
     return motions
 
 
+def reusable_workspace() -> _Workspace:
+    """Arrays for ``vehicle_responses`` that one caller reuses batch after batch (the motions
+    of a batch are views into them, valid until the next batch): fresh arrays of several MB
+    per batch would pay their page faults every time."""
+    return _Workspace()
+
+
 class _Workspace:
     """One thread's arrays for batches that keep no series, reused run after run.
 

@@ -1,5 +1,10 @@
 """Half-car node: wheel excitation in, the body motion that drives the driver out.
 
+Runs that have arrived while one was computed are integrated together, up to the kernel's
+four lanes (the core's lock-step SIMD path: each run's numbers are those of the run alone,
+bit for bit), into arrays the node reuses, and answered one by one in the order they came; a
+run too large for four of it to fit the memory budget is computed alone.
+
 The pipeline's output (``vehicle_response``) carries what the driver stage
 reads; every other series of the half-car (heave and pitch accelerations,
 tyre forces) goes on the companion topic ``vehicle_series``, built and
@@ -9,11 +14,15 @@ ROS drivers publish expensive diagnostics.
 """
 
 from humps_msgs.msg import RoadExcitation, VehicleResponse, VehicleSeries
-from humps_sim.core import chain
-from humps_sim.core.params import VehicleParams
+from humps_sim.core import chain, kernels
+from humps_sim.core.params import ParameterError, VehicleParams, run_memory_bytes
 from humps_sim.nodes.common import DataclassParameters, declare_vehicle_name, main_for
 from humps_sim.nodes.stage import PipelineStage
 from humps_sim.ros import conversions, qos
+
+
+class _Upstream(Exception):
+    """A failure that arrived from the road node: answered with its reason as it is."""
 
 
 class HalfCarNode(PipelineStage):
@@ -30,30 +39,86 @@ class HalfCarNode(PipelineStage):
                                                        qos.PIPELINE)
         self.ready.watch_output(self.series_publisher)
         self._series = None
+        # The batches' arrays, reused: each batch's motions are copied into its messages
+        # before the next batch starts.
+        self._workspace = chain.reusable_workspace()
         self.get_logger().info(
             f"half-car node: {self.resolve_topic_name(qos.ROAD_EXCITATION)} -> "
             f"{self.resolve_topic_name(qos.VEHICLE_RESPONSE)} (every series on "
             f"{self.resolve_topic_name(qos.VEHICLE_SERIES)} while subscribed)")
 
-    def process(self, msg: RoadExcitation) -> VehicleResponse:
-        self._series = None
+    def _on_message(self, msg: RoadExcitation) -> None:
+        # Runs that have arrived meanwhile are integrated together, up to the kernel's
+        # lanes (SIMD lock-step: each run's numbers are its own alone, bit for bit), then
+        # answered one by one in the order they came.
+        batch = [msg] + (self.take_waiting(kernels.LANES - 1) if self._batchable(msg) else [])
+        if not all(self._batchable(m) for m in batch):
+            for m in batch:            # a large run: one at a time, within the memory budget
+                self.run_one(m)
+            return
+        vehicle = self.vehicle.snapshot()
+        outcome = [self.guarded(m, lambda m=m: self._excitation_of(m, vehicle)) for m in batch]
+        for unilateral in (False, True):
+            runs = [i for i, m in enumerate(batch) if isinstance(outcome[i], chain.RoadExcitation)
+                    and bool(m.request.unilateral_tyre) == unilateral]
+            if not runs:
+                continue
+            excitations = [outcome[i] for i in runs]
+            motions = self.guarded(batch[runs[0]], lambda e=excitations, u=unilateral:
+                                   chain.vehicle_responses(vehicle, e, u, self._workspace))
+            for j, i in enumerate(runs):
+                outcome[i] = (motions[j] if isinstance(motions, list)
+                              else self.failure(batch[i], motions.error_msg))
+        for m, result in zip(batch, outcome):
+            self._series = None
+            if isinstance(result, chain.VehicleMotion):
+                result = self.guarded(m, lambda m=m, r=result: self._answer(m, vehicle, r))
+            self.send(result)
+
+    def _excitation_of(self, msg: RoadExcitation, vehicle) -> chain.RoadExcitation:
         if not msg.success:
-            return self.failure(msg, msg.error_msg)
+            raise _Upstream(msg.error_msg)
         # The road node named the vehicle; a half-car holding another one
         # (a mis-started pipeline) must not compute with its own silently.
         conversions.check_vehicle_name(msg.request.vehicle_name, self.vehicle_name,
                                        "road_excitation.request.vehicle_name")
-        vehicle = self.vehicle.snapshot()
         # Every field checked (ParameterError naming it), nothing defaulted; within the
         # budget before the spans are expanded.
-        excitation = conversions.excitation_from_msg(msg, vehicle.wheelbase_m,
-                                                     self.check_run_memory)
-        motion = chain.vehicle_response(vehicle, excitation, msg.request.unilateral_tyre)
+        return conversions.excitation_from_msg(msg, vehicle.wheelbase_m, self.check_run_memory)
+
+    def _answer(self, msg: RoadExcitation, vehicle, motion) -> VehicleResponse:
         if not motion.success:
             self.get_logger().warning(f"run {msg.run_id}: {motion.message}")
         if self.series_publisher.get_subscription_count() > 0:
             self._series = conversions.vehicle_series_to_msg(motion, msg.request)
         return conversions.motion_to_msg(chain.body_motion(vehicle, motion), msg.request)
+
+    def _batchable(self, msg: RoadExcitation) -> bool:
+        """A lane's worth of this run's arrays fits the memory budget LANES times over."""
+        try:
+            options = conversions.run_options_of(msg.request, "road_excitation.request")
+        except ParameterError:
+            return True                # refused before anything is allocated
+        return kernels.LANES * run_memory_bytes(options) <= self.max_run_memory_mb * 1_000_000
+
+    def process(self, msg: RoadExcitation) -> VehicleResponse:
+        """One run alone (a large one)."""
+        vehicle = self.vehicle.snapshot()
+        self._series = None
+        try:
+            excitation = self._excitation_of(msg, vehicle)
+        except _Upstream as failed:
+            return self.failure(msg, str(failed))
+        motion = chain.vehicle_response(vehicle, excitation, msg.request.unilateral_tyre)
+        return self._answer(msg, vehicle, motion)
+
+    def guarded(self, msg, compute):
+        def passing_on_upstream_failures():
+            try:
+                return compute()
+            except _Upstream as failed:
+                return self.failure(msg, str(failed))   # passed on as it came, not logged
+        return super().guarded(msg, passing_on_upstream_failures)
 
     def publish(self, out) -> None:
         super().publish(out)

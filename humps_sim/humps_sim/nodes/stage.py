@@ -64,22 +64,48 @@ class PipelineStage(Node):
     def run_one(self, msg) -> None:
         """Compute and publish the one output of ``msg`` (a failure if it cannot be run)."""
         start = time.perf_counter()
+        self.send(self.guarded(msg, lambda: self.process(msg)))
+        self.get_logger().debug(f"run {getattr(msg, 'run_id', 0)}: "
+                                f"{time.perf_counter() - start:.3f} s")
+
+    def guarded(self, msg, compute):
+        """``compute()``, or this stage's failure message for ``msg`` if it raises (a
+        ParameterError is a refusal naming the field, anything else is logged as an error)."""
         run_id = getattr(msg, "run_id", 0)
         try:
-            out = self.process(msg)
+            return compute()
         except ParameterError as exc:
-            out = self.failure(msg, str(exc))
             self.get_logger().warning(f"run {run_id}: rejected: {exc}")
+            return self.failure(msg, str(exc))
         except Exception as exc:  # noqa: BLE001 - the node must keep serving
-            out = self.failure(msg, f"{type(exc).__name__}: {exc}")
             self.get_logger().error(f"run {run_id}: failed in {self.get_name()}: "
                                     f"{type(exc).__name__}: {exc}")
+            return self.failure(msg, f"{type(exc).__name__}: {exc}")
+
+    def send(self, out) -> None:
+        """Publish one run's output and count it."""
         self.publish(out)
         if getattr(out, "success", True):
             self.runs_done += 1
         else:
             self.runs_failed += 1
-        self.get_logger().debug(f"run {run_id}: {time.perf_counter() - start:.3f} s")
+
+    def take_waiting(self, limit: int) -> list:
+        """Up to ``limit`` more input messages that have already arrived, in order, taken
+        the way the executor takes them (for a stage that computes several runs at once)."""
+        taken = []
+        subscription = self.subscription
+        while len(taken) < limit:
+            try:
+                with subscription.handle:
+                    info = subscription.handle.take_message(subscription.msg_type,
+                                                            subscription.raw)
+            except Exception:  # noqa: BLE001 - destroyed meanwhile: nothing more to take
+                break
+            if info is None:
+                break
+            taken.append(info[0])
+        return taken
 
     def publish(self, out) -> None:
         out.header.stamp = self.get_clock().now().to_msg()
