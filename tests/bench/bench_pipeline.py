@@ -46,6 +46,30 @@ from processes import cpu_seconds, node_processes  # noqa: E402
 from waiting import wait_for  # noqa: E402
 
 
+def run_sized_bytes(designs, speeds_mps) -> float:
+    """Mean serialized bytes of a run's RoadExcitation, VehicleResponse and DriverResponse."""
+    from rclpy.serialization import serialize_message
+
+    from humps_msgs.msg import RunRequest
+    from humps_sim.core import chain
+    from humps_sim.core.params import DriverParams, RunOptions, VehicleParams
+    from humps_sim.ros import conversions
+
+    vehicle, driver, options = VehicleParams(), DriverParams(), RunOptions()
+    total = 0
+    pairs = [(d, v) for d in designs for v in speeds_mps]
+    for design, speed in pairs:
+        request = conversions.effective_request(
+            RunRequest(design=conversions.design_to_msg(design), speed_mps=speed), options, "")
+        excitation = chain.road_excitation(design, speed, options, vehicle.wheelbase_m)
+        motion = chain.vehicle_response(vehicle, excitation)
+        series = chain.driver_response(vehicle, driver, motion)
+        total += sum(len(serialize_message(m)) for m in (
+            conversions.excitation_to_msg(excitation, request),
+            conversions.motion_to_msg(chain.body_motion(vehicle, motion), request),
+            conversions.series_to_msg(series, request)))
+    return total / len(pairs)
+
 def start_pipeline(namespace: str, with_optimiser: bool = False):
     without = [] if with_optimiser else ["--without", "optimiser"]
     proc = subprocess.Popen([str(REPO / "ros_ws" / "launch.sh"), "--namespace", namespace,
@@ -133,10 +157,9 @@ def main():
                        for name, pid in processes.items()}
         core1, _ = timed(lambda: chain.simulate_batch(designs, speeds, workers=1), 3)
         core2, _ = timed(lambda: chain.simulate_batch(designs, speeds, workers=2), 3)
-        # Bytes a run puts on the wire: excitation, vehicle and driver
-        # responses (float64 arrays), the request and the metrics.
-        samples = 16001
-        payload = 8 * (4 * (2 * samples - 1) + 8 * samples + 5 * samples)
+        # Bytes a run of the burst puts on the three run-sized topics, as the nodes
+        # serialise them (the road's spans depend on the design and speed).
+        payload = run_sized_bytes(designs, speeds)
         print(f"burst: {len(designs)} designs x 11 speeds = {runs} runs in flight at once")
         print(f"  pipeline : median {burst_median:.2f} s = {runs / burst_median:.1f} runs/s, "
               f"{len(designs) / burst_median:.2f} evaluations/s, "
