@@ -23,8 +23,8 @@
 #   --no-record        do not record the topics (default: every run's request
 #                      and metrics and the study's results to study.mcap)
 #   --record-series    record the run-sized time series too (excitation,
-#                      vehicle and driver responses: about 1.5 MB per run,
-#                      8.4 GB for the default study; --quick always does)
+#                      vehicle and driver responses: about 2.2 MB per run,
+#                      12 GB for the default study; --quick always does)
 #   --limit-kmh V, --band-kmh V, --limit-metric M: the speed-limit study
 #                      (defaults 30, 10, iso_awz; --limit-kmh 0 skips it)
 #   --vehicle NAME|FILE  the pipeline holds this vehicle (humps vehicles) instead
