@@ -91,6 +91,10 @@ def test_a_paused_stage_recovers(pipeline, ros_env, stage, pause_s):
     stderr = "".join(err_lines)
 
     request = answered["result"]
+    print(f"\n{stage} paused {pause_s} s: a request at the resume answered in "
+          f"{answered['seconds']:.2f} s; the optimisation exit {optimisation.returncode}: "
+          + (out.strip().splitlines()[0] if optimisation.returncode == 0 and out.strip()
+             else stderr.strip().splitlines()[-1]))
     assert request.returncode == 0, request.stdout + request.stderr
     assert answered["seconds"] <= ANSWER_AFTER_RESUME_S, (
         f"a request sent at the resume was answered after {answered['seconds']:.1f} s")
