@@ -93,7 +93,8 @@ def test_a_paused_stage_recovers(pipeline, ros_env, stage, pause_s):
     request = answered["result"]
     print(f"\n{stage} paused {pause_s} s: a request at the resume answered in "
           f"{answered['seconds']:.2f} s; the optimisation exit {optimisation.returncode}: "
-          + (out.strip().splitlines()[0] if optimisation.returncode == 0 and out.strip()
+          + (f"best length {json.loads(out)['best_length_m']:.4f} m (undisturbed "
+             f"{undisturbed['best_length_m']:.4f} m)" if optimisation.returncode == 0
              else stderr.strip().splitlines()[-1]))
     assert request.returncode == 0, request.stdout + request.stderr
     assert answered["seconds"] <= ANSWER_AFTER_RESUME_S, (
