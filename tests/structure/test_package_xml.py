@@ -18,6 +18,7 @@ REPO = Path(__file__).resolve().parents[2]
 ROSDEP_KEYS = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
     "numba": "python3-numba", "matplotlib": "python3-matplotlib", "mcap": "python3-mcap-pip",
+    "mcap_ros2": "python3-mcap-ros2-support-pip",
     "zstandard": "python3-zstandard", "lz4": "python3-lz4", "pymoo": "python3-pymoo-pip",
     "dask": "python3-dask", "distributed": "python3-distributed",
     "foxglove": "python3-foxglove-sdk-pip",
