@@ -24,7 +24,25 @@
   effect there. Discovery stays on loopback through
   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, not through this file.
 -->
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <!--
+    Fast DDS's own warnings and errors go to stderr, not stdout (its default
+    consumer writes everything to stdout): with two pipelines starting at
+    once, a shared-memory port that another process held made it print
+    "[RTPS_TRANSPORT_SHM Error] Failed init_port ..." into the middle of
+    the JSON that `humps optimise` printed, which was then no longer JSON.
+  -->
+  <log>
+    <use_default>FALSE</use_default>
+    <consumer>
+      <class>StdoutErrConsumer</class>
+      <property>
+        <name>stderr_threshold</name>
+        <value>Log::Kind::Info</value>
+      </property>
+    </consumer>
+  </log>
+  <profiles>
   <participant profile_name="humps_fast_discovery" is_default_profile="true">
     <rtps>
       <builtin>
@@ -64,4 +82,5 @@
       </heartbeatPeriod>
     </times>
   </data_writer>
-</profiles>
+  </profiles>
+</dds>

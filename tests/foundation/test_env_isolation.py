@@ -30,7 +30,13 @@ def test_env_sh_exports_localhost_discovery_and_profile(repo_root):
     profile = Path(env['FASTRTPS_DEFAULT_PROFILES_FILE'])
     assert profile == repo_root / 'ros_ws' / 'config' / 'fastdds_fast_discovery.xml'
     root = ET.parse(profile).getroot()  # parses as XML
-    participants = root.findall(f'{FASTDDS_NS}participant')
+    assert root.tag == f'{FASTDDS_NS}dds'
+    # Fast DDS's own log lines go to stderr: stdout is the commands' (JSON, CSV) alone.
+    consumer = root.find(f'{FASTDDS_NS}log/{FASTDDS_NS}consumer')
+    assert root.findtext(f'{FASTDDS_NS}log/{FASTDDS_NS}use_default') == 'FALSE'
+    assert consumer.findtext(f'{FASTDDS_NS}class') == 'StdoutErrConsumer'
+    assert consumer.findtext(f'{FASTDDS_NS}property/{FASTDDS_NS}value') == 'Log::Kind::Info'
+    participants = root.findall(f'{FASTDDS_NS}profiles/{FASTDDS_NS}participant')
     assert [p.get('is_default_profile') for p in participants] == ['true']
     disc = participants[0].find(f'{FASTDDS_NS}rtps/{FASTDDS_NS}builtin/{FASTDDS_NS}discovery_config')
     assert disc.findtext(f'{FASTDDS_NS}initialAnnouncements/{FASTDDS_NS}count') == '20'
