@@ -58,7 +58,9 @@ def test_the_limit_and_its_band_are_simulated_and_named(compared):
     assert first.endswith("speeds simulated 10, 20, 30, 40, 50 km/h")
     # One table per vehicle, each naming its role and thresholds.
     assert "bmw_e90 (car): comfortable <= 0.8 m/s^2 at or below 30 km/h, uncomfortable >= " \
-           "1.25 from 40 km/h; evaluated in this process" in text
+           "1.25 from 40 km/h; unilateral tyre, evaluated in this process" in text
+    # A real vehicle runs on the tyre that may leave the road (the vehicles' rule), and says so.
+    assert {v["vehicle"]: v["tyre"] for v in data["vehicles"]}["bmw_e90"] == "unilateral"
     assert "city_bus (bus): comfortable <= 0.63 m/s^2 at or below 30 km/h, need not be " \
            "slowed" in text
 

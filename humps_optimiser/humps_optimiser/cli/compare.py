@@ -25,7 +25,13 @@ from humps_sim.cli.common import (
     road_from_args,
     vehicle_name_from_args,
 )
-from humps_sim.core.params import PAPER_SPEEDS_KMH, SHAPES, ParameterError
+from humps_sim.core.params import (
+    PAPER_SPEEDS_KMH,
+    SHAPES,
+    ParameterError,
+    tyre_name,
+    vehicle_unilateral_tyre,
+)
 from humps_sim.ros.session import EXIT_NO_SERVER
 
 METRIC_CHOICES = ("iso_awz", "head_rms", "vdv", "peak")
@@ -202,7 +208,10 @@ def to_dict(comparison, designs: dict, where: dict) -> dict:
         vehicles.append({"vehicle": member.vehicle, "role": member.role,
                          "slowed": member.slowed, "comfort_threshold": member.comfort_threshold,
                          "discomfort_threshold": spec.discomfort_threshold if member.slowed
-                         else None, "evaluated_by": where[member.vehicle], "designs": rows})
+                         else None, "evaluated_by": where[member.vehicle],
+                         # The rule every evaluation of the vehicle follows (params).
+                         "tyre": tyre_name(vehicle_unilateral_tyre(member.vehicle)),
+                         "designs": rows})
     return {
         "street": {"speed_limit_kmh": street.limit_kmh, "band_kmh": street.band_kmh,
                    "uncomfortable_from_kmh": street.limit_kmh + street.band_kmh,
@@ -254,7 +263,7 @@ def print_text(data: dict, stream=None) -> None:
                   if v["slowed"] else "need not be slowed")
         where = "this process" if v["evaluated_by"] == "process" else "the pipeline"
         p(f"{v['vehicle']} ({v['role']}): comfortable <= {v['comfort_threshold']:.3g} {unit} at "
-          f"or below {limit:g} km/h, {wanted}; evaluated in {where}")
+          f"or below {limit:g} km/h, {wanted}; {v['tyre']} tyre, evaluated in {where}")
         p(f"  {'design':<{width}}  {f'at {limit:g}':>8}  {f'at {harsh:g}':>8}  "
           f"{'comfortable km/h':<18} {'uncomf. from':>12}  {'comfort':<7} {'discomfort':<10}")
         for r in v["designs"]:
