@@ -188,3 +188,35 @@ def test_requests_beyond_the_queue_limit_are_refused_as_busy_one_answer_each(
         assert len(done) >= 40
     finally:
         burst.close()
+
+
+def test_a_stopped_subscriber_of_the_series_holds_nothing_back(launch_pipeline, ros_client,
+                                                                ros_env):
+    """vehicle_series is published only while something subscribes; a subscriber that stops
+    reading (a `humps topics echo` the user suspended with Ctrl-Z) must not slow the
+    pipeline or lose an answer: 1200 runs, more than twice the topic's depth, go by it."""
+    import signal
+    import subprocess
+
+    _, namespace = launch_pipeline("--no-record", "--without", "optimiser")
+    echo = subprocess.Popen(["humps", "topics", "echo", "vehicle_series", "--namespace",
+                             namespace, "--max-array", "1", "--timeout", "600"], env=ros_env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    burst = Burst(ros_client, namespace)
+    try:
+        # The half-car sees the subscriber (graph) before the burst starts.
+        assert wait_for(lambda: any(
+            info.node_name.startswith("humps_topics")
+            for info in ros_client.node.get_subscriptions_info_by_topic(
+                f"{namespace}/vehicle_series")), 30), "the echo never subscribed"
+        os.kill(echo.pid, signal.SIGSTOP)
+        count = 1200
+        ids = burst.send(count, 7_000_000)
+        got = burst.wait_for_answers(ids, total_s=300, quiet_s=60)
+        assert got == ids, "answers in the order the requests arrived"
+        assert all(m.success for m in burst.answers)
+    finally:
+        os.kill(echo.pid, signal.SIGCONT)
+        echo.kill()
+        echo.wait(10)
+        burst.close()

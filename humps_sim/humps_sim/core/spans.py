@@ -35,9 +35,10 @@ def expand_spans(samples: int, first_index: int, spans, out: np.ndarray | None =
     ``out``: an array of shape (len(spans), samples) to fill, or None for a new one.
     """
     rows = len(spans)
-    target = np.zeros((rows, samples)) if out is None else out
-    if out is not None:
-        target[...] = 0.0
+    target = np.empty((rows, samples)) if out is None else out
+    stop = first_index + (len(spans[0]) if rows else 0)
+    target[:, :first_index] = 0.0      # each sample written once: zeros outside the span
+    target[:, stop:] = 0.0
     for row, values in enumerate(spans):
-        target[row, first_index:first_index + len(values)] = values
+        target[row, first_index:stop] = values
     return target

@@ -52,10 +52,14 @@ class HalfCarNode(PipelineStage):
         # lanes (SIMD lock-step: each run's numbers are its own alone, bit for bit), then
         # answered one by one in the order they came.
         batch = [msg] + (self.take_waiting(kernels.LANES - 1) if self._batchable(msg) else [])
-        if not all(self._batchable(m) for m in batch):
+        if all(self._batchable(m) for m in batch):
+            self._run_together(batch)
+        else:
             for m in batch:            # a large run: one at a time, within the memory budget
-                self.run_one(m)
-            return
+                self._run_together([m])
+
+    def _run_together(self, batch: list) -> None:
+        """Check, integrate (in lanes where the runs allow) and answer ``batch`` in order."""
         vehicle = self.vehicle.snapshot()
         outcome = [self.guarded(m, lambda m=m: self._excitation_of(m, vehicle)) for m in batch]
         for unilateral in (False, True):
@@ -100,17 +104,6 @@ class HalfCarNode(PipelineStage):
         except ParameterError:
             return True                # refused before anything is allocated
         return kernels.LANES * run_memory_bytes(options) <= self.max_run_memory_mb * 1_000_000
-
-    def process(self, msg: RoadExcitation) -> VehicleResponse:
-        """One run alone (a large one)."""
-        vehicle = self.vehicle.snapshot()
-        self._series = None
-        try:
-            excitation = self._excitation_of(msg, vehicle)
-        except _Upstream as failed:
-            return self.failure(msg, str(failed))
-        motion = chain.vehicle_response(vehicle, excitation, msg.request.unilateral_tyre)
-        return self._answer(msg, vehicle, motion)
 
     def guarded(self, msg, compute):
         def passing_on_upstream_failures():

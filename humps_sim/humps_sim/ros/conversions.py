@@ -224,7 +224,7 @@ def excitation_from_msg(msg: RoadExcitation, vehicle_wheelbase_m: float | None =
                        {name: from_array(getattr(msg, name)) for name in fields})
          for index_field, fields in _WHEELS},
         vehicle_wheelbase_m)
-    inputs = np.zeros((4, int(msg.samples)))
+    inputs = np.empty((4, int(msg.samples)))       # expand_spans writes every sample
     for wheel, (index_field, fields) in enumerate(_WHEELS):
         first, arrays = wheels[index_field]
         spans.expand_spans(msg.samples, first, [arrays[name] for name in fields],
@@ -242,18 +242,26 @@ _MOTION_FIELDS = ("body_heave_m", "body_heave_velocity_mps", "body_heave_acceler
 """VehicleSeries's arrays: every series of ``chain.VehicleMotion``."""
 
 
+def _series_msg(msg, result, fields, skip=()):
+    """``msg`` (a run-sized message with its run id and request) filled from ``result`` (a
+    core series: sample period, arrays, tyre summary, success, message): ``fields`` copied
+    as float64[] on success but those in ``skip``."""
+    msg.sample_period_s = float(result.sample_period_s)
+    if result.success:
+        for name in fields:
+            if name not in skip:
+                setattr(msg, name, to_array(getattr(result, name)))
+    msg.min_tyre_force_n = float(result.min_tyre_force_n)
+    msg.lift_off = bool(result.lift_off)
+    msg.success = bool(result.success)
+    msg.error_msg = "" if result.success else result.message
+    return msg
+
+
 def motion_to_msg(body: chain.BodyMotion, request: RunRequest) -> VehicleResponse:
     """The half-car's pipeline output: the body motion the driver stage reads."""
-    msg = VehicleResponse(run_id=request.run_id, request=request)
-    msg.sample_period_s = float(body.sample_period_s)
-    if body.success:
-        for name in _BODY_FIELDS:
-            setattr(msg, name, to_array(getattr(body, name)))
-    msg.min_tyre_force_n = float(body.min_tyre_force_n)
-    msg.lift_off = bool(body.lift_off)
-    msg.success = bool(body.success)
-    msg.error_msg = "" if body.success else body.message
-    return msg
+    return _series_msg(VehicleResponse(run_id=request.run_id, request=request), body,
+                       _BODY_FIELDS)
 
 
 def motion_from_msg(msg: VehicleResponse) -> chain.BodyMotion:
@@ -281,16 +289,8 @@ def motion_from_msg(msg: VehicleResponse) -> chain.BodyMotion:
 
 def vehicle_series_to_msg(motion: chain.VehicleMotion, request: RunRequest) -> VehicleSeries:
     """Every series of a half-car run (the companion topic vehicle_series)."""
-    msg = VehicleSeries(run_id=request.run_id, request=request)
-    msg.sample_period_s = float(motion.sample_period_s)
-    if motion.success:
-        for name in _MOTION_FIELDS:
-            setattr(msg, name, to_array(getattr(motion, name)))
-    msg.min_tyre_force_n = float(motion.min_tyre_force_n)
-    msg.lift_off = bool(motion.lift_off)
-    msg.success = bool(motion.success)
-    msg.error_msg = "" if motion.success else motion.message
-    return msg
+    return _series_msg(VehicleSeries(run_id=request.run_id, request=request), motion,
+                       _MOTION_FIELDS)
 
 
 def vehicle_series_from_msg(msg) -> chain.VehicleMotion:
@@ -325,18 +325,9 @@ _SERIES_FIELDS = ("head_vertical_acceleration_mps2", "head_horizontal_accelerati
 def series_to_msg(series: chain.DriverSeries, request: RunRequest) -> DriverResponse:
     """The driver's series; the seat's left empty without the seat's own degree of freedom
     (it is then the body's, which the message carries already)."""
-    msg = DriverResponse(run_id=request.run_id, request=request)
-    msg.sample_period_s = float(series.sample_period_s)
-    if series.success:
-        for name in _SERIES_FIELDS:
-            if name == stage_inputs.SEAT_FIELD and not request.seat_dof:
-                continue
-            setattr(msg, name, to_array(getattr(series, name)))
-    msg.min_tyre_force_n = float(series.min_tyre_force_n)
-    msg.lift_off = bool(series.lift_off)
-    msg.success = bool(series.success)
-    msg.error_msg = "" if series.success else series.message
-    return msg
+    return _series_msg(DriverResponse(run_id=request.run_id, request=request), series,
+                       _SERIES_FIELDS,
+                       skip=() if request.seat_dof else (stage_inputs.SEAT_FIELD,))
 
 
 def series_from_msg(msg: DriverResponse) -> chain.DriverSeries:
