@@ -259,10 +259,30 @@ def start_up_signals_held():
     """
     held = {signal.SIGINT, signal.SIGTERM}
     signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    hold = _SignalsHeld()
     try:
-        yield
+        yield hold
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+        if not hold.to_exit:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+
+
+class _SignalsHeld:
+    """``keep_to_exit()``: a process that is about to exit keeps the signals held.
+
+    A node that refused its parameters shuts rcl down and exits; a SIGTERM that
+    arrived meanwhile (the launcher stopping the pipeline because another node
+    refused too), delivered as the block ended, raced rcl's shutdown between
+    rclpy's signal thread and the main thread: a clean-clone run once had such a
+    node hang until the launcher killed it 10 s later.  Held to the end, the
+    signal is simply discarded with the process.
+    """
+
+    def __init__(self):
+        self.to_exit = False
+
+    def keep_to_exit(self) -> None:
+        self.to_exit = True
 
 
 def context_shut_down_by_a_signal() -> bool:
@@ -315,7 +335,7 @@ def run_node(node_class, args=None, executor_factory=None) -> int:
     node = None
     try:
         with stopped_quietly():
-            with start_up_signals_held():
+            with start_up_signals_held() as signals:
                 rclpy.init(args=args)
                 try:
                     compiled.check_environment()
@@ -323,6 +343,8 @@ def run_node(node_class, args=None, executor_factory=None) -> int:
                 except (ParameterError, InvalidParameterValueException,
                         InvalidParameterTypeException) as exc:
                     print(f"{Path(sys.argv[0]).name}: error: {exc}", file=sys.stderr)
+                    signals.keep_to_exit()
+                    try_shutdown()
                     return 2
                 # Built while the signals are held too: on a context a signal has
                 # shut down, building an executor is an RCLError, spinning one
