@@ -45,7 +45,7 @@ def run_messages():
                                        VehicleParams().wheelbase_m)
     motion = chain.vehicle_response(VehicleParams(), excitation)
     series = chain.driver_response(VehicleParams(), DriverParams(), motion)
-    metrics = chain.comfort_metrics(series, options.window())
+    metrics = chain.comfort_metrics(series, options.window(), request.speed_mps)
     return [request, conversions.excitation_to_msg(excitation, effective),
             conversions.motion_to_msg(chain.body_motion(VehicleParams(), motion), effective),
             conversions.series_to_msg(series, effective),

@@ -90,7 +90,7 @@ def study_runs_messages(layout: str, runs: int = 44):
                                                    vehicle.wheelbase_m)
                 motion = chain.vehicle_response(vehicle, excitation)
                 series = chain.driver_response(vehicle, driver, motion)
-                metrics = chain.comfort_metrics(series, options.window())
+                metrics = chain.comfort_metrics(series, options.window(), speed_kmh / 3.6)
                 road = conversions.excitation_to_msg(excitation, request)
                 if layout == "before":
                     whole = RoadExcitation(run_id=1, request=request, success=True)

@@ -155,7 +155,7 @@ def test_worker_task_is_ros_free():
             "DriverParams(), RunOptions())\n"
             "ok, bad = r.outcomes\n"
             "assert ok.success and ok.run_id == 7, ok\n"
-            "assert ok.metrics['rms_az_head'] == chain.run(d, 5.0).metrics['rms_az_head']\n"
+            "assert ok.metrics == chain.run(d, 5.0).metrics\n"
             "assert not bad.success and 'speed_mps' in bad.message, bad\n"
             "left = [m for m in sys.modules if m.startswith(('rclpy', 'humps_msgs', 'rosidl'))"
             " and sys.modules[m] is not None]\n"

@@ -38,7 +38,7 @@ def test_core_matches_reference(shape, length, kmh):
     reference = _stored(shape, length, kmh)
     core = chain.run(HumpDesign(shape, length), kmh / 3.6)
     assert core.success
-    az, ax = core.metrics["rms_az_head"], core.metrics["rms_ax_head"]
+    az, ax = core.metrics.head_vertical_rms_mps2, core.metrics.head_horizontal_rms_mps2
     # A model changed on purpose moves the reference too: then regenerate it.
     assert az == pytest.approx(reference["rms_az_head"], rel=1e-3), f"or, if the model changed, {STALE}"
     assert ax == pytest.approx(reference["rms_ax_head"], rel=5e-3), f"or, if the model changed, {STALE}"

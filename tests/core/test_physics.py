@@ -214,11 +214,11 @@ def test_unilateral_tyre_never_pulls():
     design = HumpDesign("trapezoidal", 3.5)
     bilateral = chain.run(design, 60 / 3.6)
     unilateral = chain.run(design, 60 / 3.6, options=RunOptions(unilateral_tyre=True))
-    assert bilateral.metrics["min_tyre_force_n"] < 0 and bilateral.metrics["lift_off"]
-    assert unilateral.metrics["min_tyre_force_n"] == 0.0 and unilateral.metrics["lift_off"]
+    assert bilateral.metrics.min_tyre_force_n < 0 and bilateral.metrics.lift_off
+    assert unilateral.metrics.min_tyre_force_n == 0.0 and unilateral.metrics.lift_off
     gentle = chain.run(HumpDesign("sinusoidal", 4.5), 10 / 3.6,
                        options=RunOptions(unilateral_tyre=True))
-    assert gentle.metrics["min_tyre_force_n"] > 0 and not gentle.metrics["lift_off"]
+    assert gentle.metrics.min_tyre_force_n > 0 and not gentle.metrics.lift_off
 
 
 def test_seat_dof_changes_the_seat_not_the_car():
@@ -226,19 +226,19 @@ def test_seat_dof_changes_the_seat_not_the_car():
     plain = chain.run(design, 22 / 3.6)
     seated = chain.run(design, 22 / 3.6, options=RunOptions(seat_dof=True))
     np.testing.assert_array_equal(plain.vehicle.body_heave_m, seated.vehicle.body_heave_m)
-    assert seated.metrics["rms_az_head"] != plain.metrics["rms_az_head"]
+    assert seated.metrics.head_vertical_rms_mps2 != plain.metrics.head_vertical_rms_mps2
     # The seat filters the body's motion: its RMS differs from the body's.
-    assert seated.metrics["rms_az_seat"] != pytest.approx(seated.metrics["rms_az_body"], rel=1e-3)
+    assert seated.metrics.seat_vertical_rms_mps2 != pytest.approx(seated.metrics.body_vertical_rms_mps2, rel=1e-3)
 
 
 def test_window_is_applied_and_reported():
     design = HumpDesign("half_sine", 3.5)
     full = chain.run(design, 30 / 3.6)
     early = chain.run(design, 30 / 3.6, options=RunOptions(window_end_s=2.0))
-    assert early.metrics["window_end_s"] == 2.0 and early.metrics["samples"] == 4001
+    assert early.metrics.window_end_s == 2.0 and early.metrics.samples == 4001
     az = full.driver.head_vertical_acceleration_mps2[:4001]
-    assert early.metrics["rms_az_head"] == pytest.approx(np.sqrt(np.mean(az ** 2)), rel=1e-12)
-    assert full.metrics["samples"] == 16001
+    assert early.metrics.head_vertical_rms_mps2 == pytest.approx(np.sqrt(np.mean(az ** 2)), rel=1e-12)
+    assert full.metrics.samples == 16001
 
 
 def test_diverging_run_is_failed_not_measured():
@@ -248,7 +248,7 @@ def test_diverging_run_is_failed_not_measured():
     assert not result.success
     assert result.objective is None
     assert "diverged" in result.message
-    assert "rms_az_head" not in result.runs[0].metrics
+    assert result.runs[0].metrics is None
     # The series up to the failure are kept; after it, NaN (never leftover memory).
     motion = result.runs[0].vehicle
     heave = motion.body_heave_m
@@ -262,8 +262,8 @@ def test_diverging_run_is_failed_not_measured():
 
 def test_objective_is_eq45():
     result = chain.simulate(HumpDesign("sinusoidal", 4.0), [15 / 3.6, 40 / 3.6])
-    az = [r.metrics["rms_az_head"] for r in result.runs]
-    ax = [r.metrics["rms_ax_head"] for r in result.runs]
+    az = [r.metrics.head_vertical_rms_mps2 for r in result.runs]
+    ax = [r.metrics.head_horizontal_rms_mps2 for r in result.runs]
     assert result.objective == pytest.approx(0.5 * np.mean(az) + 0.5 * np.mean(ax), rel=1e-15)
 
 

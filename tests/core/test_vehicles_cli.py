@@ -76,7 +76,7 @@ def test_evaluate_each_vehicle_on_the_round_top_preset(name):
     expected = chain.simulate(preset("uk_round_top").design, [20 / 3.6, 40 / 3.6], params,
                               options=RunOptions(unilateral_tyre=unilateral), keep_series=False)
     got = [r["rms_az_head"] for r in data["per_speed"]]
-    assert got == [r.metrics["rms_az_head"] for r in expected.runs]
+    assert got == [r.metrics.head_vertical_rms_mps2 for r in expected.runs]
     assert data["vehicle"]["body_mass_kg"] == params.body_mass_kg
 
 
@@ -113,7 +113,7 @@ def test_paper_keeps_the_papers_bilateral_tyre_and_numbers(args):
     expected = chain.simulate(design, [v / 3.6 for v in range(10, 61, 5)], keep_series=False)
     assert data["objective"] == expected.objective
     assert [r["rms_az_head"] for r in data["per_speed"]] == \
-        [r.metrics["rms_az_head"] for r in expected.runs]
+        [r.metrics.head_vertical_rms_mps2 for r in expected.runs]
     unilateral = json.loads(humps("evaluate", "--shape", "circular", "--length", "3.5",
                                   "--json", "--unilateral-tyre", "--speeds-kmh", "60",
                                   *args).stdout)
@@ -152,7 +152,7 @@ def test_default_vehicle_is_the_papers():
                             "--json").stdout)
     assert data["vehicle_name"] == "paper"
     assert data["per_speed"][0]["rms_az_head"] == \
-        chain.run(preset("uk_round_top").design, 25 / 3.6).metrics["rms_az_head"]
+        chain.run(preset("uk_round_top").design, 25 / 3.6).metrics.head_vertical_rms_mps2
 
 
 @pytest.mark.parametrize("args,needle", [
@@ -210,8 +210,8 @@ def test_road_class_in_evaluate_equals_the_core_with_that_road():
     rough = chain.run(design, 30 / 3.6, params, options=real,
                       surface=iso8608.RoadSurface("C", 4)).metrics
     smooth = chain.run(design, 30 / 3.6, params, options=real).metrics
-    assert data["per_speed"][0]["rms_az_head"] == rough["rms_az_head"]
-    assert rough["rms_az_head"] != smooth["rms_az_head"]
+    assert data["per_speed"][0]["rms_az_head"] == rough.head_vertical_rms_mps2
+    assert rough.head_vertical_rms_mps2 != smooth.head_vertical_rms_mps2
 
 
 def test_run_road_is_the_documented_profile_and_starts_at_rest():

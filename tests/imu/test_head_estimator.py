@@ -51,10 +51,10 @@ def test_head_estimate_reproduces_the_simulators_head(case, lever):
     a, w = imu_of(case, lever)
     est = imu_head.estimate_head(a, w, 2000.0,
                                  options=imu_head.HeadEstimatorOptions(imu_behind_cg_m=lever))
-    assert rms(est.head_vertical_acceleration_mps2) == pytest.approx(case.metrics["rms_az_head"], rel=0.01)
-    assert rms(est.head_horizontal_acceleration_mps2) == pytest.approx(case.metrics["rms_ax_head"], rel=0.05)
+    assert rms(est.head_vertical_acceleration_mps2) == pytest.approx(case.metrics.head_vertical_rms_mps2, rel=0.01)
+    assert rms(est.head_horizontal_acceleration_mps2) == pytest.approx(case.metrics.head_horizontal_rms_mps2, rel=0.05)
     assert rms(est.head_absolute_horizontal_acceleration_mps2) == pytest.approx(
-        case.metrics["rms_ax_head_absolute"], rel=0.05)
+        case.metrics.head_absolute_horizontal_rms_mps2, rel=0.05)
 
 
 def test_heave_alone_gives_the_high_passed_truth(case):

@@ -147,7 +147,7 @@ def test_simulated_vehicle_through_the_node_equals_the_core(comfort, names, ros_
     assert summary.iso_comfort_reaction == ref["comfort_reaction"]
     assert summary.rms_az_seat_mps2 == pytest.approx(ref["rms_z"], rel=1e-12)
     # The seat of the simulation is the body at the pelvis point: the same numbers again.
-    assert summary.iso_awz_wk_mps2 == pytest.approx(run.metrics["iso_awz_wk_seat"], rel=1e-12)
+    assert summary.iso_awz_wk_mps2 == pytest.approx(run.metrics.iso.seat_vertical_wk_rms_mps2, rel=1e-12)
     # Windows: 5 s every 1 s, each the core's on its samples.
     weighting = iso.SeatWeighting(2000.0)
     weighted = np.vstack([weighting.process(ax, np.zeros_like(ax), az), weighting.flush()])
@@ -167,8 +167,8 @@ def test_simulated_vehicle_through_the_node_equals_the_core(comfort, names, ros_
                                  options=imu_head.HeadEstimatorOptions(imu_behind_cg_m=LEVER))
     assert summary.rms_az_head_mps2 == pytest.approx(
         float(np.sqrt(np.mean(est.head_vertical_acceleration_mps2 ** 2))), rel=1e-9)
-    assert summary.rms_az_head_mps2 == pytest.approx(run.metrics["rms_az_head"], rel=0.01)
-    assert summary.rms_ax_head_mps2 == pytest.approx(run.metrics["rms_ax_head"], rel=0.05)
+    assert summary.rms_az_head_mps2 == pytest.approx(run.metrics.head_vertical_rms_mps2, rel=0.01)
+    assert summary.rms_ax_head_mps2 == pytest.approx(run.metrics.head_horizontal_rms_mps2, rel=0.05)
 
 
 def test_every_kind_of_bad_sample_counted_node_alive_good_parts_right(comfort, names,

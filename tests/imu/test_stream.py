@@ -239,7 +239,7 @@ def test_head_estimate_in_the_stream_matches_the_core_estimator():
                                  options=imu_head.HeadEstimatorOptions(imu_behind_cg_m=0.3))
     assert s["head"]["rms_az_head"] == pytest.approx(
         float(np.sqrt(np.mean(est.head_vertical_acceleration_mps2 ** 2))), rel=1e-9)
-    assert s["head"]["rms_az_head"] == pytest.approx(run.metrics["rms_az_head"], rel=0.01)
+    assert s["head"]["rms_az_head"] == pytest.approx(run.metrics.head_vertical_rms_mps2, rel=0.01)
 
 
 @pytest.mark.parametrize("kwargs,field", [

@@ -46,9 +46,9 @@ class LinearFleet:
         out = []
         for d in designs:
             k = d.length_m / 100
-            car = tuple(SimpleNamespace(speed_mps=v / 3.6, iso_awz_wk_mps2=k * v * v / 30,
+            car = tuple(SimpleNamespace(speed_mps=v / 3.6, head_vertical_wk_rms_mps2=k * v * v / 30,
                                         vehicle_name="car_a") for v in SPEEDS_KMH)
-            van = tuple(SimpleNamespace(speed_mps=v / 3.6, iso_awz_wk_mps2=2 * k * v,
+            van = tuple(SimpleNamespace(speed_mps=v / 3.6, head_vertical_wk_rms_mps2=2 * k * v,
                                         vehicle_name="van_e") for v in SPEEDS_KMH)
             out.append(Evaluation(d, 0.0, 0.0, 0.0, car, (("car_a", car), ("van_e", van))))
         return out
@@ -129,7 +129,7 @@ def test_without_the_van_the_goals_can_be_met():
 
 def test_single_vehicle_binding_matches_the_limit_constraint():
     spec = ObjectiveSpec("limit", "iso_awz")
-    rows = tuple(SimpleNamespace(speed_mps=v / 3.6, iso_awz_wk_mps2=0.03 * v,
+    rows = tuple(SimpleNamespace(speed_mps=v / 3.6, head_vertical_wk_rms_mps2=0.03 * v,
                                  vehicle_name="paper") for v in SPEEDS_KMH)
     evaluation = Evaluation(HumpDesign("circular", 3.5), 0, 0, 0, rows)
     b = binding_term(spec, evaluation)
@@ -173,13 +173,13 @@ def test_fleet_of_real_vehicles_ranges_agree_with_dense_scans():
         # (with the unilateral tyre: the fleet's real vehicles get it, as everywhere)
         direct = chain.run(design, rows[2].speed_mps, vehicles[name], driver, real_tyre,
                            keep_series=False).metrics
-        assert rows[2].iso_awz_wk_mps2 == direct["iso_awz_wk_head"]
+        assert rows[2].head_vertical_wk_rms_mps2 == direct.iso.head_vertical_wk_rms_mps2
         scan = chain.simulate(design, dense, vehicles[name], driver, real_tyre,
                               keep_series=False)
-        values = [r.metrics["iso_awz_wk_head"] for r in scan.runs]
+        values = [r.metrics.iso.head_vertical_wk_rms_mps2 for r in scan.runs]
         for threshold in (member.comfort_threshold, spec.discomfort_threshold):
             coarse = speed_ranges([r.speed_mps for r in rows],
-                                  [r.iso_awz_wk_mps2 for r in rows], threshold)
+                                  [r.head_vertical_wk_rms_mps2 for r in rows], threshold)
             fine = speed_ranges(dense, values, threshold)
             for crossing in coarse.crossings:
                 assert min(abs(crossing - c) for c in fine.crossings) <= step
@@ -204,6 +204,6 @@ def test_the_core_runs_each_fleet_vehicle_with_its_own_tyre():
         direct = chain.run(design, speeds[0], vehicle, DriverParams(),
                            RunOptions(duration_s=4.0, unilateral_tyre=unilateral),
                            keep_series=False).metrics
-        assert row.min_tyre_force_n == direct["min_tyre_force_n"], name
-        assert row.rms_az_head_mps2 == direct["rms_az_head"], name
+        assert row.min_tyre_force_n == direct.min_tyre_force_n, name
+        assert row.head_vertical_rms_mps2 == direct.head_vertical_rms_mps2, name
         assert (row.min_tyre_force_n >= 0.0) == unilateral, (name, row.min_tyre_force_n)

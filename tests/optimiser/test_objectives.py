@@ -26,9 +26,9 @@ class Synthetic:
     def evaluate(self, designs):
         out = []
         for d in designs:
-            rows = tuple(SimpleNamespace(speed_mps=v / 3.6, iso_awz_wk_mps2=0.1 / d.length_m * v,
-                                         rms_az_head_mps2=0.0, peak_az_head_mps2=0.0,
-                                         iso_vdv_z_mps175=0.0) for v in SPEEDS_KMH)
+            rows = tuple(SimpleNamespace(speed_mps=v / 3.6, head_vertical_wk_rms_mps2=0.1 / d.length_m * v,
+                                         head_vertical_rms_mps2=0.0, head_vertical_peak_mps2=0.0,
+                                         head_vertical_vdv_mps175=0.0) for v in SPEEDS_KMH)
             out.append(Evaluation(d, 0.0, 0.0, 0.0, rows))
         return out
 

@@ -74,8 +74,8 @@ def test_evaluate_design_service_equals_core(pipeline, ros_client):
     core = chain.simulate(design, [v / 3.6 for v in SPEEDS_KMH])
     assert response.objective_mps2 == pytest.approx(core.objective, rel=1e-15)
     for row, run in zip(response.per_speed, core.runs):
-        assert row.rms_az_head_mps2 == run.metrics["rms_az_head"]
-        assert row.rms_ax_head_mps2 == run.metrics["rms_ax_head"]
+        assert row.rms_az_head_mps2 == run.metrics.head_vertical_rms_mps2
+        assert row.rms_ax_head_mps2 == run.metrics.head_horizontal_rms_mps2
     bad = call_service(client, EvaluateDesign.Request(
         design=conversions.design_to_msg(design), speeds_mps=[5.0, -1.0]), wait_for, 20)
     assert not bad.success and "speeds_mps[1]" in bad.error_msg
@@ -243,7 +243,7 @@ def test_limit_objective_through_the_pipeline_matches_a_grid(action):
     grid = []
     for length in lengths:
         runs = chain.simulate(HumpDesign("half_sine", length), [v / 3.6 for v in speeds_kmh]).runs
-        d = [r.metrics["rms_az_head"] for r in runs]
+        d = [r.metrics.head_vertical_rms_mps2 for r in runs]
         violation = sum(max(0.0, threshold - x) for x in d[2:])
         grid.append((violation, max(d[:2]), length))
     violation, worst_below, best_length = min(grid)

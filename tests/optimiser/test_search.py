@@ -89,7 +89,7 @@ def test_nsga2_front_is_non_dominated():
     assert len(front) >= 2
     for a in front:
         for b in evaluator.history:
-            assert not (b.mean_rms_az < a.mean_rms_az and b.mean_rms_ax < a.mean_rms_ax)
+            assert not (b.mean_head_vertical_rms_mps2 < a.mean_head_vertical_rms_mps2 and b.mean_head_horizontal_rms_mps2 < a.mean_head_horizontal_rms_mps2)
 
 
 def test_pareto_front_of_known_points():
@@ -97,7 +97,7 @@ def test_pareto_front_of_known_points():
 
     d = HumpDesign("circular", 3.5)
     points = [Evaluation(d, 0, az, ax) for az, ax in [(1, 5), (2, 3), (3, 4), (4, 1), (2.5, 3)]]
-    assert [(e.mean_rms_az, e.mean_rms_ax) for e in pareto_front(points)] == [(1, 5), (2, 3), (4, 1)]
+    assert [(e.mean_head_vertical_rms_mps2, e.mean_head_horizontal_rms_mps2) for e in pareto_front(points)] == [(1, 5), (2, 3), (4, 1)]
 
 
 @pytest.mark.parametrize("kwargs,field", [

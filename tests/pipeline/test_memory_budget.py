@@ -181,11 +181,11 @@ def test_every_later_stage_refuses_a_message_over_the_budget_naming_it(
             assert "1001 samples" in answer.error_msg, (stage, answer.error_msg)
         core = chain.comfort_metrics(chain.driver_response(
             vehicle, DriverParams(), chain.vehicle_response(vehicle, chain.road_excitation(
-                DESIGN, 5.0, inside, vehicle.wheelbase_m))), inside.window())
+                DESIGN, 5.0, inside, vehicle.wheelbase_m))), inside.window(), 5.0)
         for stage, run_id in ids.items():
             for answer in answers[run_id + 100]:   # one per copy sent
                 assert answer.success, (stage, answer.error_msg)
-                assert answer.rms_az_head_mps2 == core["rms_az_head"], stage
+                assert answer.rms_az_head_mps2 == core.head_vertical_rms_mps2, stage
     finally:
         ros_client.executor.remove_node(node)
         node.destroy_node()

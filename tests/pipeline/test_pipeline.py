@@ -47,12 +47,12 @@ def test_metrics_equal_the_core_exactly(client):
         got = p.result
         assert got.success, got.error_msg
         expected = chain.run(design, speed).metrics
-        assert got.rms_az_head_mps2 == expected["rms_az_head"]
-        assert got.rms_ax_head_mps2 == expected["rms_ax_head"]
-        assert got.peak_az_head_mps2 == expected["peak_az_head"]
-        assert got.rms_az_body_mps2 == expected["rms_az_body"]
-        assert got.min_tyre_force_n == expected["min_tyre_force_n"]
-        assert got.lift_off == expected["lift_off"]
+        assert got.rms_az_head_mps2 == expected.head_vertical_rms_mps2
+        assert got.rms_ax_head_mps2 == expected.head_horizontal_rms_mps2
+        assert got.peak_az_head_mps2 == expected.head_vertical_peak_mps2
+        assert got.rms_az_body_mps2 == expected.body_vertical_rms_mps2
+        assert got.min_tyre_force_n == expected.min_tyre_force_n
+        assert got.lift_off == expected.lift_off
         assert (got.window_start_s, got.window_end_s, got.samples) == (0.0, 8.0, 16001)
         assert conversions.design_from_msg(got.design) == design
         assert got.speed_mps == speed
@@ -103,8 +103,8 @@ def test_request_options_travel_end_to_end(client):
                          seat_dof=True, window_end_s=3.0)
     expected = chain.run(design, 50 / 3.6, options=options).metrics
     assert got.result.success, got.result.error_msg
-    assert got.result.rms_az_head_mps2 == expected["rms_az_head"]
-    assert got.result.rms_az_seat_mps2 == expected["rms_az_seat"]
+    assert got.result.rms_az_head_mps2 == expected.head_vertical_rms_mps2
+    assert got.result.rms_az_seat_mps2 == expected.seat_vertical_rms_mps2
     assert got.result.window_end_s == 3.0 and got.result.samples == 3001
     assert got.result.min_tyre_force_n >= 0.0
 
@@ -171,7 +171,7 @@ def test_parameter_change_applies_to_next_run_and_bad_value_refused(pipeline, ro
         design = HumpDesign("half_sine", 3.5)
         got = run_all(client, [request(design, 20 / 3.6)])[0].result
         heavier = chain.run(design, 20 / 3.6, vehicle=VehicleParams(body_mass_kg=1400.0)).metrics
-        assert got.rms_az_head_mps2 == heavier["rms_az_head"]
+        assert got.rms_az_head_mps2 == heavier.head_vertical_rms_mps2
     finally:
         assert set_mass(1180.0).successful
     ros_client.node.destroy_client(service)
@@ -184,7 +184,7 @@ def test_humps_request_cli(pipeline, ros_env):
                           env=ros_env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
-    expected = chain.run(HumpDesign("trapezoidal", 4.0), 30 / 3.6).metrics
+    expected = chain.run(HumpDesign("trapezoidal", 4.0), 30 / 3.6).json_row()
     for key in ("rms_az_head", "rms_ax_head", "peak_az_head", "rms_az_body",
                 "min_tyre_force_n", "lift_off"):
         assert data[key] == expected[key]

@@ -366,7 +366,7 @@ def test_a_field_out_of_range_is_one_failure_naming_it(sent, probe, index):
 
 
 def _expected_metrics(series):
-    return chain.comfort_metrics(series, OPTIONS.window())
+    return chain.comfort_metrics(series, OPTIONS.window(), SPEED)
 
 
 def test_every_node_alive_and_valid_messages_give_the_cores_metrics(sent, probe, pipeline):
@@ -385,12 +385,12 @@ def test_every_node_alive_and_valid_messages_give_the_cores_metrics(sent, probe,
         assert len(answers) == 1
         got = answers[0]
         assert got.success, f"{stage}: {got.error_msg}"
-        assert got.rms_az_head_mps2 == expected["rms_az_head"]
-        assert got.rms_ax_head_mps2 == expected["rms_ax_head"]
-        assert got.peak_az_head_mps2 == expected["peak_az_head"]
-        assert got.rms_az_body_mps2 == expected["rms_az_body"]
-        assert got.iso_awz_wk_mps2 == expected["iso_awz_wk_head"]
-        assert got.min_tyre_force_n == expected["min_tyre_force_n"]
+        assert got.rms_az_head_mps2 == expected.head_vertical_rms_mps2
+        assert got.rms_ax_head_mps2 == expected.head_horizontal_rms_mps2
+        assert got.peak_az_head_mps2 == expected.head_vertical_peak_mps2
+        assert got.rms_az_body_mps2 == expected.body_vertical_rms_mps2
+        assert got.iso_awz_wk_mps2 == expected.iso.head_vertical_wk_rms_mps2
+        assert got.min_tyre_force_n == expected.min_tyre_force_n
         assert got.samples == OPTIONS.samples
 
 
@@ -403,6 +403,6 @@ def test_a_valid_run_through_the_road_node_still_succeeds(sent, pipeline, ros_cl
         got = pending.result
         assert got.success, got.error_msg
         expected = chain.run(DESIGN, SPEED, options=OPTIONS).metrics
-        assert got.rms_az_head_mps2 == expected["rms_az_head"]
-        assert got.rms_ax_head_mps2 == expected["rms_ax_head"]
-        assert got.min_tyre_force_n == expected["min_tyre_force_n"]
+        assert got.rms_az_head_mps2 == expected.head_vertical_rms_mps2
+        assert got.rms_ax_head_mps2 == expected.head_horizontal_rms_mps2
+        assert got.min_tyre_force_n == expected.min_tyre_force_n

@@ -57,11 +57,11 @@ def test_runs_use_and_name_the_pipelines_vehicle(client):
     assert got.success, got.error_msg
     assert got.vehicle_name == VEHICLE and got.road_class == ""
     expected = chain.run(design, 30 / 3.6, get_vehicle(VEHICLE).params).metrics
-    assert got.rms_az_head_mps2 == expected["rms_az_head"]
-    assert got.iso_awz_wk_mps2 == expected["iso_awz_wk_head"]
+    assert got.rms_az_head_mps2 == expected.head_vertical_rms_mps2
+    assert got.iso_awz_wk_mps2 == expected.iso.head_vertical_wk_rms_mps2
     named = run(client, design=conversions.design_to_msg(design), speed_mps=30 / 3.6,
                 vehicle_name=VEHICLE)
-    assert named.success and named.rms_az_head_mps2 == expected["rms_az_head"]
+    assert named.success and named.rms_az_head_mps2 == expected.head_vertical_rms_mps2
 
 
 def test_a_request_for_another_vehicle_is_refused_clearly(client):
@@ -81,7 +81,7 @@ def test_road_class_travels_and_equals_the_core(client):
     assert (got.road_class, got.road_seed) == ("C", 3)
     expected = chain.run(design, 25 / 3.6, get_vehicle(VEHICLE).params,
                          surface=RoadSurface("C", 3)).metrics
-    assert got.rms_az_head_mps2 == expected["rms_az_head"]
+    assert got.rms_az_head_mps2 == expected.head_vertical_rms_mps2
     bad = run(client, design=conversions.design_to_msg(design), speed_mps=25 / 3.6,
               road_class="Q")
     assert not bad.success and "request.road_class" in bad.error_msg
@@ -122,8 +122,8 @@ def test_evaluate_design_refuses_another_vehicle(pipeline, ros_client, ros_env):
     expected = chain.run(preset("uk_round_top").design, 60 / 3.6, get_vehicle(VEHICLE).params,
                          options=REAL_TYRE).metrics
     got = response.per_speed[0]
-    assert got.min_tyre_force_n == expected["min_tyre_force_n"] == 0.0 and got.lift_off
-    assert got.rms_az_head_mps2 == expected["rms_az_head"]
+    assert got.min_tyre_force_n == expected.min_tyre_force_n == 0.0 and got.lift_off
+    assert got.rms_az_head_mps2 == expected.head_vertical_rms_mps2
     remote = subprocess.run(["humps", "evaluate-remote", "--preset", "uk_round_top",
                              "--speeds-kmh", "60", "--namespace", pipeline[1]],
                             capture_output=True, text=True, env=ros_env, timeout=180)
@@ -167,10 +167,10 @@ def test_fleet_goal_pipeline_and_core_vehicles(pipeline, ros_client):
     assert len(ambulance) == len(car) == 3
     expected = chain.run(design, speeds[1], get_vehicle("uaz_ambulance").params,
                          options=REAL_TYRE).metrics
-    assert ambulance[1].iso_awz_wk_mps2 == expected["iso_awz_wk_head"]
+    assert ambulance[1].iso_awz_wk_mps2 == expected.iso.head_vertical_wk_rms_mps2
     expected_car = chain.run(design, speeds[1], get_vehicle(VEHICLE).params,
                              options=REAL_TYRE).metrics
-    assert car[1].iso_awz_wk_mps2 == expected_car["iso_awz_wk_head"]
+    assert car[1].iso_awz_wk_mps2 == expected_car.iso.head_vertical_wk_rms_mps2
     assert car[1].run_id != 0 and ambulance[1].run_id == 0
     for value in result.fleet_uncomfortable_from_mps:
         assert math.isnan(value) or speeds[0] <= value <= speeds[-1]

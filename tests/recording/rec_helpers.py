@@ -19,7 +19,7 @@ def short_run_messages(run_id=7, speed_kmh=30.0):
                                        VehicleParams().wheelbase_m)
     motion = chain.vehicle_response(VehicleParams(), excitation)
     series = chain.driver_response(VehicleParams(), DriverParams(), motion)
-    metrics = chain.comfort_metrics(series, options.window())
+    metrics = chain.comfort_metrics(series, options.window(), request.speed_mps)
     return [("run_requests", request), ("road_excitation",
                                         conversions.excitation_to_msg(excitation, effective)),
             ("vehicle_response", conversions.motion_to_msg(

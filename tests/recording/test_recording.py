@@ -190,7 +190,7 @@ def test_analyze_gives_the_live_table(session, ros_env):
     # and the live run equals the core in-process (so analyze does too)
     for (design, speed), p in zip(CASES, session["pending"]):
         expected = chain.run(design, speed / 3.6, options=RunOptions(**OPTIONS)).metrics
-        assert rows[p.request.run_id]["rms_az_head"] == expected["rms_az_head"]
+        assert rows[p.request.run_id]["rms_az_head"] == expected.head_vertical_rms_mps2
     text = subprocess.run(["humps", "analyze", str(session["path"])], env=ros_env,
                           capture_output=True, text=True, timeout=120)
     assert text.returncode == 0

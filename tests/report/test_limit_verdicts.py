@@ -68,9 +68,9 @@ class CoreRemote:
                 m = run.metrics
                 self.cache[design, v] = {
                     "speed_kmh": mps_to_kmh(run.speed_mps), "speed_mps": run.speed_mps,
-                    "rms_az_head": m["rms_az_head"], "rms_ax_head": m["rms_ax_head"],
-                    "peak_az_head": m["peak_az_head"], "iso_awz_wk": m["iso_awz_wk_head"],
-                    "iso_vdv_z": m["iso_vdv_z_head"], "lift_off": m["lift_off"],
+                    "rms_az_head": m.head_vertical_rms_mps2, "rms_ax_head": m.head_horizontal_rms_mps2,
+                    "peak_az_head": m.head_vertical_peak_mps2, "iso_awz_wk": m.iso.head_vertical_wk_rms_mps2,
+                    "iso_vdv_z": m.iso.head_vertical_vdv_mps175, "lift_off": m.lift_off,
                     "vehicle_name": "paper"}
         return {"per_speed": [self.cache[design, v] for v in speeds_kmh]}
 

@@ -313,6 +313,7 @@ def run_fleet_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, fle
     from humps_optimiser.core.search import Evaluation
     from humps_sim.core.params import load_config_dir
     from humps_sim.core.presets import PRESETS
+    from humps_sim.core.results import SpeedRow
     from humps_sim.core.vehicles import get_vehicle
     from humps_sim.io.config_files import default_config_dir
 
@@ -344,17 +345,9 @@ def run_fleet_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, fle
 
     def design_entry(name, kind, design, by_vehicle_rows, extra):
         # The objective's own verdict from the same figures (the optimiser's rule).
-        class _Row:
-            def __init__(self, row):
-                self.speed_mps = row["speed_mps"]
-                self.vehicle_name = row.get("vehicle_name", "")
-                for key, field in (("rms_az_head", "rms_az_head_mps2"),
-                                   ("iso_awz_wk", "iso_awz_wk_mps2"),
-                                   ("iso_vdv_z", "iso_vdv_z_mps175"),
-                                   ("peak_az_head", "peak_az_head_mps2")):
-                    setattr(self, field, row[key])
         evaluation = Evaluation(design, 0.0, 0.0, 0.0, (), tuple(
-            (v, tuple(_Row(r) for r in rows)) for v, rows in by_vehicle_rows.items()))
+            (v, tuple(SpeedRow.from_json(r) for r in rows))
+            for v, rows in by_vehicle_rows.items()))
         binding = binding_term(spec, evaluation)
         vehicles = [dict(_fleet_ranges(spec, v, rows), per_speed=rows)
                     for v, rows in by_vehicle_rows.items()]
@@ -369,11 +362,7 @@ def run_fleet_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, fle
                 "vehicles": vehicles, **extra}
 
     def rows_of(evaluation):
-        return [{"speed_mps": m.speed_mps, "speed_kmh": mps_to_kmh(m.speed_mps),
-                 "rms_az_head": m.rms_az_head_mps2, "rms_ax_head": m.rms_ax_head_mps2,
-                 "peak_az_head": m.peak_az_head_mps2, "iso_awz_wk": m.iso_awz_wk_mps2,
-                 "iso_vdv_z": m.iso_vdv_z_mps175, "lift_off": m.lift_off,
-                 "vehicle_name": m.vehicle_name} for m in evaluation.per_speed]
+        return [m.to_json() for m in evaluation.per_speed]
 
     for name, preset in PRESETS.items():
         d = preset.design

@@ -136,11 +136,11 @@ def evaluate_street(street, designs: dict, speeds_kmh, args):
     from humps_optimiser.core.fleet import core_evaluations
     from humps_optimiser.core.objectives import METRICS
     from humps_sim.core.params import load_config_dir
+    from humps_sim.core.results import measure_json_key
     from humps_sim.io.config_files import default_config_dir
 
     field = METRICS[street.spec.metric][0]
-    key = {"iso_awz_wk_mps2": "iso_awz_wk", "rms_az_head_mps2": "rms_az_head",
-           "iso_vdv_z_mps175": "iso_vdv_z", "peak_az_head_mps2": "peak_az_head"}[field]
+    key = measure_json_key(street.spec.metric)
     curves, where = {}, {}
     remaining = [m.vehicle for m in street.spec.fleet]
     if args.via == "pipeline":

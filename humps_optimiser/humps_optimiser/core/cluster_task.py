@@ -26,6 +26,7 @@ from humps_sim.core.params import (
     RunOptions,
     VehicleParams,
 )
+from humps_sim.core.results import RunMetrics
 
 
 @dataclass(frozen=True)
@@ -39,12 +40,14 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """What comes back for one run: the core's metric dict, or why it failed."""
+    """What comes back for one run: the core's metrics, or why it failed."""
 
     run_id: int
     success: bool
     message: str
-    metrics: dict
+    metrics: RunMetrics | None = None     # None when the run failed
+    min_tyre_force_n: float = 0.0         # of a failed run too, where it got that far
+    lift_off: bool = False
 
 
 @dataclass(frozen=True)
@@ -75,9 +78,9 @@ def run_chunk(runs, vehicle: VehicleParams, driver: DriverParams,
             result = chain.run(spec.design, spec.speed_mps, vehicle, driver, options,
                                keep_series=False)
         except ParameterError as exc:
-            outcomes.append(RunOutcome(spec.run_id, False, str(exc), {}))
+            outcomes.append(RunOutcome(spec.run_id, False, str(exc)))
             continue
         outcomes.append(RunOutcome(spec.run_id, bool(result.success), result.message,
-                                   dict(result.metrics)))
+                                   result.metrics, result.min_tyre_force_n, result.lift_off))
     return ChunkResult(tuple(outcomes), socket.gethostname(), os.getpid(),
                        time.perf_counter() - started)

@@ -6,8 +6,8 @@ vehicle the pipeline holds through the pipeline (an inner evaluator, in a
 thread of its own) and every other fleet vehicle with the core in the
 calling process (``chain.simulate_batch``, the same functions the nodes run,
 so the numbers are the ones a pipeline holding that vehicle would give).
-The per-speed figures of core runs are :class:`SpeedMetrics`, with the
-attribute names of ``ComfortMetrics`` that the objectives read.
+The per-speed figures are :class:`humps_sim.core.results.SpeedRow`, whichever
+way they were computed.
 """
 
 from __future__ import annotations
@@ -19,32 +19,7 @@ from humps_optimiser.core.search import Evaluation, EvaluationError
 from humps_sim.core import chain
 from humps_sim.core.comfort import objective as paper_objective
 from humps_sim.core.params import replace, vehicle_unilateral_tyre
-
-
-@dataclass(frozen=True)
-class SpeedMetrics:
-    """A core run's figures under ComfortMetrics' field names."""
-
-    speed_mps: float
-    rms_az_head_mps2: float
-    rms_ax_head_mps2: float
-    peak_az_head_mps2: float
-    rms_az_body_mps2: float
-    min_tyre_force_n: float
-    lift_off: bool
-    iso_awz_wk_mps2: float
-    iso_vdv_z_mps175: float
-    vehicle_name: str
-    run_id: int = 0
-
-
-def speed_metrics(metrics: dict, vehicle_name: str) -> SpeedMetrics:
-    return SpeedMetrics(
-        speed_mps=float(metrics["speed_mps"]), rms_az_head_mps2=metrics["rms_az_head"],
-        rms_ax_head_mps2=metrics["rms_ax_head"], peak_az_head_mps2=metrics["peak_az_head"],
-        rms_az_body_mps2=metrics["rms_az_body"], min_tyre_force_n=metrics["min_tyre_force_n"],
-        lift_off=bool(metrics["lift_off"]), iso_awz_wk_mps2=metrics["iso_awz_wk_head"],
-        iso_vdv_z_mps175=metrics["iso_vdv_z_head"], vehicle_name=vehicle_name)
+from humps_sim.core.results import SpeedRow
 
 
 def core_evaluations(designs, speeds_mps, vehicle_name, vehicle, driver, options,
@@ -61,9 +36,9 @@ def core_evaluations(designs, speeds_mps, vehicle_name, vehicle, driver, options
         if not result.success:
             raise EvaluationError(f"{vehicle_name}, {design.describe()}: {result.message}",
                                   "RUN_FAILED")
-        rows = tuple(speed_metrics(r.metrics, vehicle_name) for r in result.runs)
-        az = [r.rms_az_head_mps2 for r in rows]
-        ax = [r.rms_ax_head_mps2 for r in rows]
+        rows = tuple(SpeedRow.from_run(r.metrics, vehicle_name) for r in result.runs)
+        az = [r.head_vertical_rms_mps2 for r in rows]
+        ax = [r.head_horizontal_rms_mps2 for r in rows]
         out.append(Evaluation(design, paper_objective(az, ax), sum(az) / len(az),
                               sum(ax) / len(ax), rows))
     return out
@@ -136,6 +111,7 @@ class FleetEvaluator:
         for i, design in enumerate(designs):
             first = by_vehicle[self.members[0]][i]
             rows = tuple((name, by_vehicle[name][i].per_speed) for name in self.members)
-            out.append(Evaluation(design, first.objective, first.mean_rms_az, first.mean_rms_ax,
+            out.append(Evaluation(design, first.objective, first.mean_head_vertical_rms_mps2,
+                                  first.mean_head_horizontal_rms_mps2,
                                   first.per_speed, rows))
         return out

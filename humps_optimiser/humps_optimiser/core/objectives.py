@@ -28,15 +28,16 @@ from dataclasses import dataclass
 
 from humps_sim.core.iso2631_limits import VDV_COMFORTABLE_MPS175, VDV_HEALTH_CAUTION_MPS175
 from humps_sim.core.params import ParameterError
+from humps_sim.core.results import MEASURES
 
 OBJECTIVES = ("paper", "limit", "goal")
 
 METRICS = {
-    # name: (ComfortMetrics / PerSpeedMetrics field, unit, what it is)
-    "head_rms": ("rms_az_head_mps2", "m/s^2", "head RMS a_z over the run window (the paper's)"),
-    "iso_awz": ("iso_awz_wk_mps2", "m/s^2", "ISO 2631-1 Wk-weighted head RMS a_z"),
-    "vdv": ("iso_vdv_z_mps175", "m/s^1.75", "ISO 2631-1 vibration dose value, head vertical"),
-    "peak": ("peak_az_head_mps2", "m/s^2", "peak head a_z"),
+    # name: (SpeedRow field, unit, what it is)
+    "head_rms": (MEASURES["head_rms"], "m/s^2", "head RMS a_z over the run window (the paper's)"),
+    "iso_awz": (MEASURES["iso_awz"], "m/s^2", "ISO 2631-1 Wk-weighted head RMS a_z"),
+    "vdv": (MEASURES["vdv"], "m/s^1.75", "ISO 2631-1 vibration dose value, head vertical"),
+    "peak": (MEASURES["peak"], "m/s^2", "peak head a_z"),
 }
 
 # ISO 2631-1 Annex C (comfort reactions to weighted RMS): "a little
@@ -205,7 +206,8 @@ def score(spec: ObjectiveSpec, evaluation, two_objectives: bool = False) -> Scor
         return fleet_score(spec, evaluation, two_objectives)
     if spec.name == "paper":
         if two_objectives:
-            return Score((evaluation.mean_rms_az, evaluation.mean_rms_ax), (),
+            return Score((evaluation.mean_head_vertical_rms_mps2,
+                          evaluation.mean_head_horizontal_rms_mps2), (),
                          evaluation.objective)
         return Score((evaluation.objective,), (), evaluation.objective)
     below, above = _split(spec, evaluation.per_speed)

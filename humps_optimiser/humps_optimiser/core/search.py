@@ -58,10 +58,10 @@ class Evaluation:
     """Metrics of one design over the study's speeds."""
 
     design: HumpDesign
-    objective: float
-    mean_rms_az: float
-    mean_rms_ax: float
-    per_speed: tuple = ()
+    objective: float                           # the paper's Eq. 45 over the speeds [m/s^2]
+    mean_head_vertical_rms_mps2: float
+    mean_head_horizontal_rms_mps2: float
+    per_speed: tuple = ()                      # SpeedRow per speed, in the speeds' order
     # Fleet: ((vehicle name, per_speed), ...) of every vehicle; the fields
     # above are the first vehicle's.
     by_vehicle: tuple = ()
@@ -248,7 +248,7 @@ class Scorer:
 
 def pareto_front(evaluations: Sequence[Evaluation], key=None) -> list[Evaluation]:
     """Non-dominated designs on two objectives (default: mean RMS a_z, a_x)."""
-    key = key or (lambda e: (e.mean_rms_az, e.mean_rms_ax))
+    key = key or (lambda e: (e.mean_head_vertical_rms_mps2, e.mean_head_horizontal_rms_mps2))
     points = sorted(evaluations, key=key)
     front, best_second = [], math.inf
     for e in points:

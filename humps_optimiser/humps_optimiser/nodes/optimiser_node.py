@@ -96,13 +96,7 @@ def validate_speeds(speeds_mps) -> list[float]:
 
 
 def per_speed_msgs(evaluation, rows=None) -> list[PerSpeedMetrics]:
-    return [PerSpeedMetrics(speed_mps=m.speed_mps, rms_az_head_mps2=m.rms_az_head_mps2,
-                            rms_ax_head_mps2=m.rms_ax_head_mps2,
-                            peak_az_head_mps2=m.peak_az_head_mps2,
-                            rms_az_body_mps2=m.rms_az_body_mps2,
-                            min_tyre_force_n=m.min_tyre_force_n, lift_off=m.lift_off,
-                            run_id=m.run_id, iso_awz_wk_mps2=m.iso_awz_wk_mps2,
-                            iso_vdv_z_mps175=m.iso_vdv_z_mps175, vehicle_name=m.vehicle_name)
+    return [conversions.speed_row_to_msg(m)
             for m in (evaluation.per_speed if rows is None else rows)]
 
 
@@ -457,8 +451,8 @@ class OptimiserNode(Node):
         response.success = True
         response.per_speed = per_speed_msgs(evaluation)
         response.objective_mps2 = evaluation.objective
-        response.mean_rms_az_mps2 = evaluation.mean_rms_az
-        response.mean_rms_ax_mps2 = evaluation.mean_rms_ax
+        response.mean_rms_az_mps2 = evaluation.mean_head_vertical_rms_mps2
+        response.mean_rms_ax_mps2 = evaluation.mean_head_horizontal_rms_mps2
         return response
 
     # -- OptimiseHump --------------------------------------------------------------
@@ -571,10 +565,10 @@ class OptimiserNode(Node):
         result.evaluated_heights_m = [e.design.height_m for e in history]
         result.evaluated_ramp_ratios = [e.design.ramp_ratio for e in history]
         result.evaluated_objectives_mps2 = [float(scorer_value(e)) for e in history]
-        result.evaluated_mean_az_mps2 = [e.mean_rms_az for e in history]
-        result.evaluated_mean_ax_mps2 = [e.mean_rms_ax for e in history]
-        result.pareto_az_mps2 = [e.mean_rms_az for e in outcome.pareto]
-        result.pareto_ax_mps2 = [e.mean_rms_ax for e in outcome.pareto]
+        result.evaluated_mean_az_mps2 = [e.mean_head_vertical_rms_mps2 for e in history]
+        result.evaluated_mean_ax_mps2 = [e.mean_head_horizontal_rms_mps2 for e in history]
+        result.pareto_az_mps2 = [e.mean_head_vertical_rms_mps2 for e in outcome.pareto]
+        result.pareto_ax_mps2 = [e.mean_head_horizontal_rms_mps2 for e in outcome.pareto]
         result.pareto_lengths_m = [e.design.length_m for e in outcome.pareto]
         result.pareto_heights_m = [e.design.height_m for e in outcome.pareto]
         result.pareto_objective1 = [float(outcome.scores[design_key(e.design)].objectives[0])

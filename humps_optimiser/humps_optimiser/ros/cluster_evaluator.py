@@ -528,8 +528,8 @@ class ClusterEvaluator:
         if outcome.success:
             return conversions.metrics_to_msg(outcome.metrics, request)
         msg = conversions.failure_metrics(request, outcome.message)
-        msg.min_tyre_force_n = float(outcome.metrics.get("min_tyre_force_n", 0.0))
-        msg.lift_off = bool(outcome.metrics.get("lift_off", False))
+        msg.min_tyre_force_n = float(outcome.min_tyre_force_n)
+        msg.lift_off = bool(outcome.lift_off)
         return msg
 
     @staticmethod

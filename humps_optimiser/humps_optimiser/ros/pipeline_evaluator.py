@@ -170,8 +170,8 @@ def evaluation_of_runs(design: HumpDesign, runs) -> Evaluation:
             raise EvaluationError(
                 f"run {request.run_id} ({design.describe()}, {request.speed_mps * 3.6:g} "
                 f"km/h) failed: {message}", "RUN_FAILED")
-    per_speed = tuple(msg for *_, msg in runs)
-    az = [m.rms_az_head_mps2 for m in per_speed]
-    ax = [m.rms_ax_head_mps2 for m in per_speed]
+    per_speed = tuple(conversions.speed_row_from_msg(msg) for *_, msg in runs)
+    az = [m.head_vertical_rms_mps2 for m in per_speed]
+    ax = [m.head_horizontal_rms_mps2 for m in per_speed]
     return Evaluation(design, paper_objective(az, ax), sum(az) / len(az), sum(ax) / len(ax),
                       per_speed)

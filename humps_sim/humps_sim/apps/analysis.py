@@ -35,9 +35,7 @@ COMPARED = {
     "min_tyre_force_n": "min_tyre_force_n", "lift_off": "lift_off",
     "window_start_s": "window_start_s", "window_end_s": "window_end_s", "samples": "samples",
 }
-ROW_KEYS = ("rms_az_head", "rms_ax_head", "peak_az_head", "peak_ax_head", "rms_az_seat",
-            "rms_az_body", "min_tyre_force_n", "lift_off", "window_start_s", "window_end_s",
-            "samples")
+ROW_KEYS = tuple(COMPARED)
 
 
 @dataclass(frozen=True)
@@ -54,7 +52,7 @@ def _same(a, b) -> bool:
 
 
 def _recompute(msg) -> dict:
-    """The comfort node's computation on one recorded DriverResponse."""
+    """The comfort node's computation on one recorded DriverResponse, as its message."""
     from humps_sim.core import chain
     from humps_sim.core.params import ParameterError
     from humps_sim.ros import conversions
@@ -65,10 +63,10 @@ def _recompute(msg) -> dict:
     try:
         series = conversions.series_from_msg(msg)
         window = conversions.run_options_of(msg.request, "driver_response.request").window()
-        metrics = chain.comfort_metrics(series, window)
+        metrics = chain.comfort_metrics(series, window, msg.request.speed_mps)
     except (ParameterError, ValueError) as exc:
         return dict(base, success=False, message=str(exc))
-    return dict(metrics, success=True, message="")
+    return _recorded(conversions.metrics_to_msg(metrics, msg.request))
 
 
 def _recorded(msg) -> dict:

@@ -26,6 +26,8 @@ import json
 import statistics
 from pathlib import Path
 
+from humps_sim.core.results import measure_json_key
+
 STUDY_RECORD_TOPIC = "study_results"
 STUDY_RECORD_TYPE = "std_msgs/msg/String"
 RECORD_FORMAT = "humps-study-record/1"
@@ -82,8 +84,6 @@ def differences(a_rows, b_rows, key):
 
 
 LIMIT_SHAPES = ("circular", "trapezoidal")
-METRIC_KEYS = {"iso_awz": "iso_awz_wk", "head_rms": "rms_az_head", "vdv": "iso_vdv_z",
-               "peak": "peak_az_head"}
 
 
 def design_ranges(per_speed, metric, comfort, discomfort, limit_kmh, band_kmh,
@@ -92,7 +92,7 @@ def design_ranges(per_speed, metric, comfort, discomfort, limit_kmh, band_kmh,
     from the same curve (core.speed_range.limit_verdict)."""
     from humps_sim.core.speed_range import limit_verdict, speed_ranges
 
-    key = METRIC_KEYS[metric]
+    key = measure_json_key(metric)
     speeds = [r["speed_kmh"] for r in per_speed]
     values = [r[key] for r in per_speed]
     verdict = limit_verdict(speeds, values, limit_kmh, band_kmh or 0.0, comfort, discomfort,
@@ -134,7 +134,7 @@ def limit_goal_misses(design: dict, settings: dict) -> list[str] | None:
     rows = design.get("per_speed") or []
     if not rows:
         return None
-    key = METRIC_KEYS[settings["metric"]]
+    key = measure_json_key(settings["metric"])
     verdict = limit_verdict([r["speed_kmh"] for r in rows], [r[key] for r in rows],
                             settings["speed_limit_kmh"], settings.get("tolerance_band_kmh") or 0.0,
                             settings["comfort_threshold"], settings["discomfort_threshold"])

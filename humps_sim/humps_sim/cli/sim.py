@@ -19,7 +19,7 @@ from humps_sim.cli.common import (
     road_from_args,
     speed_kmh,
 )
-from humps_sim.core.params import PAPER_SPEEDS_KMH
+from humps_sim.core.params import PAPER_SPEEDS_KMH, mps_to_kmh
 
 
 def cmd_presets(args) -> int:
@@ -42,28 +42,11 @@ def cmd_presets(args) -> int:
     return EXIT_OK
 
 
-PER_SPEED_KEYS = ("speed_kmh", "rms_az_head", "rms_ax_head", "peak_az_head", "peak_ax_head",
-                  "rms_ax_head_absolute", "rms_az_seat", "rms_az_body", "min_tyre_force_n",
-                  "lift_off",
-                  # ISO 2631-1 beside the paper's plain RMS (chain.iso_metrics, doc/iso2631.md)
-                  "iso_awz_wk_head", "iso_awx_wd_head", "iso_av_head", "iso_vdv_z_head",
-                  "iso_crest_factor_z_head", "iso_mtvv_z_head", "iso_comfort_reaction_head",
-                  "iso_awz_wk_seat", "iso_vdv_z_seat", "iso_crest_factor_z_seat",
-                  "iso_mtvv_z_seat", "iso_comfort_reaction_seat", "iso_band_high_hz")
-
-
 def result_to_json(result, vehicle, options, vehicle_name: str = "paper", surface=None) -> dict:
     """The JSON object of ``humps simulate/evaluate --json``."""
     from humps_sim.core.params import as_dict, tyre_name
 
-    per_speed = []
-    for run in result.runs:
-        row = {key: run.metrics.get(key) for key in PER_SPEED_KEYS}
-        row["speed_mps"] = run.speed_mps
-        row["success"] = run.success
-        if not run.success:
-            row["message"] = run.message
-        per_speed.append(row)
+    per_speed = [run.json_row() for run in result.runs]
     start, end = options.window()
     return {
         "design": as_dict(result.design),
@@ -108,18 +91,18 @@ def print_table(result, options, stream=sys.stdout, vehicle_name: str = "paper",
     for run in result.runs:
         m = run.metrics
         if run.success:
-            awz = m.get("iso_awz_wk_head")
-            print(f"{m['speed_kmh']:7.1f} {m['rms_az_head']:8.4f} {m['rms_ax_head']:8.5f} "
-                  f"{m['peak_az_head']:8.3f} {m['rms_az_body']:8.4f} {m['min_tyre_force_n']:9.0f} "
-                  f"{'yes' if m['lift_off'] else 'no':>5} "
-                  + (f"{awz:9.4f}  {comfort_reaction(awz)}" if awz is not None else f"{'-':>9}"),
+            awz = m.iso.head_vertical_wk_rms_mps2
+            print(f"{mps_to_kmh(m.speed_mps):7.1f} {m.head_vertical_rms_mps2:8.4f} "
+                  f"{m.head_horizontal_rms_mps2:8.5f} {m.head_vertical_peak_mps2:8.3f} "
+                  f"{m.body_vertical_rms_mps2:8.4f} {m.min_tyre_force_n:9.0f} "
+                  f"{'yes' if m.lift_off else 'no':>5} {awz:9.4f}  {comfort_reaction(awz)}",
                   file=stream)
         else:
-            print(f"{m['speed_kmh']:7.1f}  FAILED: {run.message}", file=stream)
+            print(f"{mps_to_kmh(run.speed_mps):7.1f}  FAILED: {run.message}", file=stream)
     if result.objective is not None:
         print(f"objective (Eq. 45, 0.5 mean RMS az + 0.5 mean RMS ax): "
               f"{result.objective:.5f} m/s^2", file=stream)
-    if any(r.metrics.get("lift_off") for r in result.runs):
+    if any(r.lift_off for r in result.runs):
         if options.unilateral_tyre:
             print("note: a wheel left the road (lift-off; the unilateral tyre's force is then "
                   "0)", file=stream)

@@ -12,11 +12,11 @@ import collections
 import dataclasses
 import math
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from . import comfort, halfcar, iso2631, iso8608, kernels, road
+from . import comfort, halfcar, iso2631, iso8608, kernels, results, road
 from . import driver as driver_model
 from .params import (
     DriverParams,
@@ -25,8 +25,8 @@ from .params import (
     RunOptions,
     VehicleParams,
     check_speed,
-    mps_to_kmh,
 )
+from .results import IsoFigures, RunMetrics
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,14 @@ class RunResult:
     excitation: RoadExcitation | None = None
     vehicle: VehicleMotion | None = None
     driver: DriverSeries | None = None
-    metrics: dict = field(default_factory=dict)
+    metrics: RunMetrics | None = None      # None when the run failed
+    min_tyre_force_n: float = math.nan     # known for a failed run too
+    lift_off: bool = False
+
+    def json_row(self) -> dict:
+        """The run's row of ``humps simulate/evaluate --json``."""
+        return results.run_json_row(self.speed_mps, self.success, self.message, self.metrics,
+                                    self.min_tyre_force_n, self.lift_off)
 
 
 def road_excitation(design: HumpDesign, speed_mps: float, options: RunOptions,
@@ -310,8 +317,9 @@ def driver_response(vehicle: VehicleParams, driver: DriverParams,
     return series
 
 
-def comfort_metrics(series: DriverSeries, window_s: tuple[float, float]) -> dict:
-    """The paper's head RMS figures and peaks over ``window_s`` (s)."""
+def comfort_metrics(series: DriverSeries, window_s: tuple[float, float],
+                    speed_mps: float) -> RunMetrics:
+    """The paper's head RMS figures, the peaks and ISO 2631-1's over ``window_s`` (s)."""
     if not series.success:
         raise ValueError(series.message)
     n = series.head_vertical_acceleration_mps2.size
@@ -323,7 +331,7 @@ def comfort_metrics(series: DriverSeries, window_s: tuple[float, float]) -> dict
         # Data slower than the weightings' internal rate: interpolated first.
         mask = np.zeros(n, dtype=bool)
         mask[start:stop] = True
-        return _comfort_metrics_numpy(series, window_s, mask)
+        return _comfort_metrics_numpy(series, window_s, mask, speed_mps)
     samples = stop - start
     wk, wd = iso2631.design("Wk", rate), iso2631.design("Wd", rate)
     window = max(1, int(round(iso2631.RUNNING_RMS_WINDOW_S * rate)))
@@ -338,22 +346,18 @@ def comfort_metrics(series: DriverSeries, window_s: tuple[float, float]) -> dict
     seat_z = _WeightedSums(rate, samples, s[kernels.M_WS_SUM2], s[kernels.M_WS_SUM4],
                            s[kernels.M_WS_PEAK], s[kernels.M_WS_RUN])
     rms_x = math.sqrt(s[kernels.M_WX_SUM2] / samples)
-    metrics = {
-        "rms_az_head": math.sqrt(s[kernels.M_SUM_AZ] / samples),
-        "rms_ax_head": math.sqrt(s[kernels.M_SUM_AX] / samples),
-        "peak_az_head": float(s[kernels.M_PEAK_AZ]),
-        "peak_ax_head": float(s[kernels.M_PEAK_AX]),
-        "rms_ax_head_absolute": math.sqrt(s[kernels.M_SUM_AX_ABS] / samples),
-        "rms_az_seat": math.sqrt(s[kernels.M_SUM_SEAT] / samples),
-        "rms_az_body": math.sqrt(s[kernels.M_SUM_BODY] / samples),
-        "min_tyre_force_n": series.min_tyre_force_n,
-        "lift_off": series.lift_off,
-        "window_start_s": float(window_s[0]),
-        "window_end_s": float(window_s[1]),
-        "samples": samples,
-    }
-    metrics.update(_iso_from_sums(head_z, rms_x, seat_z, wk))
-    return metrics
+    return RunMetrics(
+        speed_mps=speed_mps, window_start_s=float(window_s[0]),
+        window_end_s=float(window_s[1]), samples=samples,
+        head_vertical_rms_mps2=math.sqrt(s[kernels.M_SUM_AZ] / samples),
+        head_horizontal_rms_mps2=math.sqrt(s[kernels.M_SUM_AX] / samples),
+        head_vertical_peak_mps2=float(s[kernels.M_PEAK_AZ]),
+        head_horizontal_peak_mps2=float(s[kernels.M_PEAK_AX]),
+        head_absolute_horizontal_rms_mps2=math.sqrt(s[kernels.M_SUM_AX_ABS] / samples),
+        seat_vertical_rms_mps2=math.sqrt(s[kernels.M_SUM_SEAT] / samples),
+        body_vertical_rms_mps2=math.sqrt(s[kernels.M_SUM_BODY] / samples),
+        min_tyre_force_n=series.min_tyre_force_n, lift_off=series.lift_off,
+        iso=_iso_figures(head_z, rms_x, seat_z, wk.band_hz[1]))
 
 
 @dataclass(frozen=True)
@@ -385,45 +389,38 @@ class _WeightedSums:
         return math.sqrt(max(self.running_sum2, 0.0)) if self.running_sum2 >= 0.0 else math.nan
 
 
-def _iso_from_sums(head_z, rms_x: float, seat_z, wk) -> dict:
+def _iso_figures(head_z, rms_x: float, seat_z, band_high_hz: float) -> IsoFigures:
+    """The ISO figures from the head's and seat's weighted statistics (``_WeightedSums`` or
+    ``iso2631.SignalStats``: the same properties)."""
     av_head = float(np.hypot(rms_x, head_z.rms))
-    return {
-        "iso_awz_wk_head": head_z.rms, "iso_awx_wd_head": rms_x, "iso_av_head": av_head,
-        "iso_vdv_z_head": head_z.vdv, "iso_crest_factor_z_head": head_z.crest_factor,
-        "iso_mtvv_z_head": _defined(head_z.mtvv),
-        "iso_comfort_reaction_head": iso2631.comfort_reaction(av_head),
-        "iso_awz_wk_seat": seat_z.rms, "iso_vdv_z_seat": seat_z.vdv,
-        "iso_crest_factor_z_seat": seat_z.crest_factor, "iso_mtvv_z_seat": _defined(seat_z.mtvv),
-        "iso_comfort_reaction_seat": iso2631.comfort_reaction(seat_z.rms),
-        "iso_band_high_hz": wk.band_hz[1],
-    }
+    return IsoFigures(
+        head_vertical_wk_rms_mps2=head_z.rms, head_horizontal_wd_rms_mps2=rms_x,
+        head_total_value_mps2=av_head, head_vertical_vdv_mps175=head_z.vdv,
+        head_vertical_crest_factor=head_z.crest_factor,
+        head_vertical_mtvv_mps2=_defined(head_z.mtvv),
+        head_comfort_reaction=iso2631.comfort_reaction(av_head),
+        seat_vertical_wk_rms_mps2=seat_z.rms, seat_vertical_vdv_mps175=seat_z.vdv,
+        seat_vertical_crest_factor=seat_z.crest_factor,
+        seat_vertical_mtvv_mps2=_defined(seat_z.mtvv),
+        seat_comfort_reaction=iso2631.comfort_reaction(seat_z.rms),
+        band_high_hz=band_high_hz)
 
 
-def _comfort_metrics_numpy(series: DriverSeries, window_s, mask) -> dict:
+def _comfort_metrics_numpy(series: DriverSeries, window_s, mask, speed_mps) -> RunMetrics:
     """comfort_metrics with numpy and iso2631's filters (data below the internal rate)."""
-    metrics = {
-        "rms_az_head": comfort.rms(series.head_vertical_acceleration_mps2[mask]),
-        "rms_ax_head": comfort.rms(series.head_horizontal_acceleration_mps2[mask]),
-        "peak_az_head": comfort.peak(series.head_vertical_acceleration_mps2[mask]),
-        "peak_ax_head": comfort.peak(series.head_horizontal_acceleration_mps2[mask]),
-        "rms_ax_head_absolute": comfort.rms(
+    return RunMetrics(
+        speed_mps=speed_mps, window_start_s=float(window_s[0]),
+        window_end_s=float(window_s[1]), samples=int(np.count_nonzero(mask)),
+        head_vertical_rms_mps2=comfort.rms(series.head_vertical_acceleration_mps2[mask]),
+        head_horizontal_rms_mps2=comfort.rms(series.head_horizontal_acceleration_mps2[mask]),
+        head_vertical_peak_mps2=comfort.peak(series.head_vertical_acceleration_mps2[mask]),
+        head_horizontal_peak_mps2=comfort.peak(series.head_horizontal_acceleration_mps2[mask]),
+        head_absolute_horizontal_rms_mps2=comfort.rms(
             series.head_absolute_horizontal_acceleration_mps2[mask]),
-        "rms_az_seat": comfort.rms(series.seat_vertical_acceleration_mps2[mask]),
-        "rms_az_body": comfort.rms(series.body_vertical_acceleration_mps2[mask]),
-        "min_tyre_force_n": series.min_tyre_force_n,
-        "lift_off": series.lift_off,
-        "window_start_s": float(window_s[0]),
-        "window_end_s": float(window_s[1]),
-        "samples": int(np.count_nonzero(mask)),
-    }
-    metrics.update(iso_metrics(series, mask))
-    return metrics
-
-
-ISO_HEAD_KEYS = ("iso_awz_wk_head", "iso_awx_wd_head", "iso_av_head", "iso_vdv_z_head",
-                 "iso_crest_factor_z_head", "iso_mtvv_z_head", "iso_comfort_reaction_head")
-ISO_SEAT_KEYS = ("iso_awz_wk_seat", "iso_vdv_z_seat", "iso_crest_factor_z_seat",
-                 "iso_mtvv_z_seat", "iso_comfort_reaction_seat")
+        seat_vertical_rms_mps2=comfort.rms(series.seat_vertical_acceleration_mps2[mask]),
+        body_vertical_rms_mps2=comfort.rms(series.body_vertical_acceleration_mps2[mask]),
+        min_tyre_force_n=series.min_tyre_force_n, lift_off=series.lift_off,
+        iso=iso_metrics(series, mask))
 
 
 def _defined(value: float):
@@ -431,7 +428,7 @@ def _defined(value: float):
     return None if value != value else value
 
 
-def iso_metrics(series: DriverSeries, mask: np.ndarray) -> dict:
+def iso_metrics(series: DriverSeries, mask: np.ndarray) -> IsoFigures:
     """ISO 2631-1 figures of a simulated run, beside the paper's plain RMS.
 
     The weightings run over the whole run (it starts from rest, so the
@@ -450,17 +447,7 @@ def iso_metrics(series: DriverSeries, mask: np.ndarray) -> dict:
     head_x.add(iso2631.weight(series.head_absolute_horizontal_acceleration_mps2, rate, "Wd")[mask])
     seat_z = iso2631.SignalStats(rate)
     seat_z.add(iso2631.weight(series.seat_vertical_acceleration_mps2, rate, "Wk")[mask])
-    av_head = float(np.hypot(head_x.rms, head_z.rms))
-    return {
-        "iso_awz_wk_head": head_z.rms, "iso_awx_wd_head": head_x.rms, "iso_av_head": av_head,
-        "iso_vdv_z_head": head_z.vdv, "iso_crest_factor_z_head": head_z.crest_factor,
-        "iso_mtvv_z_head": _defined(head_z.mtvv),
-        "iso_comfort_reaction_head": iso2631.comfort_reaction(av_head),
-        "iso_awz_wk_seat": seat_z.rms, "iso_vdv_z_seat": seat_z.vdv,
-        "iso_crest_factor_z_seat": seat_z.crest_factor, "iso_mtvv_z_seat": _defined(seat_z.mtvv),
-        "iso_comfort_reaction_seat": iso2631.comfort_reaction(seat_z.rms),
-        "iso_band_high_hz": iso2631.design("Wk", rate).band_hz[1],
-    }
+    return _iso_figures(head_z, head_x.rms, seat_z, iso2631.design("Wk", rate).band_hz[1])
 
 
 def run(design: HumpDesign, speed_mps: float, vehicle: VehicleParams | None = None,
@@ -623,14 +610,10 @@ def _finish_runs(vehicle, driver, options, keep_series, excitations, motions) ->
     for excitation, motion in zip(excitations, motions):
         series = driver_response(vehicle, driver, motion, options.seat_dof, options.head_gravity)
         result = RunResult(excitation.design, excitation.speed_mps, options, series.success,
-                           series.message)
+                           series.message, min_tyre_force_n=series.min_tyre_force_n,
+                           lift_off=series.lift_off)
         if series.success:
-            result.metrics = comfort_metrics(series, options.window())
-        else:
-            result.metrics = {"min_tyre_force_n": series.min_tyre_force_n,
-                              "lift_off": series.lift_off}
-        result.metrics["speed_mps"] = excitation.speed_mps
-        result.metrics["speed_kmh"] = mps_to_kmh(excitation.speed_mps)
+            result.metrics = comfort_metrics(series, options.window(), excitation.speed_mps)
         if keep_series:
             result.time_s = np.arange(options.samples) * options.sample_period_s
             result.excitation, result.vehicle, result.driver = excitation, motion, series
@@ -648,9 +631,6 @@ class SimulationResult:
     objective: float | None
     success: bool
     message: str
-
-    def per_speed(self) -> list[dict]:
-        return [dict(r.metrics, success=r.success, message=r.message) for r in self.runs]
 
 
 def simulate(design: HumpDesign, speeds_mps, vehicle: VehicleParams | None = None,
@@ -679,8 +659,8 @@ def _assemble(design: HumpDesign, options: RunOptions, runs: list) -> Simulation
     if failed:
         message = "; ".join(f"{r.speed_mps * 3.6:g} km/h: {r.message}" for r in failed)
         return SimulationResult(design, options, runs, None, False, message)
-    value = comfort.objective([r.metrics["rms_az_head"] for r in runs],
-                              [r.metrics["rms_ax_head"] for r in runs])
+    value = comfort.objective([r.metrics.head_vertical_rms_mps2 for r in runs],
+                              [r.metrics.head_horizontal_rms_mps2 for r in runs])
     return SimulationResult(design, options, runs, value, True, "ok")
 
 

@@ -45,7 +45,7 @@ class ComfortNode(PipelineStage):
         options = conversions.run_options_of(msg.request, "driver_response.request")
         # Within the budget before computing (the message's arrays are views).
         self.check_run_memory(options)
-        metrics = chain.comfort_metrics(series, options.window())
+        metrics = chain.comfort_metrics(series, options.window(), msg.request.speed_mps)
         return conversions.metrics_to_msg(metrics, msg.request)
 
     def failure(self, msg: DriverResponse, reason: str) -> ComfortMetrics:

@@ -15,6 +15,7 @@ import numpy as np
 from humps_msgs.msg import (
     ComfortMetrics,
     DriverResponse,
+    PerSpeedMetrics,
     RoadExcitation,
     RunRequest,
     VehicleResponse,
@@ -31,6 +32,7 @@ from humps_sim.core.params import (
     mps_to_kmh,
     replace,
 )
+from humps_sim.core.results import RunMetrics, SpeedRow
 
 SHAPE_CONSTANTS = {
     "circular": HumpDesignMsg.CIRCULAR,
@@ -351,34 +353,39 @@ def series_from_msg(msg: DriverResponse) -> chain.DriverSeries:
                               lift_off=msg.lift_off, **arrays)
 
 
-def metrics_to_msg(metrics: dict, request: RunRequest) -> ComfortMetrics:
+# RunMetrics field -> ComfortMetrics field.
+_RUN_MSG_FIELDS = (
+    ("window_start_s", "window_start_s"), ("window_end_s", "window_end_s"),
+    ("samples", "samples"), ("head_vertical_rms_mps2", "rms_az_head_mps2"),
+    ("head_horizontal_rms_mps2", "rms_ax_head_mps2"),
+    ("head_vertical_peak_mps2", "peak_az_head_mps2"),
+    ("head_horizontal_peak_mps2", "peak_ax_head_mps2"),
+    ("body_vertical_rms_mps2", "rms_az_body_mps2"),
+    ("seat_vertical_rms_mps2", "rms_az_seat_mps2"), ("min_tyre_force_n", "min_tyre_force_n"),
+)
+# IsoFigures field -> ComfortMetrics field: the head's figures (z with Wk, x with Wd on the
+# absolute head acceleration; y is zero in the planar model).
+_ISO_MSG_FIELDS = (
+    ("head_vertical_wk_rms_mps2", "iso_awz_wk_mps2"),
+    ("head_horizontal_wd_rms_mps2", "iso_awx_wd_mps2"), ("head_total_value_mps2", "iso_vtv_mps2"),
+    ("head_vertical_vdv_mps175", "iso_vdv_z_mps175"),
+    ("head_vertical_crest_factor", "iso_crest_factor_z"), ("band_high_hz", "iso_band_high_hz"),
+    ("head_comfort_reaction", "iso_comfort_reaction"),
+)
+
+
+def metrics_to_msg(metrics: RunMetrics, request: RunRequest) -> ComfortMetrics:
     msg = ComfortMetrics(run_id=request.run_id, source=ComfortMetrics.SOURCE_SIMULATION,
                          design=request.design, speed_mps=request.speed_mps, success=True,
                          vehicle_name=request.vehicle_name, road_class=request.road_class,
                          road_seed=request.road_seed)
-    msg.window_start_s = metrics["window_start_s"]
-    msg.window_end_s = metrics["window_end_s"]
-    msg.samples = metrics["samples"]
-    msg.rms_az_head_mps2 = metrics["rms_az_head"]
-    msg.rms_ax_head_mps2 = metrics["rms_ax_head"]
-    msg.peak_az_head_mps2 = metrics["peak_az_head"]
-    msg.peak_ax_head_mps2 = metrics["peak_ax_head"]
-    msg.rms_az_body_mps2 = metrics["rms_az_body"]
-    msg.rms_az_seat_mps2 = metrics["rms_az_seat"]
-    msg.min_tyre_force_n = metrics["min_tyre_force_n"]
-    msg.lift_off = bool(metrics["lift_off"])
-    # ISO 2631-1 fields of a simulated run: the head's figures (chain.iso_metrics):
-    # z with Wk, x with Wd on the absolute head acceleration, y zero (planar model).
-    if "iso_awz_wk_head" in metrics:
-        msg.iso_awz_wk_mps2 = metrics["iso_awz_wk_head"]
-        msg.iso_awx_wd_mps2 = metrics["iso_awx_wd_head"]
-        msg.iso_awy_wd_mps2 = 0.0
-        msg.iso_vtv_mps2 = metrics["iso_av_head"]
-        msg.iso_vdv_z_mps175 = metrics["iso_vdv_z_head"]
-        msg.iso_crest_factor_z = metrics["iso_crest_factor_z_head"]
-        msg.iso_mtvv_z_mps2 = _float(metrics["iso_mtvv_z_head"])
-        msg.iso_band_high_hz = metrics["iso_band_high_hz"]
-        msg.iso_comfort_reaction = metrics["iso_comfort_reaction_head"]
+    for name, field in _RUN_MSG_FIELDS:
+        setattr(msg, field, getattr(metrics, name))
+    msg.lift_off = bool(metrics.lift_off)
+    for name, field in _ISO_MSG_FIELDS:
+        setattr(msg, field, getattr(metrics.iso, name))
+    msg.iso_awy_wd_mps2 = 0.0
+    msg.iso_mtvv_z_mps2 = _float(metrics.iso.head_vertical_mtvv_mps2)
     return msg
 
 
@@ -450,32 +457,47 @@ def failure_metrics(request: RunRequest, reason: str) -> ComfortMetrics:
                           road_class=request.road_class, road_seed=request.road_seed)
 
 
-# JSON key -> message field, for the fields PerSpeedMetrics and ComfortMetrics share.
-_SPEED_ROW_FIELDS = (
-    ("speed_mps", "speed_mps"), ("rms_az_head", "rms_az_head_mps2"),
-    ("rms_ax_head", "rms_ax_head_mps2"), ("peak_az_head", "peak_az_head_mps2"),
-    ("rms_az_body", "rms_az_body_mps2"), ("min_tyre_force_n", "min_tyre_force_n"),
-    ("lift_off", "lift_off"), ("run_id", "run_id"),
+# SpeedRow field -> PerSpeedMetrics field (ComfortMetrics has the same names).
+_SPEED_ROW_MSG_FIELDS = (
+    ("speed_mps", "speed_mps"), ("head_vertical_rms_mps2", "rms_az_head_mps2"),
+    ("head_horizontal_rms_mps2", "rms_ax_head_mps2"),
+    ("head_vertical_peak_mps2", "peak_az_head_mps2"),
+    ("body_vertical_rms_mps2", "rms_az_body_mps2"), ("min_tyre_force_n", "min_tyre_force_n"),
+    ("lift_off", "lift_off"), ("head_vertical_wk_rms_mps2", "iso_awz_wk_mps2"),
+    ("head_vertical_vdv_mps175", "iso_vdv_z_mps175"), ("vehicle_name", "vehicle_name"),
+    ("run_id", "run_id"),
 )
 
 
-def _speed_row(msg, *extra) -> dict:
-    row = {"speed_kmh": mps_to_kmh(msg.speed_mps)}
-    row.update((key, getattr(msg, field)) for key, field in _SPEED_ROW_FIELDS + extra)
-    return row
+def speed_row_from_msg(msg) -> SpeedRow:
+    """The SpeedRow of a PerSpeedMetrics or of a ComfortMetrics message."""
+    return SpeedRow(**{name: getattr(msg, field) for name, field in _SPEED_ROW_MSG_FIELDS})
+
+
+def speed_row_to_msg(row: SpeedRow) -> PerSpeedMetrics:
+    return PerSpeedMetrics(**{field: getattr(row, name) for name, field in _SPEED_ROW_MSG_FIELDS})
 
 
 def per_speed_to_dict(msg) -> dict:
     """The JSON row of one PerSpeedMetrics (EvaluateDesign, OptimiseHump results)."""
-    return _speed_row(msg, ("iso_awz_wk", "iso_awz_wk_mps2"), ("iso_vdv_z", "iso_vdv_z_mps175"),
-                      ("vehicle_name", "vehicle_name"))
+    return speed_row_from_msg(msg).to_json()
+
+
+# JSON key -> ComfortMetrics field of ``humps request --json``'s answer, in its order.
+_REQUEST_ANSWER_FIELDS = (
+    ("speed_mps", "speed_mps"), ("rms_az_head", "rms_az_head_mps2"),
+    ("rms_ax_head", "rms_ax_head_mps2"), ("peak_az_head", "peak_az_head_mps2"),
+    ("rms_az_body", "rms_az_body_mps2"), ("min_tyre_force_n", "min_tyre_force_n"),
+    ("lift_off", "lift_off"), ("run_id", "run_id"), ("peak_ax_head", "peak_ax_head_mps2"),
+    ("rms_az_seat", "rms_az_seat_mps2"), ("window_start_s", "window_start_s"),
+    ("window_end_s", "window_end_s"), ("samples", "samples"), ("success", "success"),
+    ("message", "error_msg"), ("vehicle_name", "vehicle_name"), ("road_class", "road_class"),
+    ("road_seed", "road_seed"),
+)
 
 
 def metrics_from_msg(msg: ComfortMetrics) -> dict:
-    """The per-speed dict of ``humps evaluate --json`` from a metrics message."""
-    return _speed_row(msg, ("peak_ax_head", "peak_ax_head_mps2"),
-                      ("rms_az_seat", "rms_az_seat_mps2"), ("window_start_s", "window_start_s"),
-                      ("window_end_s", "window_end_s"), ("samples", "samples"),
-                      ("success", "success"), ("message", "error_msg"),
-                      ("vehicle_name", "vehicle_name"), ("road_class", "road_class"),
-                      ("road_seed", "road_seed"))
+    """The per-speed dict of ``humps request --json`` from a metrics message."""
+    row = {"speed_kmh": mps_to_kmh(msg.speed_mps)}
+    row.update((key, getattr(msg, field)) for key, field in _REQUEST_ANSWER_FIELDS)
+    return row

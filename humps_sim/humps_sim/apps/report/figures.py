@@ -292,7 +292,7 @@ def consistency(runs, speed_kmh: float) -> list[str]:
     """The core runs' RMS against the study's for the same design and speed."""
     out = []
     for design, result, row in runs:
-        ours = result.metrics["rms_az_head"]
+        ours = result.metrics.head_vertical_rms_mps2
         what = f"{design_text(design)} at {speed_kmh:g} km/h"
         if row is None:
             out.append(f"{what}: RMS a_z {ours:.4f} m/s² (the study has no run at this speed "
