@@ -72,7 +72,7 @@ def test_every_path_of_the_core_computes_without_importing_numba():
         for car in cars:
             for options in (short, every):
                 result = chain.simulate(design, speeds, car, options=options)
-                assert all(run.metrics["rms_az_head"] > 0 for run in result.runs)
+                assert all(run.metrics.head_vertical_rms_mps2 > 0 for run in result.runs)
         chain.simulate_batch([design, HumpDesign("circular", 3.0)], speeds, options=short,
                              workers=2)
         chain.simulate(design, speeds[:2], options=short,
@@ -156,89 +156,37 @@ def _numbers(value, path=""):
     return {path: value}
 
 
-# The builds the chain's runs go through, each in a case of its own: the paper's springs in
-# lanes (unilateral tyre, 11 speeds), linear springs in lanes with the seat's modal build (a
-# fleet car), one run alone (the one-lane build every pipeline run takes), and an ISO 8608
-# road (steps of h throughout).  Left out for the compile time they cost (about a minute
-# each without a cache): the lanes of mixed spring laws and the general exponent (pow), which
-# only a user's own vehicle file reaches.
-_EVERY_BUILD = """
-import json
-import sys
-from humps_sim.core import chain, iso8608
-from humps_sim.core.params import PAPER_SPEEDS_KMH, HumpDesign, RunOptions, VehicleParams
-from humps_sim.core.vehicles import get_vehicle
+def test_the_slp_build_gives_the_numbers_of_the_kernels_compiled_without_slp():
+    """The chain's builds (tests/reference/slp_reference.py's cases) with the ahead-of-time
+    build (SLP on) against the numbers of every kernel compiled afresh without SLP (numba's
+    default), stored in slp_reference.json by that script.  Plain IEEE kernels give the
+    same bits; the metrics' fast-math sums, which SLP may reassociate, within 4 ulps
+    (measured: 1 ulp, in a few ISO 2631 fields; nothing else moved).  The guard against an
+    SLP miscompilation, and the proof that the build is the JIT's.
 
-paper = VehicleParams()
-speeds = [v / 3.6 for v in PAPER_SPEEDS_KMH]
-cases = {
-    "paper lanes": (HumpDesign("half_sine", 3.5), speeds, paper,
-                    RunOptions(unilateral_tyre=True), None),
-    "linear lanes, seat": (HumpDesign("trapezoidal", 4.0), speeds[::2],
-                           get_vehicle("bmw_e90").params, RunOptions(seat_dof=True), None),
-    "one run": (HumpDesign("half_sine", 3.0), speeds[2:3], paper, RunOptions(), None),
-    "ISO 8608 class C": (HumpDesign("half_sine", 3.5), speeds[4:8], paper, RunOptions(),
-                         iso8608.road_surface("C", 3)),
-}
-out = {}
-for name in sys.argv[1:] or cases:
-    design, case_speeds, vehicle, options, surface = cases[name]
-    runs = chain.run_many([(design, v) for v in case_speeds], vehicle, None, options,
-                          keep_series=False, surface=surface)
-    assert all(r.success for r in runs), name
-    out[name] = [r.metrics for r in runs]
-print(json.dumps(out))
-"""
+    Compiling without SLP takes minutes, so it is done when the model changes (the script),
+    not at each run: a model change moves these numbers and fails this test, which then
+    says to regenerate them."""
+    import slp_reference
 
-
-@pytest.mark.slow
-def test_the_slp_build_gives_the_numbers_of_the_kernels_compiled_without_slp(tmp_path):
-    """The chain's builds (``_EVERY_BUILD``) with the ahead-of-time build
-    (SLP on) and in processes compiling each kernel afresh without SLP (numba's default,
-    caches of their own: numba's cache does not know the setting).  Plain IEEE kernels give
-    the same bits; the metrics' fast-math sums, which SLP may reassociate, within 4 ulps
-    (measured 2026-12-22: 1 ulp, in a few ISO 2631 fields; nothing else moved).
-    The guard against an SLP miscompilation, and the proof that the build is the JIT's.
-
-    The compilation is the cost (the runs take milliseconds), so the cases are split
-    between two no-SLP processes running at once, one per core, each compiling what its
-    cases reach (the kernels both reach are compiled in both); the build's process runs
-    beside them."""
-    no_slp = {"HUMPS_KERNELS": "jit", "NUMBA_SLP_VECTORIZE": "0"}
-    jobs = {"build, SLP": ({"HUMPS_KERNELS": "aot"}, []),
-            "JIT, no SLP, paper springs": (
-                dict(no_slp, NUMBA_CACHE_DIR=str(tmp_path / "cache_0")),
-                ["paper lanes", "ISO 8608 class C"]),
-            "JIT, no SLP, the other builds": (
-                dict(no_slp, NUMBA_CACHE_DIR=str(tmp_path / "cache_1")),
-                ["linear lanes, seat", "one run"])}
-    procs = {name: subprocess.Popen([sys.executable, "-c", _EVERY_BUILD, *cases],
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                    env=dict(os.environ, **env))
-             for name, (env, cases) in jobs.items()}
-    outputs = {}
-    try:
-        for name, proc in procs.items():
-            stdout, stderr = proc.communicate(timeout=900)
-            assert proc.returncode == 0, f"{name}: {stderr[-3000:]}"
-            outputs[name] = json.loads(stdout)
-    finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-    built = _numbers(outputs.pop("build, SLP"))
-    plain = _numbers({case: rows for part in outputs.values() for case, rows in part.items()})
-    assert built.keys() == plain.keys()
+    stored = slp_reference.load()
+    assert stored["settings"] == slp_reference.settings(), slp_reference.STALE
+    proc = subprocess.run([sys.executable, "-c", slp_reference.EVERY_BUILD], capture_output=True,
+                          text=True, timeout=300, env=dict(os.environ, HUMPS_KERNELS="aot"))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    built = _numbers(json.loads(proc.stdout))
+    plain = _numbers(stored["cases"])
+    assert built.keys() == plain.keys(), slp_reference.STALE
     assert sum(isinstance(v, float) for v in built.values()) > 400
     moved = []
     for path, value in built.items():
         other = plain[path]
         if isinstance(value, float) and path.rsplit(".", 1)[-1].startswith("iso_"):
-            assert value == pytest.approx(other, rel=4 * np.finfo(float).eps, abs=0.0), path
+            assert value == pytest.approx(other, rel=4 * np.finfo(float).eps, abs=0.0), \
+                f"{path}: or, if the model changed, {slp_reference.STALE}"
             moved += [path] if value != other else []
         else:
-            assert value == other, path
+            assert value == other, f"{path}: or, if the model changed, {slp_reference.STALE}"
     print(f"{len(moved)} ISO fields moved within 4 ulps: {moved}")
 
 
