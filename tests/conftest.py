@@ -16,6 +16,13 @@ Run the suite with ``ros_ws/test.sh``: it builds the workspace, sources
     it started is stopped at teardown. Wait on output with ``expect``.
 
 No fixture imports rclpy: tests of the ROS-free core must stay ROS-free.
+
+ros_ws/test.sh runs the suite on two pytest-xdist workers.  Each worker has
+a ROS domain of its own (``_WORKER_DOMAIN``), so that the pipelines of one
+never see the other's; and each test file runs whole on one worker
+(``pytest_collection_modifyitems``), so that a module's shared pipeline is
+started once; tests/cluster and tests/foxglove run whole on one worker (one
+set of emulated hosts, one ``npm ci``).
 """
 import contextlib
 import itertools
@@ -32,6 +39,36 @@ from pathlib import Path
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def _worker_domain(base: int, worker: str) -> int:
+    """Worker ``gwN``'s ROS domain: test.sh's (1..100) for gw0, 101 further on for gw1, ...
+    (valid domains on Linux: 0..232)."""
+    index = int(worker[2:]) if worker.startswith('gw') and worker[2:].isdigit() else 0
+    return (base - 1 + 101 * index) % 232 + 1
+
+
+_WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
+if _WORKER and os.environ.get('ROS_DOMAIN_ID', '').strip():
+    # Before any test: rclpy in this process and every child read it from the environment.
+    os.environ['ROS_DOMAIN_ID'] = str(_worker_domain(int(os.environ['ROS_DOMAIN_ID']), _WORKER))
+
+# Run whole on one worker: a directory's tests share a session fixture that must exist once.
+_ONE_WORKER_DIRS = ('cluster', 'foxglove')
+
+
+def pytest_collection_modifyitems(config, items):
+    """Each test file (or directory of ``_ONE_WORKER_DIRS``) is one xdist group."""
+    tests_dir = Path(__file__).resolve().parent
+    for item in items:
+        path = Path(str(item.fspath)).resolve()
+        try:
+            parts = path.relative_to(tests_dir).parts
+        except ValueError:
+            group = str(path)
+        else:
+            group = parts[0] if parts[0] in _ONE_WORKER_DIRS else '/'.join(parts)
+        item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.fixture(scope='session')
@@ -59,6 +96,20 @@ def ros_env(ros_domain_id):
     env.pop('ROS_LOCALHOST_ONLY', None)
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+@pytest.fixture(scope='session')
+def quick_study_run(repo_root, ros_env, tmp_path_factory):
+    """``ros_ws/run.sh --quick`` once per session: (results folder, completed process).
+
+    The end-to-end test and the report's tests read the same run."""
+    import subprocess
+
+    out = tmp_path_factory.mktemp('quick_study') / 'results'
+    proc = subprocess.run([str(repo_root / 'ros_ws' / 'run.sh'), '--quick', '--out', str(out)],
+                          env=ros_env, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return out, proc
 
 
 class RosProcess:

@@ -4,16 +4,11 @@ import csv
 import json
 import subprocess
 
-import pytest
 from processes import processes_in
 
 
-@pytest.mark.slow
-def test_run_sh_quick_study(repo_root, ros_env, tmp_path):
-    out = tmp_path / "results"
-    proc = subprocess.run([str(repo_root / "ros_ws" / "run.sh"), "--quick", "--out", str(out)],
-                          env=ros_env, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+def test_run_sh_quick_study(quick_study_run, ros_env):
+    out, proc = quick_study_run
     assert "humps pipeline ready" in proc.stdout
     assert "Optimisation of the hump length" in proc.stdout
     assert "generation 3/3" in proc.stderr, "progress is printed while it works"

@@ -83,12 +83,8 @@ def rows_by(rows, *keys):
 # -- the study ----------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def study_run(repo_root, ros_env, tmp_path_factory):
-    out = tmp_path_factory.mktemp("report") / "results"
-    proc = subprocess.run([str(repo_root / "ros_ws" / "run.sh"), "--quick", "--out", str(out)],
-                          env=ros_env, capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    return out, proc
+def study_run(quick_study_run):
+    return quick_study_run
 
 
 @pytest.fixture(scope="module")
