@@ -32,10 +32,10 @@ def foxglove_js():
 
 
 class JsClient:
-    """One run of client.js; its JSON lines collected by a thread."""
+    """One run of client.js (or another script of js/); its JSON lines collected by a thread."""
 
-    def __init__(self, js_dir, *args):
-        self.proc = subprocess.Popen(["node", str(js_dir / "client.js"), *args],
+    def __init__(self, js_dir, *args, script="client.js"):
+        self.proc = subprocess.Popen(["node", str(js_dir / script), *args],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                      cwd=js_dir)
         self.events = []
@@ -88,11 +88,12 @@ class JsClient:
 
 @pytest.fixture
 def js_client(foxglove_js):
-    """Factory: ``js_client(*args) -> JsClient``; every client is stopped at teardown."""
+    """Factory: ``js_client(*args, script="client.js") -> JsClient``; every client is
+    stopped at teardown."""
     started = []
 
-    def start(*args):
-        client = JsClient(foxglove_js, *args)
+    def start(*args, script="client.js"):
+        client = JsClient(foxglove_js, *args, script=script)
         started.append(client)
         return client
 

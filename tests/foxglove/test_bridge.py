@@ -236,3 +236,40 @@ def test_a_port_in_use_is_one_line_and_exit_1(repo_root, ros_env, tmp_path):
         "port: Address already in use (os error 98) (another bridge or program has it; "
         "choose another with --foxglove-port)")
     assert "humps pipeline ready" not in done.stdout
+
+
+def test_a_flooding_client_does_not_take_the_live_view(bridge, js_client):
+    """10000 subscribe/unsubscribe frames in about a second, every channel each time, then a
+    well-behaved client: it is served within 10 s, and the bridge's log names the flood."""
+    ns = bridge["namespace"]
+    flood = js_client("--url", bridge["url"], "--frames", "10000", "--channels-at-least",
+                      str(len(TOPICS)), script="flood.js")
+    flood.wait_for(lambda: flood.of("flooded"), 60, "the flood to be sent")
+    flooded = time.monotonic()
+    sent = flood.of("flooded")[0]
+    assert sent["frames"] == 10000 and sent["channels"] >= len(TOPICS), sent
+    good = js_client("--url", bridge["url"], "--subscribe", f"{ns}/comfort_metrics")
+    ids = set()
+
+    def served():
+        return any(e["message"]["run_id"] in ids for e in good.of("message"))
+
+    # A run every 0.3 s until the good client has one: a run published before the bridge's
+    # new reader matched is not delivered, and that is not what is measured here.
+    while not served() and time.monotonic() - flooded < 10.0:
+        ids.add(str(send(bridge, HumpDesign("circular", 3.5), 25.0, **SMALL).request.run_id))
+        time.sleep(0.3)
+    served_after = time.monotonic() - flooded
+    assert served(), (f"the good client got no run within {served_after:.1f} s of the flood; "
+                      f"its events: {[e.get('event') for e in good.events][-10:]}")
+    print(f"good client served {served_after:.2f} s after the flood "
+          f"({sent['frames']} frames on {sent['channels']} channels in {sent['seconds']:.2f} s)")
+    assert flood.proc.poll() is None, "the flooding client is still connected"
+    flood_line = r"client \d+ is flooding: \d+ subscription changes within 1 s"
+    wait_until(lambda: re.search(flood_line, bridge["log"].read_text()), 10,
+               "the bridge to log the flood")
+    print(f"flood logged {time.monotonic() - flooded:.2f} s after the flood")
+    # The flood's subscriptions hold nothing on DDS; the good client's holds its topic.
+    assert bridge_subscribes(bridge, "comfort_metrics")
+    wait_until(lambda: not bridge_subscribes(bridge, "driver_response"), 10,
+               "the bridge to hold no DDS subscription for the flooding client")

@@ -14,7 +14,18 @@ writes into MCAP (:mod:`humps_sim.io.schemas`), and hands the raw CDR bytes
 of each message to the SDK without decoding them.
 
 * DDS subscriptions exist only while some client subscribes to the channel
-  (created on the first subscriber, destroyed with the last).
+  (created on the first subscriber, destroyed with the last).  Clients'
+  subscribe and unsubscribe frames only update who subscribes to what; every
+  ``SUBSCRIPTION_APPLY_PERIOD_S`` the node applies the net state per channel,
+  so a client that subscribes and unsubscribes thousands of times a second
+  costs at most one DDS subscription change per channel and period, not one
+  per frame (creating and destroying a DDS reader takes milliseconds).
+* A client that changes more than ``FLOOD_CHANGES_PER_S`` subscriptions within
+  one second is flooding: the node logs it once, by client id, and from then on
+  its subscriptions count for nothing on DDS (the SDK offers no way to close
+  one client's connection; the client keeps what other clients' subscriptions
+  bring).  No client needs that many: the Foxglove app changes one
+  subscription per channel when a layout changes.
 * A slow or stalled client cannot slow the pipeline: the SDK's ``log`` never
   blocks; it queues into each client's outbox of ``client_queue_messages``
   messages, dropping the oldest when that is full.  The SDK reports a full
@@ -55,6 +66,10 @@ from humps_sim.nodes.common import (
 from humps_sim.ros.qos import adapted_qos, is_hidden
 
 DISCOVERY_PERIOD_S = 0.5
+# Clients' subscription changes are applied, net per channel, this often.
+SUBSCRIPTION_APPLY_PERIOD_S = 0.1
+# A client changing more subscriptions than this within one second is flooding.
+FLOOD_CHANGES_PER_S = 1000
 # DDS history of each of the bridge's subscriptions: a burst of runs waits here while the
 # bridge takes them; beyond it DDS drops the oldest (counted from sequence-number gaps).
 SUBSCRIPTION_DEPTH = 50
@@ -96,10 +111,10 @@ class _Listener:
         self.node = node
 
     def on_subscribe(self, client, channel) -> None:
-        self.node.queue_event(("subscribe", client.id, channel.id))
+        self.node.note_subscription(client.id, channel.id, True)
 
     def on_unsubscribe(self, client, channel) -> None:
-        self.node.queue_event(("unsubscribe", client.id, channel.id))
+        self.node.note_subscription(client.id, channel.id, False)
 
 
 class FoxgloveBridge(Node):
@@ -136,15 +151,17 @@ class FoxgloveBridge(Node):
 
         self.lock = threading.Lock()           # the fields the SDK's threads touch
         self.outbox_full = collections.Counter()
-        self._events: collections.deque = collections.deque()
-        self._wake = self.create_guard_condition(self._handle_events)
+        self._subscribers: dict[int, set[int]] = collections.defaultdict(set)
+        self._dirty: set[int] = set()                # channels whose subscribers changed
+        self._change_window: dict[int, tuple[float, int]] = {}  # client -> (start, changes)
+        self.flooding: set[int] = set()              # clients whose subscriptions are ignored
+        self._flood_notes: list[tuple[int, int]] = []  # (client, changes) not yet logged
 
         self._fox_context = foxglove.Context()
         self._channels: dict[str, object] = {}      # topic -> foxglove Channel
         self._topic_of: dict[int, str] = {}          # channel id -> topic
         self._types: dict[str, str] = {}
         self._skipped: set[str] = set()
-        self._subscribers: dict[int, set[int]] = collections.defaultdict(set)
         self._subs: dict[str, object] = {}           # topic -> rclpy subscription
         self._last_large: dict[str, float] = {}
         self.received = collections.Counter()        # topic -> messages taken from DDS
@@ -171,6 +188,7 @@ class FoxgloveBridge(Node):
         self.url = f"ws://{self.address}:{self.server.port}"
         self.ready = ReadyReporter(self)
         self.create_timer(DISCOVERY_PERIOD_S, self._discover)
+        self.create_timer(SUBSCRIPTION_APPLY_PERIOD_S, self._apply_subscriptions)
         self._discover()
         self.get_logger().info(
             f"foxglove bridge: serving every topic under {self.prefix}"
@@ -238,30 +256,60 @@ class FoxgloveBridge(Node):
             self.get_logger().info(f"{topic} left the graph; unadvertised")
 
     # -- client subscriptions ------------------------------------------------------------
-    def queue_event(self, event) -> None:
+    def note_subscription(self, client: int, channel_id: int, subscribed: bool) -> None:
+        """A client's subscribe or unsubscribe, on the SDK's thread: noted, applied later."""
+        now = time.monotonic()
         with self.lock:
-            self._events.append(event)
-        self._wake.trigger()
+            if client in self.flooding:
+                return
+            start, changes = self._change_window.get(client, (now, 0))
+            if now - start >= 1.0:
+                start, changes = now, 0
+            changes += 1
+            self._change_window[client] = (start, changes)
+            if changes > FLOOD_CHANGES_PER_S:
+                self.flooding.add(client)
+                self._change_window.pop(client, None)
+                self._flood_notes.append((client, changes))
+                for channel, clients in self._subscribers.items():
+                    if client in clients:
+                        clients.discard(client)
+                        self._dirty.add(channel)
+                return
+            clients = self._subscribers[channel_id]
+            if subscribed:
+                clients.add(client)
+            else:
+                clients.discard(client)
+            self._dirty.add(channel_id)
 
-    def _handle_events(self) -> None:
-        while True:
-            with self.lock:
-                if not self._events:
-                    return
-                kind, client, channel_id = self._events.popleft()
+    def _apply_subscriptions(self) -> None:
+        """The net state of each changed channel onto DDS: one change per channel at most."""
+        now = time.monotonic()
+        with self.lock:
+            # Windows a second old are over: a client that left leaves nothing behind.
+            for client in [c for c, (start, _) in self._change_window.items()
+                           if now - start >= 1.0]:
+                del self._change_window[client]
+            if not self._dirty and not self._flood_notes:
+                return
+            wanted = {channel: bool(self._subscribers.get(channel)) for channel in self._dirty}
+            self._dirty.clear()
+            notes, self._flood_notes = self._flood_notes, []
+        for client, changes in notes:
+            self.get_logger().warning(
+                f"client {client} is flooding: {changes} subscription changes within 1 s "
+                f"(limit {FLOOD_CHANGES_PER_S}); its subscriptions are ignored from now on "
+                "(they hold no DDS subscription) while other clients are served as before")
+        for channel_id, want in wanted.items():
             topic = self._topic_of.get(channel_id)
             if topic is None:
                 continue
-            clients = self._subscribers[channel_id]
-            if kind == "subscribe":
-                clients.add(client)
-                if topic not in self._subs:
-                    self._subscribe_dds(topic)
-            else:
-                clients.discard(client)
-                if not clients:
-                    self._unsubscribe_dds(topic)
-                    self._report_client_counts(client)
+            if want and topic not in self._subs:
+                self._subscribe_dds(topic)
+            elif not want and topic in self._subs:
+                self._unsubscribe_dds(topic)
+                self._report_client_counts()
 
     def _subscribe_dds(self, topic: str) -> None:
         type_name = self._types[topic]
@@ -282,7 +330,7 @@ class FoxgloveBridge(Node):
                 f"{self.throttled[topic]} held back by the rate limit, "
                 f"{self.dds_lost[topic]} lost before the bridge took them so far)")
 
-    def _report_client_counts(self, client) -> None:
+    def _report_client_counts(self) -> None:
         with self.lock:
             reports = sum(self.outbox_full.values())
         if reports:
