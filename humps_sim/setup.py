@@ -42,6 +42,7 @@ setup(
             'comfort_node = humps_sim.nodes.comfort_node:main',
             'recorder_node = humps_sim.nodes.recorder_node:main',
             'foxglove_bridge = humps_sim.nodes.foxglove_bridge:main',
+            'scene_node = humps_sim.nodes.scene_node:main',
         ],
         # Subcommands of `humps` (humps_sim.cli.main loads the group; another
         # package adds its own the same way).
@@ -55,6 +56,7 @@ setup(
             'calibrate = humps_sim.cli.calibrate:add_commands',
             'topics = humps_sim.cli.topics:add_commands',
             'param = humps_sim.cli.param:add_commands',
+            'scene = humps_sim.cli.scene:add_commands',
         ],
     },
 )

@@ -25,7 +25,8 @@ COMMAND_GROUP = "humps.commands"
 # first, then the pipeline's clients, the log tools, the optimiser's.
 # Modules not named here follow in name order.
 LISTING_ORDER = ("humps_sim.cli.sim", "humps_sim.cli.vehicles", "humps_sim.cli.request",
-                 "humps_sim.cli.mcap", "humps_sim.cli.imu", "humps_sim.cli.calibrate",
+                 "humps_sim.cli.mcap", "humps_sim.cli.scene", "humps_sim.cli.imu",
+                 "humps_sim.cli.calibrate",
                  "humps_sim.cli.report", "humps_sim.cli.topics", "humps_sim.cli.param",
                  "humps_optimiser.cli.compare", "humps_optimiser.cli.optimise",
                  "humps_optimiser.cli.study")
@@ -45,6 +46,7 @@ OWN_COMMANDS = {
     "request": "humps_sim.cli.request",
     "info": "humps_sim.cli.mcap", "analyze": "humps_sim.cli.mcap",
     "replay": "humps_sim.cli.mcap", "mcap-recover": "humps_sim.cli.mcap",
+    "scene": "humps_sim.cli.scene",
     "imu-import": "humps_sim.cli.imu", "imu-play": "humps_sim.cli.imu",
     "imu-analyze": "humps_sim.cli.imu",
     "calibrate": "humps_sim.cli.calibrate",
