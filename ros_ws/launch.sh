@@ -7,6 +7,7 @@
 #                    [--with NODE ...] [--without NODE ...] [--cluster ADDR]
 #                    [--vehicle NAME|FILE]
 #                    [--foxglove [--foxglove-port 8765] [--foxglove-address 127.0.0.1]]
+#                    [--scene | --no-scene]
 #
 # Starts every node of NODES below with the parameter files of --config
 # (vehicle.yaml, driver.yaml, run.yaml; the comfort node also imu.yaml when
@@ -32,7 +33,13 @@
 # --foxglove: also start the Foxglove bridge (node "foxglove"), serving the
 # namespace's topics and /imu/data to the Foxglove app on
 # ws://ADDRESS:PORT (default ws://127.0.0.1:8765; the ready line gives it). A
-# port already in use: one line, exit 1.
+# port already in use: one line, exit 1. It also starts the scene node
+# unless --no-scene.
+# --scene: start the scene node (node "scene"): while something subscribes to
+# NS/scene or NS/scene_head_accelerations it reads road_excitation and
+# publishes each run's crossing as a 3D scene (visualization_msgs/MarkerArray);
+# while nobody does, it subscribes to nothing (humps_sim/doc/foxglove.md). The
+# recorder leaves both topics out (it would otherwise watch the scene).
 # --vehicle NAME|FILE: the nodes hold this vehicle (`humps vehicles`) or the
 # parameters of FILE instead of --config's vehicle.yaml: its parameter file
 # is generated into LOG_DIR/vehicle_params.yaml and given to every node
@@ -56,7 +63,8 @@ declare -A PUBLISHES=(
   [road]=road_excitation [halfcar]="vehicle_response vehicle_series" [driver]=driver_response
   [comfort]=comfort_metrics [optimiser]=run_requests
 )
-OPTIONAL_NODES=("foxglove:foxglove_bridge")   # started only with --with NAME (name:executable)
+# Started only with --with NAME (name:executable).
+OPTIONAL_NODES=("foxglove:foxglove_bridge" "scene:scene_node")
 
 config_dir="$here/config"
 namespace="/humps"
@@ -71,6 +79,7 @@ without=()
 cluster=""
 foxglove_port=8765
 foxglove_address=127.0.0.1
+no_scene=0
 
 vehicle=""
 
@@ -90,7 +99,9 @@ while [ $# -gt 0 ]; do
     --with) extra+=("$2"); shift 2 ;;
     --without) without+=("$2"); shift 2 ;;
     --cluster) cluster="$2"; shift 2 ;;
-    --foxglove) extra+=("foxglove"); shift ;;
+    --foxglove) extra+=("foxglove" "scene"); shift ;;
+    --scene) extra+=("scene"); shift ;;
+    --no-scene) no_scene=1; shift ;;
     --foxglove-port) foxglove_port="$2"; shift 2 ;;
     --foxglove-address) foxglove_address="$2"; shift 2 ;;
     --vehicle) vehicle="$2"; shift 2 ;;
@@ -133,6 +144,9 @@ mkdir -p "$log_dir"
 log_dir="$(cd "$log_dir" && pwd)"
 [ -n "$record" ] || record="$log_dir/session.mcap"
 [ "$no_record" = 1 ] && without+=("recorder")
+[ "$no_scene" = 1 ] && without+=("scene")
+# A recorder subscribed to the scene would keep the scene node busy for ever.
+record_exclude+=(scene scene_head_accelerations)
 if [ "$record_series" = 0 ]; then
   # The series are about 1.2 MB a run: minutes of use would fill gigabytes.
   # Left out, vehicle_series has no subscriber and the half-car does not build it.
