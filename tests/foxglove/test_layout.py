@@ -40,7 +40,18 @@ def study_log(path):
     writer.write(metrics, serialize_message(ComfortMetrics(source=ComfortMetrics.SOURCE_IMU)),
                  t + 1, t + 1)
     writer.finish()
-    return [path, imu_path]
+    # And a scene of one run, as `humps scene` writes it.
+    from humps_sim.apps.scene_log import LoggedRun, SceneOfRun, write_scene
+    from humps_sim.core import scene
+    from humps_sim.core.params import DriverParams, HumpDesign, RunOptions, VehicleParams
+
+    crossing = scene.crossing_of_run(HumpDesign("circular", 3.5), 20 / 3.6, VehicleParams(),
+                                     DriverParams(), RunOptions(duration_s=1.0,
+                                                                sample_rate_hz=1000.0))
+    scene_path = path.with_name("scene.mcap")
+    write_scene(scene_path, SceneOfRun(LoggedRun("/humps", 1), crossing,
+                                       "recomputed from the request", "paper"))
+    return [path, imu_path, scene_path]
 
 
 def schemas_of(paths):
@@ -91,6 +102,8 @@ def message_paths(layout):
             yield panel, config["xAxisPath"]["value"]
         if "topicPath" in config:
             yield panel, config["topicPath"]
+        for topic in config.get("topics", {}):      # a 3D panel's topics
+            yield panel, topic
 
 
 def resolve(topics, path):
@@ -124,9 +137,13 @@ def test_every_topic_and_field_of_the_layout_is_in_a_study_log(tmp_path):
     seen = {resolve(topics, path) for _, path in message_paths(layout)}
     # The panels the README promises.
     assert {"/humps/driver_response", "/humps/vehicle_response", "/humps/comfort_metrics",
-            "/imu/data"} <= seen
+            "/imu/data", "/humps/scene", "/humps/scene_head_accelerations"} <= seen
+    # The 3D panel draws the scene in its own frame; the head's plot is on the timeline.
+    assert layout["configById"]["3D!scene"]["followTf"] == "crossing"
+    assert all(p["timestampMethod"] == "headerStamp"
+               for p in layout["configById"]["Plot!scenehead"]["paths"])
     # Every panel of the mosaic is configured and every configured panel is shown.
-    shown = set(re.findall(r'"([A-Za-z]+![A-Za-z0-9]+)"', json.dumps(layout["layout"])))
+    shown = set(re.findall(r'"([A-Za-z0-9]+![A-Za-z0-9]+)"', json.dumps(layout["layout"])))
     assert shown == set(layout["configById"])
 
 
