@@ -126,13 +126,17 @@ def test_every_figure_exists_is_a_sensible_png_and_is_linked(study_run, live_pag
     linked = re.findall(r"!\[[^\]]*\]\((figures/[^)]+)\)", live_page)
     assert linked, "the page shows figures"
     pngs = sorted(p.name for p in figures.glob("*.png"))
-    assert sorted(Path(p).name for p in linked) == pngs, "every figure is linked, once"
+    gifs = sorted(p.name for p in figures.glob("*.gif"))
+    assert gifs == ["crossing_half_sine.gif"], gifs
+    assert sorted(Path(p).name for p in linked) == sorted(pngs + gifs), \
+        "every figure is linked, once"
     # The quick study optimises half-sine only: these must all be there.
     expected = {"fig09_profiles.png", "fig10_circular_half_sine_inputs.png",
                 "fig11_rms_circular_half_sine.png", "fig12_rms_before_after_half_sine.png",
                 "fig13_head_acceleration_half_sine.png", "fig14_psd_half_sine.png",
                 "objective_vs_length_half_sine.png", "iso2631_awz_vs_speed.png",
-                "iso2631_vdv_vs_speed.png", "speed_limit_study.png"}
+                "iso2631_vdv_vs_speed.png", "speed_limit_study.png",
+                "crossing_peak_half_sine.png"}
     assert expected <= set(pngs)
     for name in pngs:
         size = png_size(figures / name)

@@ -707,6 +707,11 @@ def build_all(study, model: Model, out_dir: Path, threshold: float, level_label:
             add(fig13_time(study, model, out_dir, shape, checks))
         for shape in shapes:
             add(fig14_psd(study, model, out_dir, shape))
+        from humps_sim.apps.report.crossing import crossing_figures
+
+        for shape in shapes:
+            for result in crossing_figures(study, model, out_dir, shape):
+                add(result)
         for shape in shapes:
             add(fig_objective(study, model, out_dir, shape))
             add(fig_pareto(study, model, out_dir, shape))

@@ -537,6 +537,7 @@ def build(source, table_sets: dict, figures, skipped, checks, lacking, level, in
     blocks.extend(("table", t) for t in table_sets["maxima"])
     figs(*[f"fig13_head_acceleration_{s}" for s in shapes])
     figs(*[f"fig14_psd_{s}" for s in shapes])
+    figs(*[n for s in shapes for n in (f"crossing_peak_{s}", f"crossing_{s}")])
     blocks.append(("h", 2, "5. ISO 2631-1 and the suitable passing speeds"))
     blocks.extend(("table", t) for t in table_sets["iso"])
     figs("iso2631_awz_vs_speed", "iso2631_vdv_vs_speed")
