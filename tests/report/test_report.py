@@ -157,7 +157,8 @@ def test_html_page_links_every_figure(study_run, ros_env, tmp_path):
     assert proc.stdout.strip() == str(page)
     text = page.read_text()
     linked = set(re.findall(r'<img src="figures/([^"]+)"', text))
-    assert linked == {p.name for p in (tmp_path / "figures").glob("*.png")}
+    assert linked == {p.name for p in (tmp_path / "figures").iterdir()
+                      if p.suffix in (".png", ".gif")}
     assert '<table id="table-optimisation">' in text
 
 
