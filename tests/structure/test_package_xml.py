@@ -21,12 +21,13 @@ ROSDEP_KEYS = {
     "mcap_ros2": "python3-mcap-ros2-support-pip",
     "zstandard": "python3-zstandard", "lz4": "python3-lz4", "pymoo": "python3-pymoo-pip",
     "dask": "python3-dask", "distributed": "python3-distributed",
-    "foxglove": "python3-foxglove-sdk-pip",
+    "foxglove": "python3-foxglove-sdk-pip", "PIL": "python3-pil",
 }
 # ROS packages are declared under their own names.
 ROS_PACKAGES = {"rclpy", "humps_msgs", "humps_sim", "std_msgs", "sensor_msgs",
                 "builtin_interfaces", "rcl_interfaces", "rosgraph_msgs", "action_msgs",
-                "unique_identifier_msgs", "ament_index_python"}
+                "unique_identifier_msgs", "ament_index_python", "geometry_msgs",
+                "visualization_msgs"}
 
 
 def imported_top_names(package_dir: Path) -> set[str]:
