@@ -1,0 +1,584 @@
+"""Survey a drive: every hump crossing in an IMU recording found, timed, rated and typed.
+
+Pure functions, SI units, no ROS.  ``humps_sim/doc/survey.md`` describes the
+method and its measured accuracy.  The steps:
+
+1. **Grid**: the samples onto a uniform grid (linear; the rate from the
+   stamps, snapped to whole hertz).
+2. **Mounting** (:func:`estimate_mounting`): "up" is the mean specific force
+   (gravity; the car's own accelerations average out over a drive); the
+   forward axis is the horizontal direction along which the slow
+   acceleration follows the GNSS speed's derivative (or, without GNSS, the
+   principal horizontal axis: its sign then stays unknown).  The gravity
+   direction of every 30 s block must stay within ``MOVED_DEG`` of the
+   drive's: a device that turned or slid is refused (the vertical would mix
+   with the car's longitudinal accelerations).  A single vertical axis (the
+   phone data sets) is taken as it is.
+3. **Detection** (:func:`detect_events`): the vertical acceleration without
+   gravity is split into a body band (moving averages: about 0.5-4 Hz, what
+   a hump's length excites) and the rest (the wheels' impacts).  Its
+   envelope (0.25 s running r.m.s. of the band above 0.5 Hz) is compared
+   with the road's background: a low quantile of the envelope over 20 s
+   around each sample (a hump is a small part of that stretch, so it does
+   not raise its own floor).  An event is where the envelope exceeds
+   ``THRESHOLD_FACTOR`` times the background (and ``MIN_LEVEL_MPS2``);
+   stretches less than the longest axle delay apart are one event (front
+   and rear axle).
+4. **Classification** (:func:`classify`): a raised crossing (hump, table,
+   bump) moves the body: its body-band peak stands out of the body band's
+   own background, and the body's first large excursion is upward (the
+   front wheel is pushed up first).  A pothole's first excursion is
+   downward.  Anything else that triggers (a joint or a cover: wheel impacts
+   without body motion) is another short event.  Where the rate carries the
+   wheels' impacts (above 5 Hz), the delay between the front and the rear
+   axle is the lag of the impacts' envelope autocorrelation within the event.
+5. **Speed**: the GNSS speed interpolated over the crossing, or the
+   vehicle's wheelbase over the axle delay.
+6. **Figures** (:func:`crossing_figures`): ISO 2631-1 on the vertical axis
+   over the crossing (from 0.5 s before the event to 1 s after it): the Wk
+   weighted r.m.s., VDV, MTVV (1 s running r.m.s.), the unweighted peak,
+   and the comfort class of Annex C from the MTVV (the running r.m.s. is an
+   r.m.s. level, and unlike the window's r.m.s. it does not depend on where
+   the window is cut).  The band the rate carries is stated with every
+   figure; below ``MIN_WEIGHTED_RATE_HZ`` the Wk figures are not given
+   (their 4-8 Hz peak would be missing).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import iso2631
+from .iso2631_limits import comfort_reaction
+
+MOVED_DEG = 10.0
+"""Largest turn of a 30 s block's gravity direction from the drive's [deg]."""
+MOVED_BLOCK_S = 30.0
+BODY_FAST_S = 0.1
+"""Moving average that keeps the body band (its first null at 10 Hz, -3 dB near 4.4 Hz)."""
+BODY_SLOW_S = 1.0
+"""Moving average subtracted to remove what is slower than the body modes (0.5 Hz and less)."""
+ENVELOPE_S = 0.25
+"""Running r.m.s. of the envelope [s]."""
+BACKGROUND_S = 20.0
+"""Stretch of road the background is taken over [s]."""
+BACKGROUND_QUANTILE = 0.3
+"""The background is this quantile of the envelope over the stretch: below the median, so a
+few events in the stretch do not raise it."""
+THRESHOLD_FACTOR = 3.0
+"""An event's envelope exceeds the background by this factor."""
+MIN_LEVEL_MPS2 = 0.12
+"""... and this level [m/s^2] (a glass-smooth road's background is the sensor's noise)."""
+BODY_FACTOR = 3.0
+"""A raised crossing's body-band peak exceeds the body band's background by this factor."""
+MIN_BODY_MPS2 = 0.35
+"""... and this level [m/s^2]."""
+MIN_LIFT_MPS = 0.12
+"""A raised crossing lifts the body: its vertical velocity over the event peaks above this
+[m/s] (measured on simulated drives: 0.19-0.53 m/s over the standard humps at 10-50 km/h,
+0.04-0.08 m/s over potholes and joints)."""
+FIRST_FRACTION = 0.3
+"""The first excursion of the body's velocity larger than this fraction of its largest one
+gives the sign: over a hump the body rises first, then comes down harder (the rear axle's
+descent adds to the front's), so the largest excursion is often the downward one."""
+MAX_AXLE_DELAY_S = 1.3
+"""The longest front-to-rear axle delay looked for: 3.2 m at 9 km/h."""
+MIN_AXLE_DELAY_S = 0.08
+"""The shortest: 2.2 m at 100 km/h."""
+MERGE_S = 2.0
+"""Active stretches less than this apart are one event: a 9 m table at 10 km/h is quiet for
+1.7 s between the rear axle's climb and the front axle's descent."""
+BASELINE_S = 1.0
+"""The level before an event, its first excursion measured from: the median over this long
+before it [s] (a causal baseline: a centred high-pass would put a lobe of the opposite sign
+before every pulse)."""
+WHEEL_BAND_MIN_RATE_HZ = 20.0
+"""Below this rate the wheels' impacts (above 5 Hz) are not in the data: no axle delay."""
+MIN_WEIGHTED_RATE_HZ = 20.0
+"""Below this rate the Wk figures are not given: the band would end below 9 Hz and miss
+Wk's 4-8 Hz peak, so they would not even be useful lower bounds."""
+PRE_S = 0.5
+POST_S = 1.0
+"""The figures' window: from PRE_S before the event to POST_S after it [s]."""
+DEFAULT_WHEELBASE_M = 2.7
+KINDS = ("raised_crossing", "pothole", "other")
+
+
+class SurveyError(ValueError):
+    """A drive that cannot be surveyed: the message says why, in one line."""
+
+
+@dataclass
+class Recording:
+    """One drive: IMU samples (gravity included) and, where recorded, GNSS.
+
+    ``time_s`` [s] of the IMU samples and ``gnss_time_s`` on one time base;
+    ``acceleration`` (n, 3) [m/s^2] in the device's axes, or (n, 1) for a
+    recording of the vertical axis only; GNSS ``speed_mps`` may be all NaN
+    (a receiver that gives positions only).
+    """
+
+    time_s: np.ndarray
+    acceleration: np.ndarray
+    angular_velocity: np.ndarray | None = None
+    gnss_time_s: np.ndarray | None = None
+    latitude_deg: np.ndarray | None = None
+    longitude_deg: np.ndarray | None = None
+    speed_mps: np.ndarray | None = None
+    label: str = ""
+
+    @property
+    def has_gnss(self) -> bool:
+        return self.gnss_time_s is not None and len(self.gnss_time_s) >= 2
+
+
+@dataclass
+class Mounting:
+    up: np.ndarray                  # unit vector in the device's axes
+    forward: np.ndarray | None      # unit vector, or None (vertical axis only)
+    gravity_mps2: float             # the data's own gravity level (calibration offset included)
+    forward_source: str             # "gnss", "principal_axis" (sign unknown) or "none"
+    forward_correlation: float | None = None
+    rotation_rpy_deg: tuple | None = None   # device -> car, as --rotation takes it
+
+    def to_dict(self) -> dict:
+        return {"up": [float(v) for v in self.up],
+                "forward": None if self.forward is None else [float(v) for v in self.forward],
+                "gravity_mps2": self.gravity_mps2, "forward_source": self.forward_source,
+                "forward_correlation": self.forward_correlation,
+                "rotation_rpy_deg": self.rotation_rpy_deg}
+
+
+@dataclass
+class Event:
+    start: int          # first sample of the event (grid index)
+    end: int            # last
+    peak_envelope_mps2: float
+    threshold_mps2: float
+    background_mps2: float
+
+
+@dataclass
+class SurveyResult:
+    crossings: list
+    mounting: Mounting
+    sample_rate_hz: float
+    duration_s: float
+    band: dict
+    notes: list = field(default_factory=list)
+    background_mps2: float = float("nan")
+    peak_envelope_mps2: float = float("nan")
+
+    def by_kind(self, kind: str) -> list:
+        return [c for c in self.crossings if c["kind"] == kind]
+
+
+# --------------------------------------------------------------------------- helpers
+
+def moving_average(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over ``n`` samples (edges: the signal's end values held)."""
+    n = max(int(n), 1)
+    if n == 1:
+        return np.asarray(x, dtype=float)
+    x = np.asarray(x, dtype=float)
+    left, right = n // 2, n - 1 - n // 2
+    padded = np.concatenate([np.full(left, x[0]), x, np.full(right, x[-1])])
+    c = np.concatenate([[0.0], np.cumsum(padded)])
+    return (c[n:] - c[:-n]) / n
+
+
+def _rolling_quantile(x: np.ndarray, rate_hz: float, span_s: float, q: float) -> np.ndarray:
+    """The ``q`` quantile of ``x`` over ``span_s`` around each sample, vectorised by blocks:
+    quantiles of blocks of span / 4, then the median of the four or five blocks around."""
+    n = x.size
+    block = max(int(span_s * rate_hz / 4), 1)
+    if n <= 4 * block:
+        return np.full(n, float(np.quantile(x, q)))
+    m = n // block
+    blocks = np.quantile(x[:m * block].reshape(m, block), q, axis=1)
+    if n > m * block:
+        blocks = np.append(blocks, np.quantile(x[m * block:], q))
+    padded = np.concatenate([np.full(2, blocks[0]), blocks, np.full(2, blocks[-1])])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 5)
+    smooth = np.median(windows, axis=1)
+    centres = (np.arange(blocks.size) + 0.5) * block
+    return np.interp(np.arange(n), centres, smooth)
+
+
+def uniform_grid(time_s: np.ndarray, values: np.ndarray, rate_hz: float | None = None):
+    """Samples onto t0 + k / rate: the rate from the stamps (snapped to whole hertz)."""
+    t = np.asarray(time_s, dtype=float)
+    if t.size < 10:
+        raise SurveyError(f"only {t.size} IMU samples: nothing to survey")
+    if np.any(np.diff(t) <= 0.0):
+        order = np.argsort(t, kind="stable")
+        t, values = t[order], values[order]
+        keep = np.concatenate([[True], np.diff(t) > 0.0])
+        t, values = t[keep], values[keep]
+    if rate_hz is None:
+        dt = float(np.median(np.diff(t)))
+        rate_hz = 1.0 / dt
+        if abs(rate_hz - round(rate_hz)) <= 0.005 * rate_hz and round(rate_hz) >= 1:
+            rate_hz = float(round(rate_hz))
+    n = int(math.floor((t[-1] - t[0]) * rate_hz + 1e-9)) + 1
+    grid = t[0] + np.arange(n) / rate_hz
+    values = np.asarray(values, dtype=float).reshape(t.size, -1)
+    out = np.empty((n, values.shape[1]))
+    for k in range(values.shape[1]):
+        out[:, k] = np.interp(grid, t, values[:, k])
+    return grid, out, float(rate_hz)
+
+
+def _rpy_from_matrix(r: np.ndarray) -> tuple:
+    # R = Rz(yaw) Ry(pitch) Rx(roll) (core.imu_stream.rpy_matrix's convention).
+    pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
+    roll = math.atan2(r[2, 1], r[2, 2])
+    yaw = math.atan2(r[1, 0], r[0, 0])
+    return tuple(round(math.degrees(a), 3) for a in (roll, pitch, yaw))
+
+
+# --------------------------------------------------------------------------- mounting
+
+def estimate_mounting(time_s: np.ndarray, acceleration: np.ndarray, rate_hz: float,
+                      gnss_time_s=None, gnss_speed_mps=None) -> Mounting:
+    """The device's up and forward axes (see the module docstring); SurveyError when the
+    device moved during the drive."""
+    acc = np.asarray(acceleration, dtype=float)
+    if acc.shape[1] == 1:
+        level = float(np.median(acc[:, 0]))
+        sign = 1.0 if level >= 0.0 else -1.0
+        return Mounting(np.array([sign]), None, abs(level), "none")
+    mean = acc.mean(axis=0)
+    g = float(np.linalg.norm(mean))
+    if not g > 0.0:
+        raise SurveyError("the mean acceleration is zero: no gravity in the data (a survey "
+                          "needs it to find the vertical)")
+    up = mean / g
+    block = int(MOVED_BLOCK_S * rate_hz)
+    if acc.shape[0] >= 2 * block:
+        m = acc.shape[0] // block
+        medians = np.median(acc[:m * block].reshape(m, block, 3), axis=1)
+        norms = np.linalg.norm(medians, axis=1)
+        cosines = np.clip(medians @ up / np.where(norms > 0, norms, 1.0), -1.0, 1.0)
+        angles = np.degrees(np.arccos(cosines))
+        worst = int(np.argmax(angles))
+        if angles[worst] > MOVED_DEG:
+            t_block = float(time_s[worst * block] - time_s[0])
+            raise SurveyError(
+                f"the device moved during the drive: its gravity direction over "
+                f"{t_block:.0f}-{t_block + MOVED_BLOCK_S:.0f} s is {angles[worst]:.1f} deg from "
+                f"the drive's (allowed {MOVED_DEG:g} deg); survey the parts before and after "
+                "the move separately")
+    horizontal = acc - np.outer(acc @ up, up)
+    slow = np.stack([moving_average(horizontal[:, k], int(rate_hz)) for k in range(3)], axis=1)
+    forward, source, corr = None, "principal_axis", None
+    if gnss_time_s is not None and gnss_speed_mps is not None:
+        tg = np.asarray(gnss_time_s, dtype=float)
+        vg = np.asarray(gnss_speed_mps, dtype=float)
+        ok = np.isfinite(vg)
+        if ok.sum() >= 10:
+            tg, vg = tg[ok], vg[ok]
+            a_gnss = np.gradient(vg, tg)
+            a = np.interp(time_s, tg, a_gnss)
+            a = moving_average(a, int(rate_hz))
+            denominator = float(a @ a)
+            if denominator > 0.0:
+                f = slow.T @ a / denominator
+                norm = float(np.linalg.norm(f))
+                if norm > 0.0:
+                    f = f / norm
+                    proj = slow @ f
+                    sa, sp = float(np.std(a)), float(np.std(proj))
+                    corr = float(np.mean((a - a.mean()) * (proj - proj.mean())) / (sa * sp)) \
+                        if sa > 0 and sp > 0 else 0.0
+                    if corr > 0.3:
+                        forward, source = f, "gnss"
+    if forward is None:
+        cov = slow.T @ slow
+        w, v = np.linalg.eigh(cov)
+        forward = v[:, -1]
+        source = "principal_axis"
+    forward = forward - (forward @ up) * up
+    forward = forward / np.linalg.norm(forward)
+    left = np.cross(up, forward)
+    rotation = np.vstack([forward, left, up])      # car = rotation @ device
+    return Mounting(up, forward, g, source, corr, _rpy_from_matrix(rotation))
+
+
+# --------------------------------------------------------------------------- detection
+
+@dataclass
+class Signals:
+    vertical: np.ndarray      # gravity removed [m/s^2]
+    above: np.ndarray         # above ~0.5 Hz
+    body: np.ndarray          # the body band, ~0.5-4 Hz
+    wheels: np.ndarray        # above the body band
+    envelope: np.ndarray
+    background: np.ndarray
+    body_background: np.ndarray
+    rate_hz: float
+
+
+def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
+    slow = moving_average(vertical, int(round(BODY_SLOW_S * rate_hz)))
+    above = vertical - slow
+    body = moving_average(vertical, int(round(BODY_FAST_S * rate_hz))) - slow
+    wheels = above - body
+    # The envelope is the body band's: a hump moves the body, and the road's roughness,
+    # broadband, puts most of its energy into the wheels' band above it.
+    envelope = np.sqrt(np.maximum(moving_average(body * body,
+                                                 int(round(ENVELOPE_S * rate_hz))), 0.0))
+    background = _rolling_quantile(envelope, rate_hz, BACKGROUND_S, BACKGROUND_QUANTILE)
+    return Signals(vertical, above, body, wheels, envelope, background, background, rate_hz)
+
+
+def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
+                  min_level_mps2: float = MIN_LEVEL_MPS2) -> list[Event]:
+    """Stretches where the envelope stands out of the road's background (module docstring)."""
+    threshold = np.maximum(threshold_factor * sig.background, min_level_mps2)
+    active = np.flatnonzero(sig.envelope > threshold)
+    if active.size == 0:
+        return []
+    rate = sig.rate_hz
+    breaks = np.flatnonzero(np.diff(active) > MERGE_S * rate)
+    starts = np.concatenate([[active[0]], active[breaks + 1]])
+    ends = np.concatenate([active[breaks], [active[-1]]])
+    events = []
+    lead = int(round(0.5 * ENVELOPE_S * rate))
+    for s, e in zip(starts, ends):
+        # The envelope leads and lags the signal by half its window.
+        s0 = max(int(s) - lead, 0)
+        e0 = min(int(e) + lead, sig.envelope.size - 1)
+        peak = float(sig.envelope[s:e + 1].max())
+        events.append(Event(s0, e0, peak, float(threshold[s:e + 1].min()),
+                            float(sig.background[s:e + 1].mean())))
+    return events
+
+
+def axle_delay(sig: Signals, event: Event, low_s: float = MIN_AXLE_DELAY_S,
+               high_s: float = MAX_AXLE_DELAY_S):
+    """Delay [s] between the front and the rear axle's impacts within ``event`` and its
+    score (the normalised autocorrelation there, 0-1); (None, 0) when the rate does not carry
+    the impacts or the event shows no second one."""
+    rate = sig.rate_hz
+    if rate < WHEEL_BAND_MIN_RATE_HZ:
+        return None, 0.0
+    pad = int(0.3 * rate)
+    s, e = max(event.start - pad, 0), min(event.end + pad, sig.wheels.size - 1)
+    w = sig.wheels[s:e + 1]
+    env = moving_average(w * w, max(int(round(0.03 * rate)), 1))
+    env = env - env.mean()
+    n = env.size
+    lo, hi = max(int(low_s * rate), 1), min(int(high_s * rate), n - 2)
+    if hi <= lo + 1:
+        return None, 0.0
+    full = np.correlate(env, env, mode="full")[n - 1:]
+    if full[0] <= 0.0:
+        return None, 0.0
+    ac = full / full[0]
+    k = lo + int(np.argmax(ac[lo:hi + 1]))
+    score = float(ac[k])
+    if score <= 0.1 or k in (lo, hi):
+        return None, max(score, 0.0)
+    # Parabolic interpolation of the peak: a tenth of a sample.
+    y0, y1, y2 = ac[k - 1], ac[k], ac[k + 1]
+    denominator = y0 - 2.0 * y1 + y2
+    shift = 0.5 * (y0 - y2) / denominator if denominator < 0.0 else 0.0
+    return (k + shift) / rate, score
+
+
+def classify(sig: Signals, event: Event) -> dict:
+    """The event's kind, its onset (the front axle's first impact) and the features it was
+    decided on (module docstring, step 4)."""
+    rate = sig.rate_hz
+    lead = int(round(0.5 * rate))
+    s = max(event.start - lead, 0)
+    base = sig.vertical[max(s - int(BASELINE_S * rate), 0):s + 1]
+    smooth = moving_average(sig.vertical, int(round(BODY_FAST_S * rate)))
+    a = smooth[s:event.end + 1] - float(np.median(base))
+    # The body's vertical velocity over the event: at rest (vertically) before and after
+    # it, so the acceleration's mean over the event is the baseline's error, removed.  A
+    # raised crossing lifts the body first, a pothole drops it first; the velocity is
+    # smoother than the acceleration, whose largest lobe is often the one coming down.
+    b = np.cumsum(a - a.mean()) / rate
+    peak = float(np.max(np.abs(b)))
+    accel_peak = float(np.max(np.abs(a)))
+    body_background = float(sig.body_background[event.start:event.end + 1].mean())
+    body_level = max(BODY_FACTOR * body_background, MIN_BODY_MPS2)
+    big = np.flatnonzero(np.abs(b) >= FIRST_FRACTION * peak) if peak > 0 else np.zeros(1, int)
+    first = int(big[0])
+    first_sign = float(np.sign(b[first])) if peak > 0 else 0.0
+    # The onset: where the acceleration that started that excursion departed.
+    onset = first
+    while onset > 0 and np.sign(a[onset]) != first_sign:
+        onset -= 1
+    while (onset > 0 and abs(a[onset - 1]) > 0.1 * accel_peak
+           and np.sign(a[onset - 1]) == first_sign):
+        onset -= 1
+    moves_body = float(np.max(np.abs(sig.body[event.start:event.end + 1]))) >= body_level
+    lifts = peak >= MIN_LIFT_MPS
+    if moves_body and lifts and first_sign > 0:
+        kind = "raised_crossing"
+    elif moves_body and first_sign < 0:
+        kind = "pothole"
+    else:
+        kind = "other"
+    return {"kind": kind, "body_peak_mps2": accel_peak, "body_level_mps2": body_level,
+            "velocity_peak_mps": peak,
+            "first_excursion": "up" if first_sign > 0 else "down",
+            "onset": s + onset}
+
+
+# --------------------------------------------------------------------------- figures
+
+def band_statement(rate_hz: float) -> dict:
+    """What the rate carries of the Wk band, and which figures it supports."""
+    covered = min(80.0, iso2631.BAND_EDGE_FRACTION * rate_hz)
+    weighted = rate_hz >= MIN_WEIGHTED_RATE_HZ
+    return {"wk_nominal_hz": [0.5, 80.0], "wk_covered_hz": [0.5, covered],
+            "weighted_figures": weighted,
+            "weighted_figures_are_lower_bounds": weighted and covered < 80.0,
+            "peak_band_hz": [0.0, 0.5 * rate_hz]}
+
+
+def crossing_figures(weighted: np.ndarray | None, sig: Signals, start: int, end: int) -> dict:
+    """ISO 2631-1 figures of the vertical axis over samples ``start..end`` (inclusive)."""
+    rate = sig.rate_hz
+    s = max(start - int(PRE_S * rate), 0)
+    e = min(end + int(POST_S * rate), sig.vertical.size - 1)
+    segment = sig.above[s:e + 1]
+    figures = {"window_s": [s / rate, e / rate], "peak_mps2": float(np.max(np.abs(segment))),
+               "awz_wk_mps2": None, "vdv_z_mps175": None, "mtvv_z_mps2": None,
+               "comfort_class": None}
+    if weighted is not None:
+        aw = weighted[s:e + 1]
+        figures["awz_wk_mps2"] = float(np.sqrt(np.mean(aw * aw)))
+        figures["vdv_z_mps175"] = float((np.sum(aw ** 4) / rate) ** 0.25)
+        running = iso2631.running_rms(aw, rate)
+        if running.size:
+            mtvv = float(running.max())
+            figures["mtvv_z_mps2"] = mtvv
+            figures["comfort_class"] = comfort_reaction(mtvv)
+    return figures
+
+
+# --------------------------------------------------------------------------- the survey
+
+def _interp_or_none(t: float, times, values):
+    if times is None or values is None or len(times) < 2:
+        return None
+    values = np.asarray(values, dtype=float)
+    ok = np.isfinite(values)
+    if ok.sum() < 2 or t < times[0] - 1.0 or t > times[-1] + 1.0:
+        return None
+    return float(np.interp(t, np.asarray(times)[ok], values[ok]))
+
+
+def survey(recording: Recording, vehicle=None,
+           threshold_factor: float = THRESHOLD_FACTOR) -> SurveyResult:
+    """Every crossing of ``recording`` (see the module docstring).
+
+    ``vehicle`` (VehicleParams): the drive's car, for the speed from the
+    axle delay (its wheelbase); None: no axle-delay speed.
+    """
+    wheelbase_m = None if vehicle is None else vehicle.wheelbase_m
+    grid, values, rate = uniform_grid(recording.time_s, recording.acceleration)
+    time0 = float(grid[0])
+    mounting = estimate_mounting(grid, values, rate, recording.gnss_time_s,
+                                 recording.speed_mps)
+    vertical = values @ mounting.up - mounting.gravity_mps2
+    sig = signals(vertical, rate)
+    events = detect_events(sig, threshold_factor)
+    band = band_statement(rate)
+    notes = []
+    weighted = iso2631.weight(vertical, rate, "Wk") if band["weighted_figures"] else None
+    if not band["weighted_figures"]:
+        notes.append(f"data at {rate:g} Hz carry the Wk band only to "
+                     f"{band['wk_covered_hz'][1]:g} Hz: no VDV, MTVV, weighted r.m.s. or "
+                     f"comfort class (they need at least {MIN_WEIGHTED_RATE_HZ:g} Hz data); "
+                     f"peaks cover 0-{0.5 * rate:g} Hz")
+    elif band["weighted_figures_are_lower_bounds"]:
+        notes.append(f"data at {rate:g} Hz carry the Wk band only to "
+                     f"{band['wk_covered_hz'][1]:g} Hz of 80 Hz: the weighted figures are "
+                     "lower bounds")
+    if not recording.has_gnss:
+        notes.append("no GNSS in the drive: "
+                     + ("speeds from the axle delay with the vehicle's wheelbase, no positions"
+                        if wheelbase_m and rate >= WHEEL_BAND_MIN_RATE_HZ else
+                        "no speeds (give --vehicle for the axle delay, at 20 Hz or more) and "
+                        "no positions"))
+    elif rate < WHEEL_BAND_MIN_RATE_HZ and wheelbase_m:
+        notes.append(f"data at {rate:g} Hz do not carry the wheels' impacts: speeds from "
+                     "GNSS only, no axle delay")
+    crossings = []
+    for event in events:
+        kind = classify(sig, event)
+        t_start = kind["onset"] / rate
+        t_end = event.end / rate
+        gnss_speed = None
+        if recording.has_gnss and recording.speed_mps is not None:
+            # The speed between the front and the rear axle's impacts (what the axle delay
+            # measures too): at the onset plus half the delay that speed gives.
+            base = wheelbase_m or DEFAULT_WHEELBASE_M
+            gnss_speed = _interp_or_none(time0 + t_start, recording.gnss_time_s,
+                                         recording.speed_mps)
+            for _ in range(2):
+                if gnss_speed and gnss_speed > 0.5:
+                    gnss_speed = _interp_or_none(time0 + t_start + 0.5 * base / gnss_speed,
+                                                 recording.gnss_time_s, recording.speed_mps)
+        # Look for the rear axle where the speed says it is; without a speed, anywhere.
+        low, high = MIN_AXLE_DELAY_S, MAX_AXLE_DELAY_S
+        base = wheelbase_m or DEFAULT_WHEELBASE_M
+        if gnss_speed and gnss_speed > 0.5:
+            # Narrow: the wheel's own entry-to-exit lag (length / speed) is a peak too.
+            low, high = 0.85 * base / gnss_speed, 1.15 * base / gnss_speed
+        delay, pair_score = axle_delay(sig, event, max(low, MIN_AXLE_DELAY_S),
+                                       min(high, MAX_AXLE_DELAY_S))
+        axle_speed = wheelbase_m / delay if (delay and wheelbase_m) else None
+        if gnss_speed is not None:
+            speed, source = gnss_speed, "gnss"
+        elif axle_speed is not None:
+            speed, source = axle_speed, "axle_delay"
+        else:
+            speed, source = None, None
+        margin = 1.0 - event.threshold_mps2 / event.peak_envelope_mps2
+        body_margin = min(kind["body_peak_mps2"] / kind["body_level_mps2"], 2.0) / 2.0
+        confidence = margin * (0.5 + 0.25 * body_margin + 0.25 * min(pair_score, 1.0))
+        entry = {"index": len(crossings) + 1, "kind": kind["kind"],
+                 "start_s": t_start, "end_s": t_end,
+                 "speed_mps": speed, "speed_source": source,
+                 "speed_gnss_mps": gnss_speed, "speed_axle_delay_mps": axle_speed,
+                 "axle_delay_s": delay, "axle_pair_score": pair_score,
+                 "latitude_deg": _interp_or_none(time0 + t_start, recording.gnss_time_s,
+                                                 recording.latitude_deg),
+                 "longitude_deg": _interp_or_none(time0 + t_start, recording.gnss_time_s,
+                                                  recording.longitude_deg),
+                 "confidence": float(max(0.0, min(1.0, confidence))),
+                 "peak_envelope_mps2": event.peak_envelope_mps2,
+                 "background_mps2": event.background_mps2,
+                 "body_peak_mps2": kind["body_peak_mps2"],
+                 "first_excursion": kind["first_excursion"],
+                 "velocity_peak_mps": kind["velocity_peak_mps"]}
+        entry.update(crossing_figures(weighted, sig, event.start, event.end))
+        entry["band"] = {"wk_covered_hz": band["wk_covered_hz"],
+                         "peak_band_hz": band["peak_band_hz"]}
+        crossings.append(entry)
+    result = SurveyResult(crossings, mounting, rate, float(grid[-1] - grid[0]), band, notes,
+                          float(np.median(sig.background)), float(np.max(sig.envelope)))
+    return result
+
+
+def no_crossings_message(result: SurveyResult) -> str:
+    """What the data look like when nothing was found (the one-line error)."""
+    return (f"no crossings found: over {result.duration_s:.1f} s at {result.sample_rate_hz:g} "
+            f"Hz the vertical acceleration's envelope peaks at {result.peak_envelope_mps2:.3g} "
+            f"m/s^2 against a road background of {result.background_mps2:.3g} m/s^2 (an event "
+            f"must exceed {THRESHOLD_FACTOR:g} times it and {MIN_LEVEL_MPS2:g} m/s^2)")
+
+
+__all__ = ["Recording", "Mounting", "SurveyResult", "SurveyError", "survey",
+           "estimate_mounting", "detect_events", "classify", "axle_delay", "signals",
+           "band_statement", "crossing_figures", "no_crossings_message", "KINDS"]
