@@ -53,6 +53,7 @@ setup(
             'imu = humps_sim.cli.imu:add_commands',
             'report = humps_sim.cli.report:add_commands',
             'calibrate = humps_sim.cli.calibrate:add_commands',
+            'survey = humps_sim.cli.survey:add_commands',
             'topics = humps_sim.cli.topics:add_commands',
             'param = humps_sim.cli.param:add_commands',
         ],

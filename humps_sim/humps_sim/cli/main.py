@@ -26,6 +26,7 @@ COMMAND_GROUP = "humps.commands"
 # Modules not named here follow in name order.
 LISTING_ORDER = ("humps_sim.cli.sim", "humps_sim.cli.vehicles", "humps_sim.cli.request",
                  "humps_sim.cli.mcap", "humps_sim.cli.imu", "humps_sim.cli.calibrate",
+                 "humps_sim.cli.survey",
                  "humps_sim.cli.report", "humps_sim.cli.topics", "humps_sim.cli.param",
                  "humps_optimiser.cli.compare", "humps_optimiser.cli.optimise",
                  "humps_optimiser.cli.study")
@@ -48,6 +49,7 @@ OWN_COMMANDS = {
     "imu-import": "humps_sim.cli.imu", "imu-play": "humps_sim.cli.imu",
     "imu-analyze": "humps_sim.cli.imu",
     "calibrate": "humps_sim.cli.calibrate",
+    "simulate-drive": "humps_sim.cli.survey", "survey": "humps_sim.cli.survey",
     "report": "humps_sim.cli.report",
     "topics": "humps_sim.cli.topics",
     "param": "humps_sim.cli.param",
