@@ -1,0 +1,234 @@
+"""Surveying simulated drives against their truth (core.drive_sim -> core.survey, and the
+commands humps simulate-drive / humps survey on each format)."""
+
+import contextlib
+import io
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import yaml
+
+from humps_sim.cli.main import main as humps
+from humps_sim.core import drive_sim as ds
+from humps_sim.core import survey as sv
+from humps_sim.core.vehicles import get_vehicle
+
+PRESETS = ("uk_round_top", "us_12ft", "us_14ft", "us_22ft_table", "uk_flat_top")
+VEHICLE = get_vehicle("bmw_e90").params
+
+
+def run_humps(args):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = humps([str(a) for a in args])
+    return code, out.getvalue(), err.getvalue()
+
+
+def route_dict(rate_hz=100.0, seed=3, humps=20, road_class="B", gnss=True):
+    """20 humps of the five presets at 10-50 km/h, potholes, joints and hard brakings between
+    them, the device rotated by a known arbitrary rotation."""
+    rng = np.random.default_rng(seed)
+    items, events = [], []
+    x = 100.0
+    for i in range(humps):
+        items.append({"at_m": x, "preset": PRESETS[i % 5],
+                      "speed_kmh": float(rng.uniform(10.0, 50.0))})
+        if i % 3 == 0:
+            events.append({"kind": "pothole", "at_m": x + 60, "length_m": 0.6, "depth_m": 0.04})
+        if i % 4 == 1:
+            events.append({"kind": "joint", "at_m": x + 90, "length_m": 0.15,
+                           "height_m": 0.015})
+        if i % 7 == 2:
+            events.append({"kind": "braking", "at_m": x + 75, "decel_mps2": 6.0,
+                           "to_speed_kmh": 15.0})
+        x += 150.0
+    return {"humps": items, "events": events, "road_class": road_class,
+            "cruise_speed_kmh": 50, "device": {"rotation_rpy_deg": [12.0, -7.0, 110.0]},
+            "imu": {"rate_hz": rate_hz}, "gnss": {"enabled": gnss}, "seed": seed}
+
+
+def recording_of(drive):
+    return sv.Recording(drive.imu_time_s, drive.acceleration, drive.angular_velocity,
+                        drive.gnss_time_s, drive.latitude_deg, drive.longitude_deg,
+                        drive.speed_mps)
+
+
+def score(result, truth):
+    """Each raised crossing matched to the truth's hump whose crossing it starts in."""
+    matched, false_raised, potholes_as_humps = {}, [], 0
+    for c in result.crossings:
+        hump = next((h for h in truth["humps"]
+                     if h["front_axle_s"] - 0.6 <= c["start_s"] <= h["end_s"] + 0.3), None)
+        if c["kind"] != "raised_crossing":
+            continue
+        if hump is None:
+            false_raised.append(c)
+            pothole = any(e["kind"] == "pothole" and abs(c["start_s"] - e["time_s"]) < 1.5
+                          for e in truth["events"])
+            potholes_as_humps += pothole
+        else:
+            matched.setdefault(hump["index"], (hump, c))
+    raised = len(result.by_kind("raised_crossing"))
+    recall = len(matched) / len(truth["humps"])
+    precision = len(matched) / raised if raised else 0.0
+    return recall, precision, matched, potholes_as_humps
+
+
+@pytest.fixture(scope="module")
+def drives():
+    out = {}
+    for rate in (100.0, 50.0, 10.0):
+        route = ds.route_from_dict(route_dict(rate_hz=rate))
+        drive = ds.simulate_drive(route, VEHICLE, True)
+        out[rate] = (drive, sv.survey(recording_of(drive), VEHICLE))
+    return out
+
+
+def test_100_hz_drive_finds_every_hump_and_no_pothole_as_one(drives):
+    drive, result = drives[100.0]
+    recall, precision, matched, potholes = score(result, drive.truth)
+    # Measured: 19/20 found, no false raised crossing.
+    assert recall >= 0.95 and precision >= 0.95
+    assert potholes == 0
+    errors = [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
+    assert all(c["speed_source"] == "gnss" for _, c in matched.values())
+    # GNSS speed (1 Hz, 0.05 m/s noise) at the crossing: measured within 3.6 %.
+    assert max(abs(e) for e in errors) <= 0.05
+    # The device's rotation, from gravity and the GNSS speed's derivative.
+    roll, pitch, yaw = result.mounting.rotation_rpy_deg
+    assert result.mounting.forward_source == "gnss"
+    assert abs(roll - 12.0) < 1.5 and abs(pitch + 7.0) < 1.5 and abs(yaw - 110.0) < 3.0
+    # Every crossing has its figures, the band stated, the weighted ones lower bounds here.
+    for _, c in matched.values():
+        assert c["vdv_z_mps175"] > 0 and c["mtvv_z_mps2"] > 0 and c["awz_wk_mps2"] > 0
+        assert c["band"]["wk_covered_hz"] == [0.5, 45.0]
+        assert c["comfort_class"]
+        assert 0.0 < c["confidence"] <= 1.0
+        assert c["latitude_deg"] is not None
+
+
+def test_50_hz_drive_recall(drives):
+    drive, result = drives[50.0]
+    recall, precision, _, potholes = score(result, drive.truth)
+    assert recall >= 0.90 and potholes == 0
+    assert precision >= 0.90
+    assert any("lower bounds" in n for n in result.notes)
+    assert result.crossings[0]["band"]["wk_covered_hz"] == [0.5, 22.5]
+
+
+def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
+    _, result = drives[10.0]
+    assert result.band["weighted_figures"] is False
+    assert any("no VDV, MTVV, weighted r.m.s. or comfort class" in n for n in result.notes)
+    for c in result.crossings:
+        assert c["vdv_z_mps175"] is None and c["mtvv_z_mps2"] is None
+        assert c["awz_wk_mps2"] is None and c["comfort_class"] is None
+        assert c["axle_delay_s"] is None           # no wheel impacts at 10 Hz
+        assert c["band"]["peak_band_hz"] == [0.0, 5.0]
+
+
+def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():
+    route = ds.route_from_dict({
+        "humps": [{"at_m": 300, "preset": "uk_round_top", "speed_kmh": 20}],
+        "events": [{"kind": "pothole", "at_m": 80, "length_m": 0.6, "depth_m": 0.05},
+                   {"kind": "joint", "at_m": 150, "length_m": 0.15, "height_m": 0.02},
+                   {"kind": "braking", "at_m": 200, "decel_mps2": 7.0, "to_speed_kmh": 10}],
+        "road_class": "B", "length_m": 450, "cruise_speed_kmh": 50, "seed": 11,
+        "device": {"rotation_rpy_deg": [0, 20, 45]}})
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    result = sv.survey(recording_of(drive), VEHICLE)
+    raised = result.by_kind("raised_crossing")
+    hump = drive.truth["humps"][0]
+    assert len(raised) == 1
+    assert hump["front_axle_s"] - 0.6 <= raised[0]["start_s"] <= hump["end_s"]
+    pothole = drive.truth["events"][0]
+    assert any(abs(c["start_s"] - pothole["time_s"]) < 1.0 and c["kind"] == "pothole"
+               for c in result.crossings)
+
+
+def test_no_gnss_speed_from_the_axle_delay():
+    route = ds.route_from_dict(route_dict(humps=6, gnss=False, seed=4))
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    result = sv.survey(recording_of(drive), VEHICLE)
+    assert any(n.startswith("no GNSS in the drive: speeds from the axle delay")
+               for n in result.notes)
+    raised = result.by_kind("raised_crossing")
+    assert raised and all(c["latitude_deg"] is None for c in raised)
+    with_speed = [c for c in raised if c["speed_source"] == "axle_delay"]
+    assert with_speed, "no axle delay found on any crossing"
+    # Without a vehicle there is no wheelbase: no speed at all, and the note says how to get one.
+    bare = sv.survey(recording_of(drive), None)
+    assert all(c["speed_mps"] is None for c in bare.crossings)
+    assert any("give --vehicle for the axle delay" in n for n in bare.notes)
+
+
+def test_a_device_that_moved_is_refused():
+    route = ds.route_from_dict(route_dict(humps=4, seed=5))
+    a = ds.simulate_drive(route, VEHICLE, True)
+    moved = ds.simulate_drive(replace(route, device_rotation_rpy_deg=(40.0, 0.0, 0.0)),
+                              VEHICLE, True)
+    half = a.imu_time_s.size // 2
+    acc = np.vstack([a.acceleration[:half], moved.acceleration[half:]])
+    rec = sv.Recording(a.imu_time_s, acc)
+    with pytest.raises(sv.SurveyError, match="the device moved during the drive"):
+        sv.survey(rec, VEHICLE)
+
+
+# --------------------------------------------------------------------------- the commands
+
+@pytest.fixture(scope="module")
+def route_file(tmp_path_factory):
+    work = tmp_path_factory.mktemp("survey")
+    path = work / "route.yaml"
+    path.write_text(yaml.safe_dump(route_dict(humps=6, seed=8)))
+    return path
+
+
+@pytest.mark.parametrize("suffix", [".mcap", ".csv"])
+def test_simulate_drive_then_survey_each_format(route_file, suffix):
+    out = route_file.with_name("drive" + suffix)
+    code, text, err = run_humps(["simulate-drive", route_file, "--vehicle", "bmw_e90",
+                                 "--out", out])
+    assert code == 0, err
+    truth = json.loads(out.with_name("drive_truth.json").read_text())
+    assert len(truth["humps"]) == 6
+    table = route_file.with_name(f"crossings{suffix}.csv")
+    geo = route_file.with_name(f"crossings{suffix}.geojson")
+    code, text, err = run_humps(["survey", out, "--vehicle", "bmw_e90", "--json", "--out",
+                                 table, "--geojson", geo])
+    assert code == 0, err
+    report = json.loads(text)
+    crossings = report["drives"][0]["crossings"]
+    raised = [c for c in crossings if c["kind"] == "raised_crossing"]
+    found = {h["index"] for h in truth["humps"] for c in raised
+             if h["front_axle_s"] - 0.6 <= c["start_s"] <= h["end_s"] + 0.3}
+    assert len(found) >= 5 and len(raised) <= 6
+    assert report["drives"][0]["gnss"]
+    lines = table.read_text().splitlines()
+    assert lines[0].startswith("drive,index,kind,start_s") and len(lines) == len(crossings) + 1
+    features = json.loads(geo.read_text())["features"]
+    assert len(features) == len(crossings)
+    assert features[0]["geometry"]["type"] == "Point"
+    assert features[0]["properties"]["kind"] in sv.KINDS
+
+
+def test_bad_input_is_one_line(tmp_path):
+    # A smooth road with nothing on it: no crossing, and what the data look like.
+    route = tmp_path / "quiet.yaml"
+    route.write_text(yaml.safe_dump({"road_class": None, "length_m": 200, "humps": []}))
+    drive = tmp_path / "quiet.mcap"
+    assert run_humps(["simulate-drive", route, "--vehicle", "paper", "--out", drive])[0] == 0
+    code, text, err = run_humps(["survey", drive])
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert "no crossings found: over" in err and "background" in err
+    # A route field out of range names it and the range.
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"humps": [{"at_m": 10, "preset": "uk_round_top",
+                                              "speed_kmh": 500}]}))
+    code, text, err = run_humps(["simulate-drive", bad, "--vehicle", "paper", "--out",
+                                 tmp_path / "x.mcap"])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "speed_kmh" in err
+    code, text, err = run_humps(["simulate-drive", route, "--out", tmp_path / "x.mcap"])
+    assert code == 2 and "--vehicle" in err
