@@ -89,12 +89,12 @@ def drives():
 def test_100_hz_drive_finds_every_hump_and_no_pothole_as_one(drives):
     drive, result = drives[100.0]
     recall, precision, matched, potholes = score(result, drive.truth)
-    # Measured: 19/20 found, no false raised crossing.
+    # Measured: 20/20 found on each of three seeded drives, no false raised crossing.
     assert recall >= 0.95 and precision >= 0.95
     assert potholes == 0
     errors = [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
     assert all(c["speed_source"] == "gnss" for _, c in matched.values())
-    # GNSS speed (1 Hz, 0.05 m/s noise) at the crossing: measured within 3.6 %.
+    # GNSS speed (1 Hz, 0.05 m/s noise) at the crossing: measured within 4.5 %.
     assert max(abs(e) for e in errors) <= 0.05
     # The device's rotation, from gravity and the GNSS speed's derivative.
     roll, pitch, yaw = result.mounting.rotation_rpy_deg
@@ -119,7 +119,10 @@ def test_50_hz_drive_recall(drives):
 
 
 def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
-    _, result = drives[10.0]
+    drive, result = drives[10.0]
+    recall, precision, _, potholes = score(result, drive.truth)
+    # The goal is 90 %; measured 85-90 % over three seeded drives (90 % on this one).
+    assert recall >= 0.85 and precision >= 0.85 and potholes == 0
     assert result.band["weighted_figures"] is False
     assert any("no VDV, MTVV, weighted r.m.s. or comfort class" in n for n in result.notes)
     for c in result.crossings:

@@ -232,6 +232,17 @@ def _lat_lon(route: Route, east_m, north_m):
     return lat, lon
 
 
+def _boxcar(x: np.ndarray, n: int) -> np.ndarray:
+    """Mean over the ``n`` samples ending at each one (causal, as a sensor's averaging)."""
+    if n <= 1:
+        return x
+    c = np.concatenate([np.zeros(1), np.cumsum(x)])
+    out = np.empty_like(x)
+    out[n - 1:] = (c[n:] - c[:-n]) / n
+    out[:n - 1] = c[1:n] / np.arange(1, n)
+    return out
+
+
 def _second_order_lowpass(x: np.ndarray, rate_hz: float, f_hz: float) -> np.ndarray:
     """Critically damped: two exact first-order lags (one biquad), from the first sample's
     steady state."""
@@ -304,8 +315,17 @@ def simulate_drive(route: Route, vehicle: VehicleParams, unilateral_tyre: bool =
     # Sample at the IMU's rate.
     rate = route.imu.rate_hz
     t_imu = np.arange(0.0, t[-1], 1.0 / rate)
-    f_dev = np.stack([np.interp(t_imu, t, f_body[:, k]) for k in range(3)], axis=1) @ mount
-    w_dev = np.stack([np.interp(t_imu, t, w_body[:, k]) for k in range(3)], axis=1) @ mount
+    # A MEMS IMU averages over its output period before it delivers a sample (its digital
+    # low-pass follows the output rate): without it, the 10-15 Hz wheel hop would alias
+    # into a 10 Hz stream's body band, which no real sensor does.
+    width = max(int(round(SIM_RATE_HZ / rate)), 1)
+
+    def sampled(series):
+        return np.stack([np.interp(t_imu, t, _boxcar(series[:, k], width)) for k in range(3)],
+                        axis=1)
+
+    f_dev = sampled(f_body) @ mount
+    w_dev = sampled(w_body) @ mount
     f_dev += np.asarray(route.imu.bias_mps2, float) + rng.normal(0.0, route.imu.noise_mps2,
                                                                  f_dev.shape)
     gyro = None

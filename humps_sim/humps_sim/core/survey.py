@@ -68,7 +68,7 @@ BACKGROUND_S = 20.0
 BACKGROUND_QUANTILE = 0.3
 """The background is this quantile of the envelope over the stretch: below the median, so a
 few events in the stretch do not raise it."""
-THRESHOLD_FACTOR = 3.0
+THRESHOLD_FACTOR = 2.5
 """An event's envelope exceeds the background by this factor."""
 MIN_LEVEL_MPS2 = 0.12
 """... and this level [m/s^2] (a glass-smooth road's background is the sensor's noise)."""
@@ -80,7 +80,7 @@ MIN_LIFT_MPS = 0.12
 """A raised crossing lifts the body: its vertical velocity over the event peaks above this
 [m/s] (measured on simulated drives: 0.19-0.53 m/s over the standard humps at 10-50 km/h,
 0.04-0.08 m/s over potholes and joints)."""
-FIRST_FRACTION = 0.3
+FIRST_FRACTION = 0.35
 """The first excursion of the body's velocity larger than this fraction of its largest one
 gives the sign: over a hump the body rises first, then comes down harder (the rear axle's
 descent adds to the front's), so the largest excursion is often the downward one."""
