@@ -235,3 +235,38 @@ def test_bad_input_is_one_line(tmp_path):
     assert code == 2 and len(err.strip().splitlines()) == 1 and "speed_kmh" in err
     code, text, err = run_humps(["simulate-drive", route, "--out", tmp_path / "x.mcap"])
     assert code == 2 and "--vehicle" in err
+
+
+def test_identification_with_the_vehicle_known():
+    """Round-top humps of three sizes, a speed table and a sinusoidal hump, 100 Hz, class B."""
+    route = ds.route_from_dict({
+        "humps": [{"at_m": 100, "preset": "uk_round_top", "speed_kmh": 20},
+                  {"at_m": 250, "preset": "us_12ft", "speed_kmh": 28},
+                  {"at_m": 400, "preset": "us_14ft", "speed_kmh": 40},
+                  {"at_m": 550, "preset": "us_22ft_table", "speed_kmh": 30},
+                  {"at_m": 700, "design": {"shape": "sinusoidal", "length_m": 4.0,
+                                           "height_m": 0.08}, "speed_kmh": 25}],
+        "road_class": "B", "cruise_speed_kmh": 45, "seed": 7,
+        "device": {"rotation_rpy_deg": [10, -5, 100]}})
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    result = sv.survey(recording_of(drive), VEHICLE, identify=True)
+    _, _, matched, _ = score(result, drive.truth)
+    assert len(matched) == 5
+    errors = {}
+    for hump, c in matched.values():
+        ident = c["identification"]
+        design = hump["design"]
+        errors[hump["index"]] = (ident["length_m"] / design["length_m"] - 1.0,
+                                 ident["height_m"] / design["height_m"] - 1.0, ident)
+        assert ident["length_standard_error_m"] > 0 and ident["height_standard_error_m"] > 0
+    # The round-tops: the family and both dimensions within 10 % (measured within 8 %).
+    for index in (1, 2, 3):
+        dl, dh, ident = errors[index]
+        assert ident["family_best"] == "round-top (circular)"
+        assert abs(dl) <= 0.10 and abs(dh) <= 0.10, (index, dl, dh)
+    # The table is told from them by its family.
+    assert errors[4][2]["family_best"] == "speed table (trapezoidal)"
+    assert abs(errors[4][0]) <= 0.10
+    # Pothole and other events are not identified.
+    assert all(c["identification"] is None for c in result.crossings
+               if c["kind"] != "raised_crossing")

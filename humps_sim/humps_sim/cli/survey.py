@@ -166,7 +166,9 @@ def _write_csv(out: Path, drive, track):
 
 TABLE_COLUMNS = ("index", "kind", "start_s", "end_s", "speed_kmh", "speed_source",
                  "latitude_deg", "longitude_deg", "awz_wk_mps2", "vdv_z_mps175", "mtvv_z_mps2",
-                 "peak_mps2", "comfort_class", "confidence", "band_wk_hz")
+                 "peak_mps2", "comfort_class", "confidence", "band_wk_hz", "hump_family",
+                 "hump_length_m", "hump_length_se_m", "hump_height_m", "hump_height_se_m",
+                 "hump_identified")
 
 
 def _recording(path, args):
@@ -233,7 +235,21 @@ def _row(c: dict) -> dict:
             "vdv_z_mps175": num(c["vdv_z_mps175"], 3), "mtvv_z_mps2": num(c["mtvv_z_mps2"], 3),
             "peak_mps2": num(c["peak_mps2"], 3), "comfort_class": c["comfort_class"] or "",
             "confidence": num(c["confidence"], 2),
-            "band_wk_hz": "{:g}-{:g}".format(*c["band"]["wk_covered_hz"])}
+            "band_wk_hz": "{:g}-{:g}".format(*c["band"]["wk_covered_hz"]),
+            **_identification_columns(c.get("identification"))}
+
+
+def _identification_columns(ident) -> dict:
+    if not ident or "length_m" not in ident:
+        return {"hump_family": "", "hump_length_m": "", "hump_length_se_m": "",
+                "hump_height_m": "", "hump_height_se_m": "",
+                "hump_identified": "" if not ident else "not identifiable"}
+    return {"hump_family": ident["family"] or "not identifiable",
+            "hump_length_m": f"{ident['length_m']:.2f}",
+            "hump_length_se_m": f"{ident['length_standard_error_m']:.2f}",
+            "hump_height_m": f"{ident['height_m']:.3f}",
+            "hump_height_se_m": f"{ident['height_standard_error_m']:.3f}",
+            "hump_identified": "yes" if ident["identified"] else "not identifiable"}
 
 
 def _geojson(drives) -> dict:
@@ -257,12 +273,13 @@ def cmd_survey(args) -> int:
 
     started = time.perf_counter()
     chosen = _vehicle(args)
-    vehicle = None if chosen is None else chosen[0]
+    vehicle, unilateral = (None, True) if chosen is None else (chosen[0], chosen[2])
     drives = []
     for path in args.inputs:
         rec, gnss_source = _recording(path, args)
         try:
-            result = sv.survey(rec, vehicle)
+            result = sv.survey(rec, vehicle, identify=vehicle is not None,
+                               imu_behind_cg_m=args.imu_position_m, unilateral_tyre=unilateral)
         except sv.SurveyError as exc:
             raise sv.SurveyError(f"{path}: {exc}") from None
         if not result.crossings:
@@ -306,6 +323,13 @@ def cmd_survey(args) -> int:
                 (r["speed_source"] or "-")[:10], r["awz_wk_mps2"] or "-",
                 r["vdv_z_mps175"] or "-", r["mtvv_z_mps2"] or "-", r["peak_mps2"],
                 r["confidence"])) + (f"  {c['comfort_class']}" if c["comfort_class"] else ""))
+            ident = c.get("identification")
+            if ident and "length_m" in ident:
+                print(f"  {'':>10} hump: {r['hump_family']}, length {r['hump_length_m']} +- "
+                      f"{r['hump_length_se_m']} m, height {r['hump_height_m']} +- "
+                      f"{r['hump_height_se_m']} m ({r['hump_identified']})")
+            elif ident:
+                print(f"  {'':>10} hump: not identifiable ({ident['reason']})")
     print(f"surveyed in {elapsed:.2f} s")
     return EXIT_OK
 
@@ -343,7 +367,11 @@ def add_commands(sub) -> None:
                     "ISO 2631-1 figures with the band the rate supports. Reads what imu-import "
                     "reads, with GNSS from NavSatFix in a log or a location file beside a CSV.")
     p.add_argument("inputs", nargs="+", metavar="DRIVE.mcap|DRIVE.csv")
-    _add_vehicle_arguments(p, "(for the speed from the axle delay)")
+    _add_vehicle_arguments(p, "(the speed from the axle delay, and each raised crossing's "
+                              "hump identified: shape family, length, height)")
+    p.add_argument("--imu-position-m", type=float, default=0.3, metavar="X",
+                   help="the device's position behind the body's CG [m] for the "
+                        "identification (default 0.3, near the driver's seat)")
     p.add_argument("--out", default=None, type=output_path, metavar="CROSSINGS.csv",
                    help="write the table as CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -478,11 +478,14 @@ def _interp_or_none(t: float, times, values):
 
 
 def survey(recording: Recording, vehicle=None,
-           threshold_factor: float = THRESHOLD_FACTOR) -> SurveyResult:
+           threshold_factor: float = THRESHOLD_FACTOR, identify: bool = False,
+           imu_behind_cg_m: float = 0.3, unilateral_tyre: bool = True) -> SurveyResult:
     """Every crossing of ``recording`` (see the module docstring).
 
     ``vehicle`` (VehicleParams): the drive's car, for the speed from the
-    axle delay (its wheelbase); None: no axle-delay speed.
+    axle delay (its wheelbase); None: no axle-delay speed.  ``identify``
+    (with a vehicle): fit each raised crossing's hump (``core.hump_identify``)
+    with the device ``imu_behind_cg_m`` behind the CG.
     """
     wheelbase_m = None if vehicle is None else vehicle.wheelbase_m
     grid, values, rate = uniform_grid(recording.time_s, recording.acceleration)
@@ -563,6 +566,13 @@ def survey(recording: Recording, vehicle=None,
                  "first_excursion": kind["first_excursion"],
                  "velocity_peak_mps": kind["velocity_peak_mps"]}
         entry.update(crossing_figures(weighted, sig, event.start, event.end))
+        entry["identification"] = None
+        if identify and vehicle is not None and kind["kind"] == "raised_crossing":
+            from .hump_identify import identify as identify_hump
+
+            entry["identification"] = identify_hump(
+                np.arange(vertical.size) / rate, vertical, t_start, t_end, speed, vehicle,
+                event.background_mps2, imu_behind_cg_m, unilateral_tyre)
         entry["band"] = {"wk_covered_hz": band["wk_covered_hz"],
                          "peak_band_hz": band["peak_band_hz"]}
         crossings.append(entry)

@@ -1,0 +1,191 @@
+"""What hump a surveyed crossing probably is, given the car: shape family, length, height.
+
+Pure functions, SI units, no ROS.  The model is the calibration's
+(``core.calibration.imu_point_response``: the product's half-car through
+``chain``, started at rest, the front axle meeting the hump at the crossing's
+front-axle event) with the vehicle known; what is fitted is the road:
+
+1. **Search**: for each shape family (``FAMILIES``) and lengths on a
+   geometric grid, the model at height ``H0`` is placed at front-axle events
+   near the survey's onset and scaled to its best amplitude (the body's
+   response grows nearly in proportion to the height); the best (family,
+   length, event, scale) starts the fit.
+2. **Fit**: ``scipy.optimize.least_squares`` over log length, log height,
+   the front-axle event and log speed (within ``SPEED_BOUND`` of the
+   survey's speed: the model's speed is constant, the driver's is not), the
+   residuals divided by the road's background before the crossing.
+3. **Uncertainty**: s^2 (J^T J)^-1 at the optimum, s^2 the residual variance
+   per degree of freedom, as the calibration's; a length or height whose
+   relative standard error exceeds ``RELATIVE_SE_LIMIT``, or which ends on a
+   bound, is "not identifiable", and so is the family when another's cost is
+   within ``FAMILY_MARGIN`` of the best.  The road's roughness makes the
+   residuals correlated, so read the standard errors as lower bounds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .calibration import imu_point_response
+from .params import HumpDesign, VehicleParams
+
+FAMILIES = {"round-top (circular)": ("circular", 0.2),
+            "speed table (trapezoidal)": ("trapezoidal", 0.2),
+            "sinusoidal": ("sinusoidal", 0.2)}
+"""Shape families tried; the trapezoid's ramp ratio is fitted too (searched from these)."""
+RAMP_RATIOS = (0.11, 0.2, 0.3)
+STARTS_PER_FAMILY = 2
+RAMP_BOUNDS = (0.05, 0.45)
+LENGTHS_M = tuple(np.round(np.geomspace(0.6, 12.0, 16), 3))
+H0_M = 0.075
+SPEED_BOUND = 1.15
+RELATIVE_SE_LIMIT = 0.10
+FAMILY_MARGIN = 1.05
+"""A family whose cost is within 5 % of the best one's is as good: the family is then not
+identifiable (a short round-top and a short table excite the car alike)."""
+SIM_RATE_HZ = 500.0
+PRE_S = 0.6
+POST_S = 2.0
+
+
+def _run(vehicle, shape, ramp, length, height, speed, duration, lever, unilateral):
+    """The model's time (front axle at the hump at 0) and vertical acceleration, or None."""
+    try:
+        design = HumpDesign(shape, float(length), float(height), ramp)
+    except ValueError:
+        return None
+    run = imu_point_response(vehicle, design, float(speed), float(duration), lever,
+                             SIM_RATE_HZ, unilateral)
+    return None if run is None else run[:2]
+
+
+def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_s: float,
+             speed_mps: float, vehicle: VehicleParams, noise_mps2: float,
+             imu_behind_cg_m: float = 0.3, unilateral_tyre: bool = True) -> dict:
+    """Fit the hump under one crossing (module docstring); a dict of the result.
+
+    ``time_s``/``vertical_mps2``: the drive's vertical acceleration without
+    gravity; ``onset_s``/``end_s`` the survey's crossing; ``speed_mps`` its
+    speed (GNSS or axle delay); ``noise_mps2`` the road's background level.
+    """
+    from scipy.optimize import least_squares
+
+    mask = (time_s >= onset_s - PRE_S) & (time_s <= end_s + POST_S)
+    t = time_s[mask]
+    y = vertical_mps2[mask]
+    base = vertical_mps2[(time_s >= onset_s - PRE_S - 1.0) & (time_s < onset_s - 0.1)]
+    y = y - (float(np.median(base)) if base.size else 0.0)
+    noise = max(float(noise_mps2), 1e-3)
+    if t.size < 20 or not speed_mps or speed_mps <= 0:
+        return {"identified": False, "reason": "no speed for the crossing (GNSS or the axle "
+                "delay is needed)" if not speed_mps else "too few samples"}
+    evaluations = 0
+    # Per family and grid length: the best (cost, start) over events and ramps.
+    grid = {family: {} for family in FAMILIES}
+    offsets = np.arange(-0.25, 0.2501, 0.01)
+    duration = float(t[-1] - onset_s + 0.4)
+    for family, (shape, ramp0) in FAMILIES.items():
+        for length, ramp in [(L, r) for L in LENGTHS_M
+                             for r in (RAMP_RATIOS if shape == "trapezoidal" else (ramp0,))]:
+            run = _run(vehicle, shape, ramp, length, H0_M, speed_mps, duration,
+                       imu_behind_cg_m, unilateral_tyre)
+            evaluations += 1
+            if run is None:
+                continue
+            tau, acc = run
+            for off in offsets:
+                s = np.interp(t - onset_s - off, tau, acc, left=0.0, right=acc[-1])
+                ss = float(s @ s)
+                if ss <= 0.0:
+                    continue
+                scale = max(float(s @ y) / ss, 1e-3)
+                cost = float(np.sum((y - scale * s) ** 2))
+                if cost < grid[family].get(length, (math.inf,))[0]:
+                    grid[family][length] = (cost, (float(length), H0_M * scale, float(off),
+                                                   ramp))
+    if not any(grid.values()):
+        return {"identified": False, "reason": "the model ran for no candidate shape"}
+    results = {}
+    starts = []
+    for family, (shape, _) in FAMILIES.items():
+        # The grid's two best local minima in length (a table's length trades against its
+        # ramps, a slow crossing's against the speed): each refined, the better kept.
+        costs = [grid[family].get(length, (math.inf, None)) for length in LENGTHS_M]
+        minima = [i for i in range(len(costs)) if costs[i][1] is not None
+                  and (i == 0 or costs[i][0] <= costs[i - 1][0])
+                  and (i == len(costs) - 1 or costs[i][0] <= costs[i + 1][0])]
+        for i in sorted(minima, key=lambda i: costs[i][0])[:STARTS_PER_FAMILY]:
+            starts.append((family, shape, costs[i][1]))
+    for family, shape, (length0, height0, off0, ramp0) in starts:
+        fit_ramp = shape == "trapezoidal"
+        x0 = [math.log(length0), math.log(max(min(height0, 0.3), 0.01)), off0, 0.0]
+        lower = [math.log(0.3), math.log(0.005), -0.35, -math.log(SPEED_BOUND)]
+        upper = [math.log(15.0), math.log(0.3), 0.35, math.log(SPEED_BOUND)]
+        scales = [0.1, 0.1, 0.02, 0.05]
+        if fit_ramp:
+            x0.append(ramp0)
+            lower.append(RAMP_BOUNDS[0])
+            upper.append(RAMP_BOUNDS[1])
+            scales.append(0.05)
+        lower, upper = np.array(lower), np.array(upper)
+        x0 = np.clip(np.array(x0), lower + 1e-9, upper - 1e-9)
+        count = [0]
+
+        def residuals(x, shape=shape, ramp0=ramp0, fit_ramp=fit_ramp, count=count):
+            count[0] += 1
+            length, height = math.exp(x[0]), math.exp(x[1])
+            if shape == "circular" and height > length / 2.0:
+                return np.full(y.size, 1e3)
+            ramp = float(x[4]) if fit_ramp else ramp0
+            run = _run(vehicle, shape, ramp, length, height, speed_mps * math.exp(x[3]),
+                       duration + 0.4, imu_behind_cg_m, unilateral_tyre)
+            if run is None:
+                return np.full(y.size, 1e3)
+            tau, acc = run
+            return (np.interp(t - onset_s - x[2], tau, acc, left=0.0, right=acc[-1]) - y) / noise
+
+        fit = least_squares(residuals, x0, bounds=(lower, upper), method="trf",
+                            x_scale=np.array(scales), diff_step=1e-4, max_nfev=80)
+        evaluations += count[0]
+        if family not in results or fit.cost < results[family][0].cost:
+            results[family] = (fit, shape, lower, upper)
+    ranked = sorted(results.items(), key=lambda kv: kv[1][0].cost)
+    family, (fit, shape, lower, upper) = ranked[0]
+    x = fit.x
+    jac = fit.jac
+    dof = max(y.size - x.size, 1)
+    s2 = float(fit.fun @ fit.fun) / dof
+    try:
+        cov = s2 * np.linalg.pinv(jac.T @ jac)
+        se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        se = np.full(x.size, np.inf)
+    length, height = math.exp(x[0]), math.exp(x[1])
+    on_bound = [abs(x[i] - lower[i]) < 1e-6 or abs(x[i] - upper[i]) < 1e-6 for i in range(2)]
+    length_ok = se[0] <= RELATIVE_SE_LIMIT and not on_bound[0]
+    height_ok = se[1] <= RELATIVE_SE_LIMIT and not on_bound[1]
+    runner_up = ranked[1][1][0].cost if len(ranked) > 1 else math.inf
+    family_ok = runner_up > FAMILY_MARGIN * fit.cost
+    residual_rms = float(np.sqrt(np.mean((fit.fun * noise) ** 2)))
+    return {
+        "identified": bool(length_ok and height_ok),
+        "family": family if family_ok else None,
+        "family_best": family, "family_runner_up": ranked[1][0] if len(ranked) > 1 else None,
+        "family_cost_ratio": float(runner_up / fit.cost) if fit.cost > 0 else None,
+        "shape": shape, "ramp_ratio": float(x[4]) if shape == "trapezoidal" else None,
+        "length_m": length, "length_standard_error_m": float(length * se[0]),
+        "length_identifiable": bool(length_ok),
+        "height_m": height, "height_standard_error_m": float(height * se[1]),
+        "height_identifiable": bool(height_ok),
+        "front_axle_s": float(onset_s + x[2]),
+        "model_speed_mps": float(speed_mps * math.exp(x[3])),
+        "residual_rms_mps2": residual_rms, "background_mps2": noise,
+        "evaluations": int(evaluations),
+        "reason": None if (length_ok and height_ok) else "relative standard error above "
+                  f"{RELATIVE_SE_LIMIT:.0%} or a value on its bound",
+    }
+
+
+__all__ = ["identify", "FAMILIES"]
