@@ -140,8 +140,13 @@ def _crossings(args, design, speeds, start, config, unilateral_tyre):
         speed = None if speeds is None else speeds[i] / 3.6
         data = cal.crossing_data(series, c, design, speed, not args.no_pitch_rate, label)
         if speed is None:
+            # The axle delay (wheelbase / delay) bounds the search: alone, the shape match
+            # of a start vehicle whose rates are far off can prefer a speed twice the truth.
+            seed = cal.axle_delay_speed(series, c, start.wheelbase_m, design)
+            bounds = {} if seed is None else {"low_kmh": 0.85 * 3.6 * seed,
+                                              "high_kmh": 1.15 * 3.6 * seed}
             v, t0 = cal.estimate_speed(start, data, args.imu_position_m,
-                                       unilateral_tyre=unilateral_tyre)
+                                       unilateral_tyre=unilateral_tyre, **bounds)
             data = replace(data, speed_mps=v, front_event_s=t0)
         out.append(data)
     return out
@@ -217,6 +222,14 @@ def cmd_calibrate(args) -> int:
                              fit_time_offset=not args.fix_time_offset, starts=args.starts,
                              seed=args.seed, workers=args.workers,
                              keep_series=args.report is not None, unilateral_tyre=unilateral)
+    if result.residual_rms_mps2 > cal.RESIDUAL_LIMIT * result.noise_rms_mps2:
+        ratio = result.residual_rms_mps2 / result.noise_rms_mps2
+        raise CommandError(
+            f"the fit does not explain the data: its residual RMS "
+            f"{result.residual_rms_mps2:.3g} m/s^2 is {ratio:.1f} "
+            f"times the at-rest noise {result.noise_rms_mps2:.3g} m/s^2 (allowed "
+            f"{cal.RESIDUAL_LIMIT:g}): the geometry, the speed, the IMU position or the start "
+            "vehicle is wrong; no rates reported, nothing written", EXIT_FAILED)
     summary = cal.result_summary(result)
     summary["start_vehicle"] = start_name
     summary["imu_position_m"] = args.imu_position_m

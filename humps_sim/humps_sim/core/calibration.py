@@ -81,6 +81,10 @@ PRE_WINDOW_S = 0.5
 """The fit window starts this long before the detected onset (it anchors the offset)."""
 POST_WINDOW_S = 1.5
 """... and ends this long after the last activity (the body's decay)."""
+RESIDUAL_LIMIT = 3.0
+"""A fit whose residual RMS exceeds this many times the at-rest noise does not explain the
+data (a wrong geometry, speed or start vehicle): its rates are not results.  The worked
+example's fit is at 1.07 times, a height given 10 % wrong at 2.6 times."""
 
 
 class CalibrationError(ValueError):
@@ -378,6 +382,41 @@ def predicted(vehicle: VehicleParams, data: CrossingData, speed_mps: float,
     q = None if data.pitch_rate_radps is None else np.interp(local, tau, rate, left=0.0,
                                                               right=rate[-1])
     return a, q
+
+
+def axle_delay_speed(series: SeatSeries, crossing: Crossing, wheelbase_m: float,
+                     design: HumpDesign, low_kmh: float = 5.0, high_kmh: float = 120.0):
+    """The speed [m/s] at which the wheels' impacts in the crossing line up, or None where
+    the rate does not carry them (under 20 Hz).
+
+    Each wheel strikes at the hump's entry and exit: at t0, t0 + L / v (the
+    front wheel), t0 + wheelbase / v and t0 + (L + wheelbase) / v (the rear
+    one), t0 near the detected onset.  The (t0, v) whose four times collect
+    the most of the wheels' impact envelope (``core.survey``'s band above the
+    body modes) is taken; anchoring at the onset keeps the wheel's own entry
+    to exit lag from passing for the axle delay.  It bounds the speed search
+    of :func:`estimate_speed`, whose shape match alone, from a start vehicle
+    far from the truth, can prefer a speed twice the truth's.
+    """
+    from . import survey
+
+    rate = series.sample_rate_hz
+    if rate < survey.WHEEL_BAND_MIN_RATE_HZ:
+        return None
+    sig = survey.signals(series.vertical_mps2, rate)
+    env = survey.moving_average(sig.wheels * sig.wheels, max(int(round(0.03 * rate)), 1))
+    t = np.arange(env.size) / rate
+    onset = crossing.front_event_s
+    t0 = onset + np.arange(-0.1, 0.1001, 1.0 / rate)
+    speeds = np.exp(np.arange(math.log(low_kmh), math.log(high_kmh), math.log(1.003))) / 3.6
+    score = np.zeros((t0.size, speeds.size))
+    for d in (0.0, design.length_m, wheelbase_m, design.length_m + wheelbase_m):
+        times = t0[:, None] + d / speeds[None, :]
+        score += np.interp(times, t, env, left=0.0, right=0.0)
+    i, k = np.unravel_index(int(np.argmax(score)), score.shape)
+    if not score[i, k] > 0.0:
+        return None
+    return float(speeds[k])
 
 
 def estimate_speed(vehicle: VehicleParams, data: CrossingData, imu_behind_cg_m: float,

@@ -358,27 +358,38 @@ def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
     return events
 
 
-def axle_delay(sig: Signals, event: Event, low_s: float = MIN_AXLE_DELAY_S,
-               high_s: float = MAX_AXLE_DELAY_S):
-    """Delay [s] between the front and the rear axle's impacts within ``event`` and its
-    score (the normalised autocorrelation there, 0-1); (None, 0) when the rate does not carry
-    the impacts or the event shows no second one."""
+def impact_autocorrelation(sig: Signals, event: Event):
+    """The normalised autocorrelation of the wheels' impact envelope over ``event`` (index:
+    lag in samples), or None where the rate does not carry the impacts."""
     rate = sig.rate_hz
     if rate < WHEEL_BAND_MIN_RATE_HZ:
-        return None, 0.0
+        return None
     pad = int(0.3 * rate)
     s, e = max(event.start - pad, 0), min(event.end + pad, sig.wheels.size - 1)
     w = sig.wheels[s:e + 1]
     env = moving_average(w * w, max(int(round(0.03 * rate)), 1))
     env = env - env.mean()
     n = env.size
+    full = np.correlate(env, env, mode="full")[n - 1:]
+    if n < 3 or full[0] <= 0.0:
+        return None
+    return full / full[0]
+
+
+def axle_delay(sig: Signals, event: Event, low_s: float = MIN_AXLE_DELAY_S,
+               high_s: float = MAX_AXLE_DELAY_S):
+    """Delay [s] between the front and the rear axle's impacts within ``event`` and its
+    score (the normalised autocorrelation there, 0-1); (None, 0) when the rate does not carry
+    the impacts or the event shows no second one.  The wheel's own entry-to-exit lag (length
+    / speed) is a peak as well: give a narrow ``low_s``-``high_s`` where the speed is known."""
+    rate = sig.rate_hz
+    ac = impact_autocorrelation(sig, event)
+    if ac is None:
+        return None, 0.0
+    n = ac.size
     lo, hi = max(int(low_s * rate), 1), min(int(high_s * rate), n - 2)
     if hi <= lo + 1:
         return None, 0.0
-    full = np.correlate(env, env, mode="full")[n - 1:]
-    if full[0] <= 0.0:
-        return None, 0.0
-    ac = full / full[0]
     k = lo + int(np.argmax(ac[lo:hi + 1]))
     score = float(ac[k])
     if score <= 0.1 or k in (lo, hi):
