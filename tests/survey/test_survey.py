@@ -160,7 +160,13 @@ def test_no_gnss_speed_from_the_axle_delay():
     raised = result.by_kind("raised_crossing")
     assert raised and all(c["latitude_deg"] is None for c in raised)
     with_speed = [c for c in raised if c["speed_source"] == "axle_delay"]
-    assert with_speed, "no axle delay found on any crossing"
+    assert len(with_speed) == len(raised)
+    _, _, matched, _ = score(result, drive.truth)
+    errors = np.abs([c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()])
+    # From the four impacts' timing alone: median 3.3 %, 48 % within 3 % and 83 % within
+    # 10 % over three drives (the goal of 3 % for every crossing is not met: a table's four
+    # ramp edges, and the car speeding up before the rear axle leaves, mislead the timing).
+    assert np.median(errors) <= 0.06 and np.mean(errors <= 0.10) >= 0.6
     # Without a vehicle there is no wheelbase: no speed at all, and the note says how to get one.
     bare = sv.survey(recording_of(drive), None)
     assert all(c["speed_mps"] is None for c in bare.crossings)

@@ -401,6 +401,43 @@ def axle_delay(sig: Signals, event: Event, low_s: float = MIN_AXLE_DELAY_S,
     return (k + shift) / rate, score
 
 
+def impact_timing(sig: Signals, onset: int, end: int, wheelbase_m: float):
+    """(speed [m/s], hump length [m]) whose four wheel impacts line up with the impact
+    envelope from ``onset``: the front wheel at t0 and t0 + L / v, the rear at t0 + wb / v
+    and t0 + (L + wb) / v, t0 within 0.1 s of the onset; None under 20 Hz.
+
+    The four times are the same with L and wb swapped (v' = v wb / L, L' = wb^2 / L): timing
+    alone cannot tell a hump longer than the wheelbase from a shorter one.  The solution with
+    L >= wb is returned first (every standard hump and table is longer than a car's
+    wheelbase), the swapped one second."""
+    rate = sig.rate_hz
+    if rate < WHEEL_BAND_MIN_RATE_HZ:
+        return None
+    s = max(onset - int(0.2 * rate), 0)
+    e = min(end + int(1.5 * rate), sig.wheels.size - 1)
+    w = sig.wheels[s:e + 1]
+    # The square root of the energy envelope: every one of the four impacts must count,
+    # not the largest alone.
+    env = np.sqrt(moving_average(w * w, max(int(round(0.03 * rate)), 1)))
+    t = np.arange(env.size) / rate
+    t0 = (onset - s) / rate + np.arange(-0.1, 0.1001, 2.0 / rate)
+    speeds = np.exp(np.arange(math.log(2.0), math.log(33.0), math.log(1.005)))
+    # Lengths near the wheelbase would count two impacts twice (L / v = wb / v).
+    lengths = np.exp(np.arange(math.log(1.25 * wheelbase_m), math.log(12.0), math.log(1.02)))
+    best = (-1.0, None)
+    for length in lengths:
+        score = np.zeros((t0.size, speeds.size))
+        for d in (0.0, length, wheelbase_m, length + wheelbase_m):
+            score += np.interp(t0[:, None] + d / speeds[None, :], t, env, left=0.0, right=0.0)
+        k = int(np.argmax(score))
+        if score.flat[k] > best[0]:
+            best = (float(score.flat[k]), (float(speeds[k % speeds.size]), float(length)))
+    if best[1] is None or best[0] <= 0.0:
+        return None
+    v, length = best[1]
+    return (v, length), (v * wheelbase_m / length, wheelbase_m ** 2 / length)
+
+
 def classify(sig: Signals, event: Event) -> dict:
     """The event's kind, its onset (the front axle's first impact) and the features it was
     decided on (module docstring, step 4)."""
@@ -552,6 +589,13 @@ def survey(recording: Recording, vehicle=None,
         delay, pair_score = axle_delay(sig, event, max(low, MIN_AXLE_DELAY_S),
                                        min(high, MAX_AXLE_DELAY_S))
         axle_speed = wheelbase_m / delay if (delay and wheelbase_m) else None
+        timing = None
+        if wheelbase_m and gnss_speed is None and kind["kind"] == "raised_crossing":
+            # No GNSS to say where the rear axle is: the four impacts' timing instead.
+            timing = impact_timing(sig, kind["onset"], event.end, wheelbase_m)
+            if timing is not None:
+                axle_speed = timing[0][0]
+                delay = wheelbase_m / axle_speed
         if gnss_speed is not None:
             speed, source = gnss_speed, "gnss"
         elif axle_speed is not None:
@@ -581,9 +625,24 @@ def survey(recording: Recording, vehicle=None,
         if identify and vehicle is not None and kind["kind"] == "raised_crossing":
             from .hump_identify import identify as identify_hump
 
-            entry["identification"] = identify_hump(
-                np.arange(vertical.size) / rate, vertical, t_start, t_end, speed, vehicle,
-                event.background_mps2, imu_behind_cg_m, unilateral_tyre)
+            times = np.arange(vertical.size) / rate
+            ident = identify_hump(times, vertical, t_start, t_end, speed, vehicle,
+                                  event.background_mps2, imu_behind_cg_m, unilateral_tyre)
+            if timing is not None and source == "axle_delay":
+                # The impacts' timing has two solutions; the model tells them apart.
+                other = identify_hump(times, vertical, t_start, t_end, timing[1][0], vehicle,
+                                      event.background_mps2, imu_behind_cg_m,
+                                      unilateral_tyre)
+                if other.get("residual_rms_mps2", math.inf) < ident.get("residual_rms_mps2",
+                                                                        math.inf):
+                    ident = other
+                    entry["speed_axle_delay_mps"] = entry["speed_mps"] = timing[1][0]
+                    entry["axle_delay_s"] = wheelbase_m / timing[1][0]
+            entry["identification"] = ident
+            if source == "axle_delay" and ident.get("identified"):
+                # The fit's speed uses the whole crossing, not only the impacts' timing.
+                entry["speed_mps"] = ident["model_speed_mps"]
+                entry["speed_source"] = "axle_delay_model_fit"
         entry["band"] = {"wk_covered_hz": band["wk_covered_hz"],
                          "peak_band_hz": band["peak_band_hz"]}
         crossings.append(entry)
