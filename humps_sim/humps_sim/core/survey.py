@@ -315,6 +315,7 @@ class Signals:
     vertical: np.ndarray      # gravity removed [m/s^2]
     above: np.ndarray         # above ~0.5 Hz
     body: np.ndarray          # the body band, ~0.5-4 Hz
+    smooth: np.ndarray        # the vertical below ~4 Hz, its slow part kept
     wheels: np.ndarray        # above the body band
     envelope: np.ndarray
     background: np.ndarray
@@ -325,14 +326,16 @@ class Signals:
 def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
     slow = moving_average(vertical, int(round(BODY_SLOW_S * rate_hz)))
     above = vertical - slow
-    body = moving_average(vertical, int(round(BODY_FAST_S * rate_hz))) - slow
+    smooth = moving_average(vertical, int(round(BODY_FAST_S * rate_hz)))
+    body = smooth - slow
     wheels = above - body
     # The envelope is the body band's: a hump moves the body, and the road's roughness,
     # broadband, puts most of its energy into the wheels' band above it.
     envelope = np.sqrt(np.maximum(moving_average(body * body,
                                                  int(round(ENVELOPE_S * rate_hz))), 0.0))
     background = _rolling_quantile(envelope, rate_hz, BACKGROUND_S, BACKGROUND_QUANTILE)
-    return Signals(vertical, above, body, wheels, envelope, background, background, rate_hz)
+    return Signals(vertical, above, body, smooth, wheels, envelope, background, background,
+                   rate_hz)
 
 
 def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
@@ -445,8 +448,7 @@ def classify(sig: Signals, event: Event) -> dict:
     lead = int(round(0.5 * rate))
     s = max(event.start - lead, 0)
     base = sig.vertical[max(s - int(BASELINE_S * rate), 0):s + 1]
-    smooth = moving_average(sig.vertical, int(round(BODY_FAST_S * rate)))
-    a = smooth[s:event.end + 1] - float(np.median(base))
+    a = sig.smooth[s:event.end + 1] - float(np.median(base))
     # The body's vertical velocity over the event: at rest (vertically) before and after
     # it, so the acceleration's mean over the event is the baseline's error, removed.  A
     # raised crossing lifts the body first, a pothole drops it first; the velocity is
