@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ComfortMetrics.msg"
   "msg/PerSpeedMetrics.msg"
   "msg/RecorderProgress.msg"
+  "msg/HumpCrossing.msg"
   "srv/EvaluateDesign.srv"
   "action/OptimiseHump.action"
   DEPENDENCIES builtin_interfaces std_msgs

@@ -43,6 +43,8 @@ TYRE_FOOTPRINT_M = 0.2
 averaged over it (a point contact would pass their shortest wavelengths to the wheel as
 impacts no tyre transmits).  The humps are not: they are much longer, and the calibration's
 model (point contact) sees them as they are laid here."""
+FADE_IN_M = 20.0
+"""The road's roughness fades in over this distance from the route's start [m]."""
 BRAKING_PITCH_RAD_PER_MPS2 = 0.0035
 """The body's quasi-static pitch per m/s^2 of deceleration (nose down when
 braking): about 1 degree at 0.5 g, a typical passenger car's dive."""
@@ -194,6 +196,12 @@ def road_profile(route: Route, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     kernel = np.ones(footprint) / footprint
     z = np.convolve(z, kernel, mode="same")
     dzdx = np.convolve(dzdx, kernel, mode="same")
+    # The car starts at rest on a level road: the roughness fades in over the first
+    # FADE_IN_M, or the half-car would start with a jolt no recording of a drive shows.
+    u = np.clip(x_m / FADE_IN_M, 0.0, 1.0)
+    fade = u * u * (3.0 - 2.0 * u)
+    dfade = 6.0 * u * (1.0 - u) / FADE_IN_M
+    z, dzdx = z * fade, dzdx * fade + z * dfade
     for h in route.humps:
         hz, hs = road.profile(h.design, 1.0, x_m - h.at_m)   # speed 1: time = distance
         z += hz

@@ -41,6 +41,7 @@ from humps_sim.core.imu_stream import (
     describe_bad,
 )
 from humps_sim.core.params import DriverParams, ParameterError, VehicleParams
+from humps_sim.core.survey_stream import CrossingStream
 from humps_sim.io.imu_mcap import ImuLogError, decode_imu
 from humps_sim.nodes.common import DataclassParameters
 from humps_sim.ros import conversions, qos
@@ -48,6 +49,7 @@ from humps_sim.ros import conversions, qos
 _END = END_OF_STREAM_FRAME_ID.encode()
 _END_LENGTH = (len(_END) + 1).to_bytes(4, "little")
 
+HUMP_CROSSINGS = "hump_crossings"
 DEFAULT_END_TIMEOUT_S = 2.0
 # Each batch has a fixed cost: 0.1 s took 7.7 % of a core at 1 kHz, 0.05 s 12.3 %.
 DEFAULT_PROCESS_PERIOD_S = 0.1
@@ -135,6 +137,18 @@ class ImuInput:
                               use_global_arguments=False)
         self.subscription = self.side_node.create_subscription(
             Imu, self.topic, self._unused_callback, qos.IMU_INPUT, raw=True)
+        node.declare_parameter("imu.hump_crossings", False, ParameterDescriptor(
+            type=ParameterType.PARAMETER_BOOL, read_only=True,
+            description="survey the stream and publish each crossing on hump_crossings "
+                        "(humps_msgs/HumpCrossing; the speed from the axle delay with the "
+                        "vehicle.* parameters' wheelbase) [-]"))
+        self.crossing_publisher = None
+        self.crossings = None
+        if node.get_parameter("imu.hump_crossings").value:
+            from humps_msgs.msg import HumpCrossing
+
+            self.crossing_publisher = node.create_publisher(HumpCrossing, HUMP_CROSSINGS,
+                                                            qos.PIPELINE)
         period = node.get_parameter("imu.process_period_s").value
         self.timer = node.create_timer(period, self._tick)
         self.log.info(f"IMU input: {self.topic} (best effort, depth {qos.IMU_INPUT.depth}) -> "
@@ -242,6 +256,8 @@ class ImuInput:
         if self.processor is None:
             self.processor = ImuStreamProcessor(self.config, self.vehicle.snapshot(),
                                                 self.driver.snapshot(), self._next_stream_id())
+            if self.crossing_publisher is not None:
+                self.crossings = CrossingStream(self.vehicle.snapshot())
             self.log.info(f"IMU stream {self.processor.stream_id} started on {self.topic} "
                           f"(frame {data.frame_id!r})")
         orientation = data.orientation if self.config.gravity == "orientation" else None
@@ -251,6 +267,9 @@ class ImuInput:
         # A clock restart inside the batch starts a new stream id in the processor.
         self._streams = max(self._streams, proc.stream_id)
         self._publish(proc, results)
+        if self.crossings is not None:
+            self._publish_crossings(proc.stream_id, data.frame_id,
+                                    self.crossings.feed(data.stamps_ns, data.acceleration))
 
     def _next_stream_id(self) -> int:
         self._streams += 1
@@ -262,6 +281,9 @@ class ImuInput:
         proc, self.processor = self.processor, None
         if proc.active:
             self._publish(proc, proc.finish(reason))
+        if self.crossings is not None:
+            crossings, self.crossings = self.crossings, None
+            self._publish_crossings(proc.stream_id, "", crossings.finish())
 
     # -- output -----------------------------------------------------------------------------
     def _once(self, key, text) -> None:
@@ -296,6 +318,52 @@ class ImuInput:
                 else:
                     self.log.warning(f"IMU stream {sid} ended ({result['reason']}): "
                                      f"{result.get('message')}")
+
+
+    def _publish_crossings(self, stream_id: int, frame_id: str, crossings) -> None:
+        for c in crossings:
+            self.crossing_publisher.publish(crossing_msg(c, stream_id, frame_id,
+                                                         self.node.get_clock().now().to_msg()))
+            self.log.info(f"IMU stream {stream_id}: crossing {c['index']} ({c['kind']}) at "
+                          f"{c['start_ns'] / 1e9:.2f} s, peak {c['peak_mps2']:.2f} m/s^2")
+
+
+_KINDS = {"raised_crossing": 0, "pothole": 1, "other": 2}
+
+
+def _nan(value) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def crossing_msg(c: dict, stream_id: int, frame_id: str, stamp):
+    """A ``core.survey_stream`` crossing as humps_msgs/HumpCrossing."""
+    from builtin_interfaces.msg import Time
+
+    from humps_msgs.msg import HumpCrossing
+
+    msg = HumpCrossing()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.stream_id = int(stream_id)
+    msg.index = int(c["index"])
+    msg.kind = _KINDS[c["kind"]]
+    msg.start = Time(sec=int(c["start_ns"] // 1_000_000_000),
+                     nanosec=int(c["start_ns"] % 1_000_000_000))
+    msg.end = Time(sec=int(c["end_ns"] // 1_000_000_000),
+                   nanosec=int(c["end_ns"] % 1_000_000_000))
+    msg.speed_mps = _nan(c["speed_mps"])
+    msg.speed_source = c["speed_source"] or ""
+    msg.latitude_deg = _nan(c["latitude_deg"])
+    msg.longitude_deg = _nan(c["longitude_deg"])
+    msg.awz_wk_mps2 = _nan(c["awz_wk_mps2"])
+    msg.vdv_z_mps175 = _nan(c["vdv_z_mps175"])
+    msg.mtvv_z_mps2 = _nan(c["mtvv_z_mps2"])
+    msg.peak_mps2 = _nan(c["peak_mps2"])
+    msg.comfort_class = c["comfort_class"] or ""
+    msg.band_high_hz = float(c["band"]["wk_covered_hz"][1])
+    msg.window_start_s, msg.window_end_s = (float(v) for v in c["window_s"])
+    msg.confidence = float(c["confidence"])
+    return msg
 
 
 def _f(value) -> str:

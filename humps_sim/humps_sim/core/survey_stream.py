@@ -1,0 +1,96 @@
+"""The survey on a live IMU stream: each crossing reported once, soon after it ended.
+
+Pure Python and numpy, no ROS (the comfort node's IMU input feeds it, see
+``nodes/imu_input.py``).  The stream's last ``BUFFER_S`` of samples are kept;
+every ``EVERY_S`` of new data the buffer is surveyed whole
+(``core.survey.survey``: mounting, detection, classification, figures, the
+speed from the impacts' timing with the vehicle's wheelbase), and a crossing
+is reported once its last activity lies ``survey.MERGE_S`` before the
+buffer's end (nothing later can still join it) and it has not been reported
+before (the same front-axle impact, to within ``SAME_S``).  The latency is
+therefore the merge gap plus at most ``EVERY_S``, counted from the crossing's
+last activity; from the end of its figures' window (``survey.POST_S`` later)
+it is 1 s plus ``EVERY_S``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import survey
+
+BUFFER_S = 60.0
+"""Samples kept [s]: three background stretches, and room for the longest crossing."""
+EVERY_S = 0.5
+"""The buffer is surveyed after this much new data [s]."""
+EDGE_S = 5.0
+"""A crossing starting this close to a full buffer's start was reported before [s]."""
+SAME_S = 0.5
+"""Two reports whose front-axle impacts are closer than this are the same crossing [s]."""
+
+
+class CrossingStream:
+    """Feed samples (stamps [ns], acceleration (n, 3) [m/s^2], gravity included); get the
+    crossings that have ended, each once, as ``core.survey`` dicts with ``start_ns`` and
+    ``end_ns`` (the stream's stamps) added."""
+
+    def __init__(self, vehicle=None):
+        self.vehicle = vehicle
+        self._stamps = np.zeros(0, dtype=np.int64)
+        self._acc = np.zeros((0, 3))
+        self._since = 0
+        self._reported: list[int] = []
+        self.count = 0
+
+    def feed(self, stamps_ns, acceleration) -> list[dict]:
+        stamps = np.asarray(stamps_ns, dtype=np.int64)
+        if stamps.size == 0:
+            return []
+        self._stamps = np.concatenate([self._stamps, stamps])
+        self._acc = np.vstack([self._acc, np.asarray(acceleration, dtype=float).reshape(-1, 3)])
+        keep = self._stamps >= self._stamps[-1] - int(BUFFER_S * 1e9)
+        self._stamps, self._acc = self._stamps[keep], self._acc[keep]
+        self._since += stamps.size
+        span = (self._stamps[-1] - self._stamps[0]) / 1e9
+        rate = (self._stamps.size - 1) / span if span > 0 else 0.0
+        if span < 2.0 * survey.MERGE_S or self._since < EVERY_S * rate:
+            return []
+        self._since = 0
+        return self._survey(final=False)
+
+    def finish(self) -> list[dict]:
+        """The crossings not reported yet when the stream ends (all of them have ended)."""
+        if self._stamps.size < 10:
+            return []
+        return self._survey(final=True)
+
+    def _survey(self, final: bool) -> list[dict]:
+        t0 = int(self._stamps[0])
+        rec = survey.Recording((self._stamps - t0) / 1e9, self._acc)
+        try:
+            result = survey.survey(rec, self.vehicle)
+        except survey.SurveyError:
+            return []
+        end_s = (int(self._stamps[-1]) - t0) / 1e9
+        full = end_s >= BUFFER_S - 1.0
+        out = []
+        for c in result.crossings:
+            if not final and c["end_s"] > end_s - survey.MERGE_S:
+                continue        # may still grow
+            if full and c["start_s"] < EDGE_S:
+                continue        # cut by the buffer's start: reported when it was whole
+            start_ns = t0 + int(round(c["start_s"] * 1e9))
+            if any(abs(start_ns - r) < SAME_S * 1e9 for r in self._reported):
+                continue
+            self._reported.append(start_ns)
+            self.count += 1
+            c = dict(c, index=self.count, start_ns=start_ns,
+                     end_ns=t0 + int(round(c["end_s"] * 1e9)),
+                     window_s=[c["window_s"][0] - c["start_s"], c["window_s"][1] - c["start_s"]])
+            out.append(c)
+        oldest = int(self._stamps[0])
+        self._reported = [r for r in self._reported if r >= oldest - int(SAME_S * 1e9)]
+        return out
+
+
+__all__ = ["CrossingStream", "BUFFER_S", "EVERY_S"]

@@ -1,0 +1,40 @@
+"""The survey on a stream (core.survey_stream): each crossing once, soon after it ended."""
+
+import numpy as np
+
+from humps_sim.core import drive_sim as ds
+from humps_sim.core import survey as sv
+from humps_sim.core.survey_stream import EVERY_S, CrossingStream
+from humps_sim.core.vehicles import get_vehicle
+
+VEHICLE = get_vehicle("bmw_e90").params
+
+
+def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
+    route = ds.route_from_dict({
+        "humps": [{"at_m": 100 + 150 * i, "preset": p, "speed_kmh": v} for i, (p, v) in
+                  enumerate([("uk_round_top", 20), ("us_22ft_table", 30), ("us_14ft", 40),
+                             ("uk_flat_top", 15), ("us_12ft", 25)])],
+        "events": [{"kind": "pothole", "at_m": 170}], "road_class": "B", "seed": 2,
+        "cruise_speed_kmh": 45, "device": {"rotation_rpy_deg": [5, 5, 30]}})
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    offline = sv.survey(sv.Recording(drive.imu_time_s, drive.acceleration), VEHICLE)
+    stamps = 10 ** 18 + np.round(drive.imu_time_s * 1e9).astype(np.int64)
+    stream = CrossingStream(VEHICLE)
+    reported = []          # (crossing, the stream's time when it was reported)
+    chunk = 10             # 0.1 s at 100 Hz, the node's drain period
+    for i in range(0, stamps.size, chunk):
+        for c in stream.feed(stamps[i:i + chunk], drive.acceleration[i:i + chunk]):
+            reported.append((c, (stamps[min(i + chunk, stamps.size) - 1] - 10 ** 18) / 1e9))
+    reported += [(c, drive.imu_time_s[-1]) for c in stream.finish()]
+    starts = [(c["start_ns"] - 10 ** 18) / 1e9 for c, _ in reported]
+    assert len(starts) == len(set(np.round(starts, 1)))        # each once
+    raised = [(c, at) for c, at in reported if c["kind"] == "raised_crossing"]
+    assert len(raised) == len(offline.by_kind("raised_crossing")) == 5
+    for (c, at), o in zip(raised, offline.by_kind("raised_crossing")):
+        # The same crossing as offline, its onset to within a sample or two.
+        assert abs((c["start_ns"] - 10 ** 18) / 1e9 - o["start_s"]) < 0.05
+        # Reported within 2 s of the end of its figures' window (its last activity + 1 s).
+        end_of_window = (c["end_ns"] - 10 ** 18) / 1e9 + sv.POST_S
+        assert at - end_of_window <= sv.MERGE_S - sv.POST_S + EVERY_S + 0.11 <= 2.0
+        assert c["index"] >= 1 and c["vdv_z_mps175"] > 0
