@@ -276,3 +276,26 @@ def test_identification_with_the_vehicle_known():
     # Pothole and other events are not identified.
     assert all(c["identification"] is None for c in result.crossings
                if c["kind"] != "raised_crossing")
+
+
+def test_report_on_a_survey(route_file):
+    out = route_file.with_name("report_drive.mcap")
+    assert run_humps(["simulate-drive", route_file, "--vehicle", "bmw_e90", "--out", out])[0] == 0
+    code, text, err = run_humps(["survey", out, "--vehicle", "bmw_e90", "--json"])
+    assert code == 0, err
+    saved = route_file.with_name("survey.json")
+    saved.write_text(text)
+    crossings = json.loads(text)["drives"][0]["crossings"]
+    identified = [c for c in crossings if (c["identification"] or {}).get("series")]
+    assert identified
+    code, text, err = run_humps(["report", saved, "--out", route_file.with_name("rep")])
+    assert code == 0, err
+    page = route_file.with_name("rep") / "report.md"
+    assert text.strip() == str(page)
+    body = page.read_text()
+    assert "![route](route_1.png)" in body
+    assert body.count("| raised_crossing |") == len([c for c in crossings
+                                                       if c["kind"] == "raised_crossing"])
+    pngs = sorted(p.name for p in page.parent.glob("*.png"))
+    assert len(pngs) == 1 + len(identified)
+    assert all((page.parent / p).stat().st_size > 1000 for p in pngs)

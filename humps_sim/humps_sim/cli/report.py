@@ -16,7 +16,23 @@ import sys
 from humps_sim.cli.common import EXIT_FAILED, EXIT_OK, CommandError, output_path
 
 
+def cmd_survey_report(args) -> int:
+    from humps_sim.apps.survey_report import SurveyReportError, build_survey_report
+
+    try:
+        page_path, figures = build_survey_report(args.source, args.out)
+    except SurveyReportError as exc:
+        raise CommandError(str(exc), EXIT_FAILED) from None
+    print(f"humps report: a survey: {len(figures)} figures", file=sys.stderr)
+    print(page_path)
+    return EXIT_OK
+
+
 def cmd_report(args) -> int:
+    from humps_sim.apps.survey_report import is_survey_file
+
+    if is_survey_file(args.source):
+        return cmd_survey_report(args)
     from humps_sim.apps.report import page
     from humps_sim.apps.report.build import ReportError, build_report
     from humps_sim.apps.report.sources import SourceError
@@ -62,8 +78,10 @@ def add_commands(sub) -> None:
                     "a results folder of ros_ws/run.sh / humps study, or from a study's MCAP "
                     "log alone (its run messages; the labels from the study record in it).")
     p.add_argument("source", metavar="RESULTS_DIR_OR_LOG",
-                   help="a results folder (with study.json), its study.json, or a study's "
-                        ".mcap log")
+                   help="a results folder (with study.json), its study.json, a study's "
+                        ".mcap log, or a survey (humps survey --json saved to a .json file: "
+                        "the route with the crossings by comfort, the table, measured against "
+                        "model per identified crossing)")
     p.add_argument("--out", type=output_path, metavar="DIR", default=None,
                    help="report folder (default: RESULTS_DIR/report, or <log>_report beside "
                         "a log)")

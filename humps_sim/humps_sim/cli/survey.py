@@ -284,7 +284,11 @@ def cmd_survey(args) -> int:
             raise sv.SurveyError(f"{path}: {exc}") from None
         if not result.crossings:
             raise sv.SurveyError(f"{path}: {sv.no_crossings_message(result)}")
-        drives.append({"path": str(path), "gnss": gnss_source,
+        track = None
+        if rec.has_gnss:
+            track = {"latitude_deg": [float(v) for v in rec.latitude_deg],
+                     "longitude_deg": [float(v) for v in rec.longitude_deg]}
+        drives.append({"path": str(path), "gnss": gnss_source, "track": track,
                        "mounting": result.mounting.to_dict(),
                        "sample_rate_hz": result.sample_rate_hz, "duration_s": result.duration_s,
                        "band": result.band, "notes": result.notes,
@@ -303,7 +307,9 @@ def cmd_survey(args) -> int:
         for note in d["notes"]:
             print(f"humps survey: note: {d['path']}: {note}", file=sys.stderr)
     if args.json:
-        print(json.dumps(json_ready({"drives": drives, "survey_time_s": elapsed}), indent=2))
+        print(json.dumps(json_ready({"kind": "humps survey", "drives": drives,
+                                     "vehicle": None if chosen is None else chosen[1],
+                                     "survey_time_s": elapsed}), indent=2))
         return EXIT_OK
     for d in drives:
         kinds = [c["kind"] for c in d["crossings"]]

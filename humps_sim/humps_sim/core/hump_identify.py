@@ -183,6 +183,11 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
         "model_speed_mps": float(speed_mps * math.exp(x[3])),
         "residual_rms_mps2": residual_rms, "background_mps2": noise,
         "evaluations": int(evaluations),
+        # Measured and fitted over the fit's window (times from the front-axle event), for
+        # the report's figure: the model is the measurement plus the fit's residual.
+        "series": {"time_s": [round(float(v), 4) for v in t - (onset_s + x[2])],
+                   "measured_mps2": [round(float(v), 4) for v in y],
+                   "model_mps2": [round(float(v), 4) for v in y + fit.fun * noise]},
         "reason": None if (length_ok and height_ok) else "relative standard error above "
                   f"{RELATIVE_SE_LIMIT:.0%} or a value on its bound",
     }
