@@ -195,18 +195,24 @@ def route_file(tmp_path_factory):
     return path
 
 
-@pytest.mark.parametrize("suffix", [".mcap", ".csv"])
-def test_simulate_drive_then_survey_each_format(route_file, suffix):
-    out = route_file.with_name("drive" + suffix)
+@pytest.mark.parametrize("name,fmt", [("drive.mcap", None), ("drive.csv", None),
+                                      ("sensor_logger/TotalAcceleration.csv", "sensor-logger"),
+                                      ("phyphox/Raw Data.csv", "phyphox")])
+def test_simulate_drive_then_survey_each_format(route_file, name, fmt):
+    out = route_file.with_name(name.split("/")[0]) / name.split("/")[1] if "/" in name \
+        else route_file.with_name(name)
+    out.parent.mkdir(exist_ok=True)
+    fmt_args = ["--format", fmt] if fmt else []
     code, text, err = run_humps(["simulate-drive", route_file, "--vehicle", "bmw_e90",
-                                 "--out", out])
+                                 "--out", out, *fmt_args])
     assert code == 0, err
-    truth = json.loads(out.with_name("drive_truth.json").read_text())
+    suffix = (fmt or out.suffix).strip(".")
+    truth = json.loads(out.with_name(out.stem + "_truth.json").read_text())
     assert len(truth["humps"]) == 6
     table = route_file.with_name(f"crossings{suffix}.csv")
     geo = route_file.with_name(f"crossings{suffix}.geojson")
     code, text, err = run_humps(["survey", out, "--vehicle", "bmw_e90", "--json", "--out",
-                                 table, "--geojson", geo])
+                                 table, "--geojson", geo, *fmt_args])
     assert code == 0, err
     report = json.loads(text)
     crossings = report["drives"][0]["crossings"]
@@ -215,6 +221,13 @@ def test_simulate_drive_then_survey_each_format(route_file, suffix):
              if h["front_axle_s"] - 0.6 <= c["start_s"] <= h["end_s"] + 0.3}
     assert len(found) >= 5 and len(raised) <= 6
     assert report["drives"][0]["gnss"]
+    # The GNSS came through each format's location file or topic: speeds and positions.
+    for h in truth["humps"]:
+        for c in raised:
+            if h["front_axle_s"] - 0.6 <= c["start_s"] <= h["end_s"] + 0.3:
+                assert c["speed_source"] == "gnss"
+                assert abs(c["speed_mps"] / h["speed_mps"] - 1.0) <= 0.05
+                assert abs(c["latitude_deg"] - h["latitude_deg"]) < 3e-5   # ~3 m
     lines = table.read_text().splitlines()
     assert lines[0].startswith("drive,index,kind,start_s") and len(lines) == len(crossings) + 1
     features = json.loads(geo.read_text())["features"]

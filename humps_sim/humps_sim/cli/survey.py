@@ -102,6 +102,10 @@ def cmd_simulate_drive(args) -> int:
     written = [str(out)]
     if suffix == ".mcap":
         _write_mcap(out, stamps, drive, track, route.gnss.position_noise_m)
+    elif suffix == ".csv" and args.format:
+        location = _write_phone(out, drive, args.format)
+        if location:
+            written.append(str(location))
     elif suffix == ".csv":
         location = _write_csv(out, drive, track)
         if location:
@@ -140,6 +144,52 @@ def _write_mcap(out: Path, stamps, drive, track, sigma_m: float) -> None:
                                           "source": "humps simulate-drive"})
     finally:
         writer.finish()
+
+
+PHONE_EPOCH_NS = 1_700_000_000 * 1_000_000_000
+"""Where a simulated Sensor Logger export's epoch-nanosecond clock starts (2023-11-14)."""
+
+
+def _write_phone(out: Path, drive, fmt: str):
+    """A phone app's export: the accelerometer file ``out`` and ``Location.csv`` beside it."""
+    a = drive.acceleration
+    t = drive.imu_time_s
+    location = out.with_name("Location.csv")
+    with open(out, "w", newline="") as handle:
+        w = csv.writer(handle)
+        if fmt == "sensor-logger":
+            w.writerow(["time", "seconds_elapsed", "z", "y", "x"])
+            for i in range(t.size):
+                w.writerow([PHONE_EPOCH_NS + int(round(t[i] * 1e9)), f"{t[i]:.6f}",
+                            f"{a[i, 2]:.6f}", f"{a[i, 1]:.6f}", f"{a[i, 0]:.6f}"])
+        else:
+            w.writerow(["Time (s)", "Acceleration x (m/s^2)", "Acceleration y (m/s^2)",
+                        "Acceleration z (m/s^2)"])
+            for i in range(t.size):
+                w.writerow([f"{t[i]:.6f}"] + [f"{v:.6f}" for v in a[i]])
+    if not drive.gnss_time_s.size:
+        return None
+    tg = drive.gnss_time_s
+    with open(location, "w", newline="", encoding="utf-8") as handle:
+        w = csv.writer(handle)
+        if fmt == "sensor-logger":
+            w.writerow(["time", "seconds_elapsed", "bearingAccuracy", "speedAccuracy",
+                        "verticalAccuracy", "horizontalAccuracy", "speed", "bearing",
+                        "altitude", "longitude", "latitude"])
+            for i in range(tg.size):
+                w.writerow([PHONE_EPOCH_NS + int(round(tg[i] * 1e9)), f"{tg[i]:.6f}", 0, 0.1,
+                            3, 1.5, f"{drive.speed_mps[i]:.4f}", 0,
+                            f"{drive.altitude_m[i]:.3f}", f"{drive.longitude_deg[i]:.8f}",
+                            f"{drive.latitude_deg[i]:.8f}"])
+        else:
+            w.writerow(["Time (s)", "Latitude (°)", "Longitude (°)", "Height (m)",
+                        "Velocity (m/s)", "Direction (°)", "Horizontal Accuracy (m)",
+                        "Vertical Accuracy (m)"])
+            for i in range(tg.size):
+                w.writerow([f"{tg[i]:.6f}", f"{drive.latitude_deg[i]:.8f}",
+                            f"{drive.longitude_deg[i]:.8f}", f"{drive.altitude_m[i]:.3f}",
+                            f"{drive.speed_mps[i]:.4f}", "0", "1.5", "3"])
+    return location
 
 
 def _write_csv(out: Path, drive, track):
@@ -363,6 +413,10 @@ def add_commands(sub) -> None:
                         "<stem>_location.csv beside it)")
     p.add_argument("--truth", default=None, type=output_path, metavar="TRUTH.json",
                    help="the truth file (default <stem>_truth.json beside --out)")
+    p.add_argument("--format", choices=("sensor-logger", "phyphox"), default=None,
+                   help="with a .csv --out: a phone app's export instead (Sensor Logger's "
+                        "TotalAcceleration.csv layout or phyphox's, with Location.csv beside "
+                        "it), as imu-import --format and survey --format read them")
     p.set_defaults(func=_guard(cmd_simulate_drive))
 
     p = sub.add_parser(
