@@ -312,3 +312,21 @@ def test_report_on_a_survey(route_file):
     pngs = sorted(p.name for p in page.parent.glob("*.png"))
     assert len(pngs) == 1 + len(identified)
     assert all((page.parent / p).stat().st_size > 1000 for p in pngs)
+
+
+def test_notes_for_a_slow_rate_and_no_gnss(tmp_path):
+    route = tmp_path / "slow.yaml"
+    data = route_dict(humps=3, seed=9, rate_hz=10.0, gnss=False)
+    route.write_text(yaml.safe_dump(data))
+    drive = tmp_path / "slow.csv"
+    assert run_humps(["simulate-drive", route, "--vehicle", "bmw_e90", "--out", drive])[0] == 0
+    assert not (tmp_path / "slow_location.csv").exists()
+    code, text, err = run_humps(["survey", drive, "--vehicle", "bmw_e90"])
+    assert code == 0, err
+    notes = [line for line in err.splitlines() if line.startswith("humps survey: note: ")]
+    assert len(notes) == 2, err
+    assert any("data at 10 Hz carry the Wk band only to 4.5 Hz: no VDV, MTVV, weighted "
+               "r.m.s. or comfort class (they need at least 20 Hz data)" in n for n in notes)
+    assert any("no GNSS in the drive: no speeds (give --vehicle for the axle delay, at 20 Hz "
+               "or more) and no positions" in n for n in notes)
+    assert "GNSS none" in text
