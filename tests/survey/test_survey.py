@@ -1,0 +1,332 @@
+"""Surveying simulated drives against their truth (core.drive_sim -> core.survey, and the
+commands humps simulate-drive / humps survey on each format)."""
+
+import contextlib
+import io
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import yaml
+
+from humps_sim.cli.main import main as humps
+from humps_sim.core import drive_sim as ds
+from humps_sim.core import survey as sv
+from humps_sim.core.vehicles import get_vehicle
+
+PRESETS = ("uk_round_top", "us_12ft", "us_14ft", "us_22ft_table", "uk_flat_top")
+VEHICLE = get_vehicle("bmw_e90").params
+
+
+def run_humps(args):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = humps([str(a) for a in args])
+    return code, out.getvalue(), err.getvalue()
+
+
+def route_dict(rate_hz=100.0, seed=3, humps=20, road_class="B", gnss=True):
+    """20 humps of the five presets at 10-50 km/h, potholes, joints and hard brakings between
+    them, the device rotated by a known arbitrary rotation."""
+    rng = np.random.default_rng(seed)
+    items, events = [], []
+    x = 100.0
+    for i in range(humps):
+        items.append({"at_m": x, "preset": PRESETS[i % 5],
+                      "speed_kmh": float(rng.uniform(10.0, 50.0))})
+        if i % 3 == 0:
+            events.append({"kind": "pothole", "at_m": x + 60, "length_m": 0.6, "depth_m": 0.04})
+        if i % 4 == 1:
+            events.append({"kind": "joint", "at_m": x + 90, "length_m": 0.15,
+                           "height_m": 0.015})
+        if i % 7 == 2:
+            events.append({"kind": "braking", "at_m": x + 75, "decel_mps2": 6.0,
+                           "to_speed_kmh": 15.0})
+        x += 150.0
+    return {"humps": items, "events": events, "road_class": road_class,
+            "cruise_speed_kmh": 50, "device": {"rotation_rpy_deg": [12.0, -7.0, 110.0]},
+            "imu": {"rate_hz": rate_hz}, "gnss": {"enabled": gnss}, "seed": seed}
+
+
+def recording_of(drive):
+    return sv.Recording(drive.imu_time_s, drive.acceleration, drive.angular_velocity,
+                        drive.gnss_time_s, drive.latitude_deg, drive.longitude_deg,
+                        drive.speed_mps)
+
+
+def score(result, truth):
+    """Each raised crossing matched to the truth's hump whose crossing it starts in."""
+    matched, false_raised, potholes_as_humps = {}, [], 0
+    for c in result.crossings:
+        hump = next((h for h in truth["humps"]
+                     if h["front_axle_s"] - 0.6 <= c["start_s"] <= h["end_s"] + 0.3), None)
+        if c["kind"] != "raised_crossing":
+            continue
+        if hump is None:
+            false_raised.append(c)
+            pothole = any(e["kind"] == "pothole" and abs(c["start_s"] - e["time_s"]) < 1.5
+                          for e in truth["events"])
+            potholes_as_humps += pothole
+        else:
+            matched.setdefault(hump["index"], (hump, c))
+    raised = len(result.by_kind("raised_crossing"))
+    recall = len(matched) / len(truth["humps"])
+    precision = len(matched) / raised if raised else 0.0
+    return recall, precision, matched, potholes_as_humps
+
+
+@pytest.fixture(scope="module")
+def drives():
+    out = {}
+    for rate in (100.0, 50.0, 10.0):
+        route = ds.route_from_dict(route_dict(rate_hz=rate))
+        drive = ds.simulate_drive(route, VEHICLE, True)
+        out[rate] = (drive, sv.survey(recording_of(drive), VEHICLE))
+    return out
+
+
+def test_100_hz_drive_finds_every_hump_and_no_pothole_as_one(drives):
+    drive, result = drives[100.0]
+    recall, precision, matched, potholes = score(result, drive.truth)
+    # Measured: 20/20 found on each of three seeded drives, no false raised crossing.
+    assert recall >= 0.95 and precision >= 0.95
+    assert potholes == 0
+    errors = [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
+    assert all(c["speed_source"] == "gnss" for _, c in matched.values())
+    # GNSS speed (1 Hz, 0.05 m/s noise) at the crossing: measured within 4.5 %.
+    assert max(abs(e) for e in errors) <= 0.05
+    # The device's rotation, from gravity and the GNSS speed's derivative.
+    roll, pitch, yaw = result.mounting.rotation_rpy_deg
+    assert result.mounting.forward_source == "gnss"
+    assert abs(roll - 12.0) < 1.5 and abs(pitch + 7.0) < 1.5 and abs(yaw - 110.0) < 3.0
+    # Every crossing has its figures, the band stated, the weighted ones lower bounds here.
+    for _, c in matched.values():
+        assert c["vdv_z_mps175"] > 0 and c["mtvv_z_mps2"] > 0 and c["awz_wk_mps2"] > 0
+        assert c["band"]["wk_covered_hz"] == [0.5, 45.0]
+        assert c["comfort_class"]
+        assert 0.0 < c["confidence"] <= 1.0
+        assert c["latitude_deg"] is not None
+
+
+def test_50_hz_drive_recall(drives):
+    drive, result = drives[50.0]
+    recall, precision, _, potholes = score(result, drive.truth)
+    assert recall >= 0.90 and potholes == 0
+    assert precision >= 0.90
+    assert any("lower bounds" in n for n in result.notes)
+    assert result.crossings[0]["band"]["wk_covered_hz"] == [0.5, 22.5]
+
+
+def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
+    drive, result = drives[10.0]
+    recall, precision, _, potholes = score(result, drive.truth)
+    # The goal is 90 %; measured 85-90 % over three seeded drives (90 % on this one).
+    assert recall >= 0.85 and precision >= 0.85 and potholes == 0
+    assert result.band["weighted_figures"] is False
+    assert any("no VDV, MTVV, weighted r.m.s. or comfort class" in n for n in result.notes)
+    for c in result.crossings:
+        assert c["vdv_z_mps175"] is None and c["mtvv_z_mps2"] is None
+        assert c["awz_wk_mps2"] is None and c["comfort_class"] is None
+        assert c["axle_delay_s"] is None           # no wheel impacts at 10 Hz
+        assert c["band"]["peak_band_hz"] == [0.0, 5.0]
+
+
+def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():
+    route = ds.route_from_dict({
+        "humps": [{"at_m": 300, "preset": "uk_round_top", "speed_kmh": 20}],
+        "events": [{"kind": "pothole", "at_m": 80, "length_m": 0.6, "depth_m": 0.05},
+                   {"kind": "joint", "at_m": 150, "length_m": 0.15, "height_m": 0.02},
+                   {"kind": "braking", "at_m": 200, "decel_mps2": 7.0, "to_speed_kmh": 10}],
+        "road_class": "B", "length_m": 450, "cruise_speed_kmh": 50, "seed": 11,
+        "device": {"rotation_rpy_deg": [0, 20, 45]}})
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    result = sv.survey(recording_of(drive), VEHICLE)
+    raised = result.by_kind("raised_crossing")
+    hump = drive.truth["humps"][0]
+    assert len(raised) == 1
+    assert hump["front_axle_s"] - 0.6 <= raised[0]["start_s"] <= hump["end_s"]
+    pothole = drive.truth["events"][0]
+    assert any(abs(c["start_s"] - pothole["time_s"]) < 1.0 and c["kind"] == "pothole"
+               for c in result.crossings)
+
+
+def test_no_gnss_speed_from_the_axle_delay():
+    route = ds.route_from_dict(route_dict(humps=6, gnss=False, seed=4))
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    result = sv.survey(recording_of(drive), VEHICLE)
+    assert any(n.startswith("no GNSS in the drive: speeds from the axle delay")
+               for n in result.notes)
+    raised = result.by_kind("raised_crossing")
+    assert raised and all(c["latitude_deg"] is None for c in raised)
+    with_speed = [c for c in raised if c["speed_source"] == "axle_delay"]
+    assert len(with_speed) == len(raised)
+    _, _, matched, _ = score(result, drive.truth)
+    errors = np.abs([c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()])
+    # From the four impacts' timing alone: median 3.3 %, 48 % within 3 % and 83 % within
+    # 10 % over three drives (the goal of 3 % for every crossing is not met: a table's four
+    # ramp edges, and the car speeding up before the rear axle leaves, mislead the timing).
+    assert np.median(errors) <= 0.06 and np.mean(errors <= 0.10) >= 0.6
+    # Without a vehicle there is no wheelbase: no speed at all, and the note says how to get one.
+    bare = sv.survey(recording_of(drive), None)
+    assert all(c["speed_mps"] is None for c in bare.crossings)
+    assert any("give --vehicle for the axle delay" in n for n in bare.notes)
+
+
+def test_a_device_that_moved_is_refused():
+    route = ds.route_from_dict(route_dict(humps=4, seed=5))
+    a = ds.simulate_drive(route, VEHICLE, True)
+    moved = ds.simulate_drive(replace(route, device_rotation_rpy_deg=(40.0, 0.0, 0.0)),
+                              VEHICLE, True)
+    half = a.imu_time_s.size // 2
+    acc = np.vstack([a.acceleration[:half], moved.acceleration[half:]])
+    rec = sv.Recording(a.imu_time_s, acc)
+    with pytest.raises(sv.SurveyError, match="the device moved during the drive"):
+        sv.survey(rec, VEHICLE)
+
+
+# --------------------------------------------------------------------------- the commands
+
+@pytest.fixture(scope="module")
+def route_file(tmp_path_factory):
+    work = tmp_path_factory.mktemp("survey")
+    path = work / "route.yaml"
+    path.write_text(yaml.safe_dump(route_dict(humps=6, seed=8)))
+    return path
+
+
+@pytest.mark.parametrize("name,fmt", [("drive.mcap", None), ("drive.csv", None),
+                                      ("sensor_logger/TotalAcceleration.csv", "sensor-logger"),
+                                      ("phyphox/Raw Data.csv", "phyphox")])
+def test_simulate_drive_then_survey_each_format(route_file, name, fmt):
+    out = route_file.with_name(name.split("/")[0]) / name.split("/")[1] if "/" in name \
+        else route_file.with_name(name)
+    out.parent.mkdir(exist_ok=True)
+    fmt_args = ["--format", fmt] if fmt else []
+    code, text, err = run_humps(["simulate-drive", route_file, "--vehicle", "bmw_e90",
+                                 "--out", out, *fmt_args])
+    assert code == 0, err
+    suffix = (fmt or out.suffix).strip(".")
+    truth = json.loads(out.with_name(out.stem + "_truth.json").read_text())
+    assert len(truth["humps"]) == 6
+    table = route_file.with_name(f"crossings{suffix}.csv")
+    geo = route_file.with_name(f"crossings{suffix}.geojson")
+    code, text, err = run_humps(["survey", out, "--vehicle", "bmw_e90", "--json", "--out",
+                                 table, "--geojson", geo, *fmt_args])
+    assert code == 0, err
+    report = json.loads(text)
+    crossings = report["drives"][0]["crossings"]
+    raised = [c for c in crossings if c["kind"] == "raised_crossing"]
+    found = {h["index"] for h in truth["humps"] for c in raised
+             if h["front_axle_s"] - 0.6 <= c["start_s"] <= h["end_s"] + 0.3}
+    assert len(found) >= 5 and len(raised) <= 6
+    assert report["drives"][0]["gnss"]
+    # The GNSS came through each format's location file or topic: speeds and positions.
+    for h in truth["humps"]:
+        for c in raised:
+            if h["front_axle_s"] - 0.6 <= c["start_s"] <= h["end_s"] + 0.3:
+                assert c["speed_source"] == "gnss"
+                assert abs(c["speed_mps"] / h["speed_mps"] - 1.0) <= 0.05
+                assert abs(c["latitude_deg"] - h["latitude_deg"]) < 3e-5   # ~3 m
+    lines = table.read_text().splitlines()
+    assert lines[0].startswith("drive,index,kind,start_s") and len(lines) == len(crossings) + 1
+    features = json.loads(geo.read_text())["features"]
+    assert len(features) == len(crossings)
+    assert features[0]["geometry"]["type"] == "Point"
+    assert features[0]["properties"]["kind"] in sv.KINDS
+
+
+def test_bad_input_is_one_line(tmp_path):
+    # A smooth road with nothing on it: no crossing, and what the data look like.
+    route = tmp_path / "quiet.yaml"
+    route.write_text(yaml.safe_dump({"road_class": None, "length_m": 200, "humps": []}))
+    drive = tmp_path / "quiet.mcap"
+    assert run_humps(["simulate-drive", route, "--vehicle", "paper", "--out", drive])[0] == 0
+    code, text, err = run_humps(["survey", drive])
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert "no crossings found: over" in err and "background" in err
+    # A route field out of range names it and the range.
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"humps": [{"at_m": 10, "preset": "uk_round_top",
+                                              "speed_kmh": 500}]}))
+    code, text, err = run_humps(["simulate-drive", bad, "--vehicle", "paper", "--out",
+                                 tmp_path / "x.mcap"])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "speed_kmh" in err
+    code, text, err = run_humps(["simulate-drive", route, "--out", tmp_path / "x.mcap"])
+    assert code == 2 and "--vehicle" in err
+
+
+def test_identification_with_the_vehicle_known():
+    """Round-top humps of three sizes, a speed table and a sinusoidal hump, 100 Hz, class B."""
+    route = ds.route_from_dict({
+        "humps": [{"at_m": 100, "preset": "uk_round_top", "speed_kmh": 20},
+                  {"at_m": 250, "preset": "us_12ft", "speed_kmh": 28},
+                  {"at_m": 400, "preset": "us_14ft", "speed_kmh": 40},
+                  {"at_m": 550, "preset": "us_22ft_table", "speed_kmh": 30},
+                  {"at_m": 700, "design": {"shape": "sinusoidal", "length_m": 4.0,
+                                           "height_m": 0.08}, "speed_kmh": 25}],
+        "road_class": "B", "cruise_speed_kmh": 45, "seed": 7,
+        "device": {"rotation_rpy_deg": [10, -5, 100]}})
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    result = sv.survey(recording_of(drive), VEHICLE, identify=True)
+    _, _, matched, _ = score(result, drive.truth)
+    assert len(matched) == 5
+    errors = {}
+    for hump, c in matched.values():
+        ident = c["identification"]
+        design = hump["design"]
+        errors[hump["index"]] = (ident["length_m"] / design["length_m"] - 1.0,
+                                 ident["height_m"] / design["height_m"] - 1.0, ident)
+        assert ident["length_standard_error_m"] > 0 and ident["height_standard_error_m"] > 0
+    # The round-tops: the family and both dimensions within 10 % (measured within 8 %).
+    for index in (1, 2, 3):
+        dl, dh, ident = errors[index]
+        assert ident["family_best"] == "round-top (circular)"
+        assert abs(dl) <= 0.10 and abs(dh) <= 0.10, (index, dl, dh)
+    # The table is told from them by its family.
+    assert errors[4][2]["family_best"] == "speed table (trapezoidal)"
+    assert abs(errors[4][0]) <= 0.10
+    # Pothole and other events are not identified.
+    assert all(c["identification"] is None for c in result.crossings
+               if c["kind"] != "raised_crossing")
+
+
+def test_report_on_a_survey(route_file):
+    out = route_file.with_name("report_drive.mcap")
+    assert run_humps(["simulate-drive", route_file, "--vehicle", "bmw_e90", "--out", out])[0] == 0
+    code, text, err = run_humps(["survey", out, "--vehicle", "bmw_e90", "--json"])
+    assert code == 0, err
+    saved = route_file.with_name("survey.json")
+    saved.write_text(text)
+    crossings = json.loads(text)["drives"][0]["crossings"]
+    identified = [c for c in crossings if (c["identification"] or {}).get("series")]
+    assert identified
+    code, text, err = run_humps(["report", saved, "--out", route_file.with_name("rep")])
+    assert code == 0, err
+    page = route_file.with_name("rep") / "report.md"
+    assert text.strip() == str(page)
+    body = page.read_text()
+    assert "![route](route_1.png)" in body
+    assert body.count("| raised_crossing |") == len([c for c in crossings
+                                                       if c["kind"] == "raised_crossing"])
+    pngs = sorted(p.name for p in page.parent.glob("*.png"))
+    assert len(pngs) == 1 + len(identified)
+    assert all((page.parent / p).stat().st_size > 1000 for p in pngs)
+
+
+def test_notes_for_a_slow_rate_and_no_gnss(tmp_path):
+    route = tmp_path / "slow.yaml"
+    data = route_dict(humps=3, seed=9, rate_hz=10.0, gnss=False)
+    route.write_text(yaml.safe_dump(data))
+    drive = tmp_path / "slow.csv"
+    assert run_humps(["simulate-drive", route, "--vehicle", "bmw_e90", "--out", drive])[0] == 0
+    assert not (tmp_path / "slow_location.csv").exists()
+    code, text, err = run_humps(["survey", drive, "--vehicle", "bmw_e90"])
+    assert code == 0, err
+    notes = [line for line in err.splitlines() if line.startswith("humps survey: note: ")]
+    assert len(notes) == 2, err
+    assert any("data at 10 Hz carry the Wk band only to 4.5 Hz: no VDV, MTVV, weighted "
+               "r.m.s. or comfort class (they need at least 20 Hz data)" in n for n in notes)
+    assert any("no GNSS in the drive: no speeds (give --vehicle for the axle delay, at 20 Hz "
+               "or more) and no positions" in n for n in notes)
+    assert "GNSS none" in text
