@@ -13,7 +13,10 @@
 #   ros_ws/test.sh tests/foundation     # one directory
 #
 # Environment: HUMPS_TEST_DOMAIN_ID fixes the ROS_DOMAIN_ID (default: a
-# random one in 1..100).
+# random one in 1..100); HUMPS_TEST_WORKERS sets the number of pytest-xdist
+# workers (default 2, one per core of the machines this runs on; 0: none,
+# everything in one process). Each worker has a domain of its own and runs
+# whole test files (tests/conftest.py). Passing -n yourself overrides it.
 # Exits non-zero when a test fails and when no test was collected.
 set -euo pipefail
 
@@ -60,7 +63,18 @@ if [ "$explicit" = 0 ]; then
   done
 fi
 
-echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
+workers="${HUMPS_TEST_WORKERS:-2}"
+case "$workers" in
+  ''|*[!0-9]*) echo "test.sh: HUMPS_TEST_WORKERS must be a whole number (0: no workers), got '$workers'" >&2; exit 2 ;;
+esac
+for a in "$@"; do
+  case "$a" in -n|-n[0-9]*|--numprocesses|--numprocesses=*|no:xdist) workers=0 ;; esac
+done
+if [ "$workers" -gt 0 ]; then
+  args=(-n "$workers" --dist loadgroup "${args[@]}")
+fi
+
+echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE, $([ "$workers" -gt 0 ] && echo "$workers pytest-xdist workers (domains from $ROS_DOMAIN_ID)" || echo "one pytest process")"
 cd "$REPO"
 set +e
 # A temp folder per session: pytest empties --basetemp when it starts, so a
