@@ -8,9 +8,9 @@ std_msgs/Header header              # stamp: time of publication; frame_id: the 
 uint32 stream_id                    # the IMU stream it belongs to (as ComfortMetrics.run_id of SOURCE_IMU) [1]
 uint32 index                        # its number within the stream, from 1 [1]
 
-uint8 KIND_RAISED_CROSSING = 0      # hump, table or short bump: the body lifted first
-uint8 KIND_POTHOLE = 1              # the body dropped first
-uint8 KIND_OTHER = 2                # a short event that does not move the body (a joint, a cover)
+uint8 KIND_RAISED_CROSSING = 0      # hump, table or short bump: the body lifted first [-]
+uint8 KIND_POTHOLE = 1              # the body dropped first [-]
+uint8 KIND_OTHER = 2                # a short event that does not move the body (a joint, a cover) [-]
 uint8 kind                          # one of KIND_* [-]
 
 builtin_interfaces/Time start       # the front axle's impact (the IMU's stamps) [s, ns]

@@ -62,6 +62,13 @@ FIELDS = {
         peak_az_head_mps2='double', rms_az_body_mps2='double', min_tyre_force_n='double',
         lift_off='boolean', run_id='uint64', iso_awz_wk_mps2='double',
         iso_vdv_z_mps175='double', vehicle_name='string'),
+    'msg/HumpCrossing': dict(
+        header='std_msgs/Header', stream_id='uint32', index='uint32', kind='uint8',
+        start='builtin_interfaces/Time', end='builtin_interfaces/Time', speed_mps='double',
+        speed_source='string', latitude_deg='double', longitude_deg='double',
+        awz_wk_mps2='double', vdv_z_mps175='double', mtvv_z_mps2='double', peak_mps2='double',
+        comfort_class='string', band_high_hz='double', window_start_s='double',
+        window_end_s='double', confidence='double'),
     'msg/RecorderProgress': dict(
         stamp='builtin_interfaces/Time', last_metrics_stamp='builtin_interfaces/Time',
         metrics_taken='uint64', messages_taken='uint64'),
@@ -108,6 +115,7 @@ FIELDS = {
 CONSTANTS = {
     'msg/HumpDesign': dict(CIRCULAR=0, SINUSOIDAL=1, HALF_SINE=2, TRAPEZOIDAL=3),
     'msg/ComfortMetrics': dict(SOURCE_SIMULATION=0, SOURCE_IMU=1),
+    'msg/HumpCrossing': dict(KIND_RAISED_CROSSING=0, KIND_POTHOLE=1, KIND_OTHER=2),
     'srv/EvaluateDesign.Response': dict(NONE=0, INVALID_DESIGN=1, INVALID_SPEEDS=2,
                                         PIPELINE_TIMEOUT=3, RUN_FAILED=4),
     'action/OptimiseHump.Result': dict(NONE=0, INVALID_DESIGN=1, INVALID_SPEEDS=2,

@@ -135,9 +135,10 @@ def test_the_scene_of_a_run_live_and_nothing_unwatched(live, js_client):
             rf"{ns}/scene(?:_head_accelerations)? any more: DDS subscription removed "
             r"\(\d+ messages taken, \d+ sent, \d+ held back by the rate limit, (\d+) lost", text)]
         assert "is not keeping up" in text or sum(lost) > 0, (missing, text[-3000:])
-    log = live["log"].read_text()
-    assert "nobody subscribes to the scene any more: road_excitation unsubscribed (1 runs " \
-           "played" in log, log[-2000:]
+    # The node says so just after it destroyed the subscription the graph no longer shows.
+    said = "nobody subscribes to the scene any more: road_excitation unsubscribed (1 runs played"
+    wait_until(lambda: said in live["log"].read_text(), 10,
+               f"the scene node to say {said!r}")
 
 
 @pytest.mark.parametrize("setting, message", [
