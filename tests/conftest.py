@@ -21,8 +21,9 @@ ros_ws/test.sh runs the suite on two pytest-xdist workers.  Each worker has
 a ROS domain of its own (``_WORKER_DOMAIN``), so that the pipelines of one
 never see the other's; and each test file runs whole on one worker
 (``pytest_collection_modifyitems``), so that a module's shared pipeline is
-started once; tests/cluster and tests/foxglove run whole on one worker (one
-set of emulated hosts, one ``npm ci``).
+started once; tests/cluster, tests/foxglove and the two readers of
+``quick_study_run`` run whole on one worker (one set of emulated hosts, one
+``npm ci``, one ``run.sh --quick``).
 """
 import contextlib
 import itertools
@@ -53,22 +54,35 @@ if _WORKER and os.environ.get('ROS_DOMAIN_ID', '').strip():
     # Before any test: rclpy in this process and every child read it from the environment.
     os.environ['ROS_DOMAIN_ID'] = str(_worker_domain(int(os.environ['ROS_DOMAIN_ID']), _WORKER))
 
-# Run whole on one worker: a directory's tests share a session fixture that must exist once.
-_ONE_WORKER_DIRS = ('cluster', 'foxglove')
+# Run whole on one worker: the tests of each of these share a session fixture that must
+# exist once (the emulated hosts, npm ci, one run.sh --quick).
+_ONE_WORKER_GROUPS = {'cluster': 'cluster', 'foxglove': 'foxglove',
+                      'e2e/test_run_sh.py': 'quick study', 'report/test_report.py': 'quick study'}
+# The longest groups first (measured: each a minute or more on one worker), so that no long
+# group starts last and runs alone while the other worker idles.
+_LONG_FIRST = ('hostile/test_stalled_stage.py', 'cluster', 'quick study',
+               'pipeline/test_burst.py', 'survey/test_live_crossings.py')
+
+
+def _group_of(item, tests_dir: Path) -> str:
+    path = Path(str(item.fspath)).resolve()
+    try:
+        parts = path.relative_to(tests_dir).parts
+    except ValueError:
+        return str(path)
+    relative = '/'.join(parts)
+    return _ONE_WORKER_GROUPS.get(relative, _ONE_WORKER_GROUPS.get(parts[0], relative))
 
 
 def pytest_collection_modifyitems(config, items):
-    """Each test file (or directory of ``_ONE_WORKER_DIRS``) is one xdist group."""
+    """Each test file (or group of ``_ONE_WORKER_GROUPS``) is one xdist group, the longest
+    first; within a group the collection order stays."""
     tests_dir = Path(__file__).resolve().parent
+    groups = {id(item): _group_of(item, tests_dir) for item in items}
     for item in items:
-        path = Path(str(item.fspath)).resolve()
-        try:
-            parts = path.relative_to(tests_dir).parts
-        except ValueError:
-            group = str(path)
-        else:
-            group = parts[0] if parts[0] in _ONE_WORKER_DIRS else '/'.join(parts)
-        item.add_marker(pytest.mark.xdist_group(group))
+        item.add_marker(pytest.mark.xdist_group(groups[id(item)]))
+    rank = {name: i for i, name in enumerate(_LONG_FIRST)}
+    items.sort(key=lambda item: rank.get(groups[id(item)], len(rank)))
 
 
 @pytest.fixture(scope='session')

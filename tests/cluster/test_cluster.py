@@ -214,6 +214,7 @@ def test_bad_cluster_address_is_refused_with_its_field(optimiser):
     assert "tcp://HOST:PORT" in outcome.reason
 
 
+@pytest.mark.slow
 def test_worker_host_killed_mid_optimisation(optimiser, reference, hosts):
     hosts.ensure_running()
     assert optimiser.set_cluster(hosts.address).successful
@@ -240,6 +241,7 @@ def test_worker_host_killed_mid_optimisation(optimiser, reference, hosts):
           f"{elapsed:.1f} s, {result.retries} runs retried")
 
 
+@pytest.mark.slow
 def test_worker_link_cut_mid_optimisation(optimiser, reference, hosts):
     hosts.ensure_running()
     assert optimiser.set_cluster(hosts.address).successful
@@ -272,6 +274,7 @@ def test_worker_link_cut_mid_optimisation(optimiser, reference, hosts):
           f"(worker TTL 6 s + 5 s connect timeout), {result.retries} runs retried")
 
 
+@pytest.mark.slow
 def test_cluster_without_workers_says_so(optimiser, hosts):
     hosts.ensure_running()
     for name in ("w1", "w2"):
@@ -285,6 +288,7 @@ def test_cluster_without_workers_says_so(optimiser, hosts):
     assert elapsed < 25, f"took {elapsed:.1f} s"
 
 
+@pytest.mark.slow
 def test_scheduler_host_killed_fails_clearly(optimiser, hosts):
     hosts.ensure_running()
     assert optimiser.set_cluster(hosts.address).successful

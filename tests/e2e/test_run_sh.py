@@ -4,9 +4,11 @@ import csv
 import json
 import subprocess
 
+import pytest
 from processes import processes_in
 
 
+@pytest.mark.slow
 def test_run_sh_quick_study(quick_study_run, ros_env):
     out, proc = quick_study_run
     assert "humps pipeline ready" in proc.stdout

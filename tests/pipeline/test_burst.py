@@ -110,6 +110,7 @@ def test_a_burst_ten_times_the_queue_depth_is_answered_once_each_in_order(launch
         burst.close()
 
 
+@pytest.mark.slow
 def test_a_client_that_stops_reading_while_1500_answers_go_by_loses_none(launch_pipeline,
                                                                          ros_client):
     """The gate bounds the runs inside the pipeline, not the answers a client has yet to read.
