@@ -15,7 +15,7 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
-from humps_optimiser.core.search import Evaluation, EvaluationError
+from humps_optimiser.core.search import ErrorCode, Evaluation, EvaluationError
 from humps_sim.core import chain
 from humps_sim.core.comfort import objective as paper_objective
 from humps_sim.core.params import replace, vehicle_unilateral_tyre
@@ -35,7 +35,7 @@ def core_evaluations(designs, speeds_mps, vehicle_name, vehicle, driver, options
     for design, result in zip(designs, results):
         if not result.success:
             raise EvaluationError(f"{vehicle_name}, {design.describe()}: {result.message}",
-                                  "RUN_FAILED")
+                                  ErrorCode.RUN_FAILED)
         rows = tuple(SpeedRow.from_run(r.metrics, vehicle_name) for r in result.runs)
         az = [r.head_vertical_rms_mps2 for r in rows]
         ax = [r.head_horizontal_rms_mps2 for r in rows]

@@ -18,6 +18,7 @@ cancel request between generations.
 
 from __future__ import annotations
 
+import enum
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from typing import Callable, Protocol, Sequence
 import numpy as np
 
 from humps_optimiser.core.objectives import ObjectiveSpec, Score, score
+from humps_sim.core.errors import HumpsError
 from humps_sim.core.params import HumpDesign, ParameterError
 
 ALGORITHMS = ("ga", "de", "sweep", "nsga2")
@@ -38,12 +40,40 @@ ON_BOUND_FRACTION = 0.01
 """A variable within 1 % of its range from a bound counts as on the bound."""
 
 
-class EvaluationError(RuntimeError):
-    """The evaluator could not produce metrics (timeout, failed run)."""
+class ErrorCode(enum.IntEnum):
+    """Why an optimisation or an evaluation failed, as the action and the service report it.
 
-    def __init__(self, message: str, code: str = "RUN_FAILED"):
+    The values are OptimiseHump.Result's error constants (EvaluateDesign.Response
+    has the first five); the optimiser node checks them against the messages
+    when it is imported, so a code the messages do not define cannot be sent.
+    """
+
+    NONE = 0
+    INVALID_DESIGN = 1
+    INVALID_SPEEDS = 2
+    PIPELINE_TIMEOUT = 3
+    RUN_FAILED = 4
+    CANCELLED = 5
+    INVALID_SETTINGS = 6
+    INFEASIBLE = 7
+
+
+def error_code(code) -> ErrorCode:
+    """``code`` (an ErrorCode, its value or its name) as an ErrorCode; ValueError naming the
+    codes for anything else (a mistyped name must not pass as RUN_FAILED)."""
+    try:
+        return ErrorCode[code] if isinstance(code, str) else ErrorCode(code)
+    except (KeyError, ValueError):
+        raise ValueError(f"error code {code!r} is invalid: allowed one of "
+                         + ", ".join(c.name for c in ErrorCode)) from None
+
+
+class EvaluationError(HumpsError, RuntimeError):
+    """The evaluator could not produce metrics (timeout, failed run); ``code`` an ErrorCode."""
+
+    def __init__(self, message: str, code: ErrorCode | str = ErrorCode.RUN_FAILED):
         super().__init__(message)
-        self.code = code
+        self.code = error_code(code)
 
 
 class SearchCancelled(Exception):
@@ -269,7 +299,7 @@ def run_search(space: SearchSpace, evaluator: CachingEvaluator, settings: Search
     best = scorer.best(evaluator.history)
     if best is None:
         raise EvaluationError("the search was cancelled before any design was evaluated",
-                              "CANCELLED")
+                              ErrorCode.CANCELLED)
     pareto = []
     if settings.algorithm == "nsga2":
         feasible = [e for e in evaluator.history if scorer(e).feasible] or evaluator.history

@@ -54,7 +54,9 @@ from humps_optimiser.core.search import (
     run_search,
 )
 from humps_optimiser.ros.cluster_evaluator import ClusterConnection, ClusterEvaluator, check_address
+from humps_optimiser.ros.error_codes import action_code, service_code
 from humps_optimiser.ros.pipeline_evaluator import PipelineEvaluator
+from humps_sim.core.errors import INPUT_WRONG, HumpsError
 from humps_sim.core.params import (
     PAPER_SPEEDS_KMH,
     DriverParams,
@@ -81,7 +83,11 @@ CLUSTER_RUN_REQUESTS = "cluster/run_requests"
 CLUSTER_COMFORT_METRICS = "cluster/comfort_metrics"
 
 
-class GoalError(Exception):
+class GoalError(HumpsError):
+    """A goal the node refuses; ``code`` the result's error_code (an INVALID_* constant)."""
+
+    exit_code = INPUT_WRONG
+
     def __init__(self, code: int, message: str):
         super().__init__(message)
         self.code = code
@@ -444,7 +450,7 @@ class OptimiserNode(Node):
             evaluation = evaluator.evaluate([design])[0]
         except EvaluationError as exc:
             response.success = False
-            response.error_code = getattr(codes, exc.code, codes.RUN_FAILED)
+            response.error_code = service_code(exc.code)
             response.error_msg = str(exc)
             self.get_logger().warning(f"evaluate_design failed: {exc}")
             return response
@@ -526,7 +532,7 @@ class OptimiserNode(Node):
         except EvaluationError as exc:
             self.get_logger().error(f"optimisation failed: {exc}")
             result.success = False
-            result.error_code = getattr(codes, exc.code, codes.RUN_FAILED)
+            result.error_code = action_code(exc.code)
             result.error_msg = str(exc)
             result.runs, result.retries = pipeline.stats.runs, pipeline.stats.retries
             result.evaluations = evaluator.evaluations

@@ -28,7 +28,7 @@ Faults, with dask's own machinery:
 - a scheduler that disappears: the client's connection closes (at once for
   a dead process, within ``distributed.comm.timeouts.tcp`` for a cut link),
   dask cancels every future, and the batch fails with
-  ``EvaluationError(..., "PIPELINE_TIMEOUT")`` naming the address; a batch
+  ``EvaluationError(..., ErrorCode.PIPELINE_TIMEOUT)`` naming the address; a batch
   that makes no progress within its time budget fails the same way.
   Nothing here waits without a deadline.
 """
@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 from humps_msgs.msg import ComfortMetrics, RunRequest
 from humps_optimiser.core.cluster_task import RunSpec, run_chunk
-from humps_optimiser.core.search import Evaluation, EvaluationError
+from humps_optimiser.core.search import ErrorCode, Evaluation, EvaluationError
 from humps_optimiser.ros.pipeline_evaluator import EvaluatorStats, evaluation_of_runs
 from humps_sim.core.params import (
     DriverParams,
@@ -165,7 +165,7 @@ class ClusterConnection:
                 f"no Dask scheduler answered at {self.address} within "
                 f"{self.connect_timeout_s:g} s ({type(exc).__name__}: {_first_line(exc)}); is "
                 "`dask scheduler` running there and reachable (humps_optimiser/doc/cluster.md)?",
-                "PIPELINE_TIMEOUT") from None
+                ErrorCode.PIPELINE_TIMEOUT) from None
         except Exception as exc:   # noqa: BLE001 - e.g. a TLS address without TLS settings
             hint = ("; a tls:// scheduler needs the CA, certificate and key in dask's "
                     "configuration (DASK_DISTRIBUTED__COMM__TLS__CA_FILE, "
@@ -174,7 +174,7 @@ class ClusterConnection:
                     if self.address.startswith("tls://") and "ssl" in str(exc).lower() else "")
             raise EvaluationError(f"cannot connect to the Dask cluster at {self.address}: "
                                   f"{type(exc).__name__}: {_first_line(exc)}{hint}",
-                                  "PIPELINE_TIMEOUT") from None
+                                  ErrorCode.PIPELINE_TIMEOUT) from None
         # The scheduler announces every worker it loses, with the tasks that
         # were on it: that is how retries are counted.
         client.subscribe_topic("all", self._on_event)
@@ -339,7 +339,7 @@ class ClusterEvaluator:
                     raise self._went_away(address, client.status, runs) from None
                 raise EvaluationError(f"the Dask cluster at {address} failed: "
                                       f"{type(exc).__name__}: {_first_line(exc)}",
-                                      "PIPELINE_TIMEOUT") from None
+                                      ErrorCode.PIPELINE_TIMEOUT) from None
         except BaseException:
             self._abandon(client)
             raise
@@ -367,7 +367,7 @@ class ClusterEvaluator:
             raise EvaluationError(
                 f"the Dask cluster at {address} has no workers (none joined within "
                 f"{self.connection.connect_timeout_s:g} s: {_first_line(exc)}); start some with "
-                f"`dask worker {self.connection.address}`", "PIPELINE_TIMEOUT") from None
+                f"`dask worker {self.connection.address}`", ErrorCode.PIPELINE_TIMEOUT) from None
 
     def _tasks(self, designs) -> list[_Task]:
         specs, requests = [], []
@@ -444,7 +444,7 @@ class ClusterEvaluator:
                 raise EvaluationError(
                     f"{self.in_flight()} of {runs} runs unanswered after {budget:.0f} s on the "
                     f"Dask cluster at {address} ({self._workers_text(client)}): are its workers "
-                    "alive and busy with other work?", "PIPELINE_TIMEOUT")
+                    "alive and busy with other work?", ErrorCode.PIPELINE_TIMEOUT)
             if now - last_report >= self.progress_period_s:
                 last_report = now
                 self._say("info", self.progress_text(len(tasks) - left, len(tasks)))
@@ -473,14 +473,14 @@ class ClusterEvaluator:
         except KilledWorker as exc:
             raise EvaluationError(
                 f"{what} was lost with every worker that ran it ({_first_line(exc)}): the work "
-                "kills its workers (memory?) or the cluster is failing", "PIPELINE_TIMEOUT") \
-                from None
+                "kills its workers (memory?) or the cluster is failing",
+                ErrorCode.PIPELINE_TIMEOUT) from None
         except TimeoutError:
             if client.status != "running":
                 raise self._went_away(address, client.status, runs) from None
             raise EvaluationError(f"could not fetch the result of {what} from the cluster at "
                                   f"{address} within {self._fetch_timeout():g} s",
-                                  "PIPELINE_TIMEOUT") from None
+                                  ErrorCode.PIPELINE_TIMEOUT) from None
         except Exception as exc:   # noqa: BLE001 - raised by the task on its worker
             if isinstance(exc, OSError) or client.status != "running":
                 # The connection to the scheduler broke while fetching (distributed's
@@ -489,12 +489,13 @@ class ClusterEvaluator:
             hint = ("; is the humps workspace installed and its env.sh sourced on every worker "
                     "host?" if isinstance(exc, ImportError) else "")
             raise EvaluationError(f"{what} failed on its worker: {type(exc).__name__}: "
-                                  f"{_first_line(exc)}{hint}", "RUN_FAILED") from None
+                                  f"{_first_line(exc)}{hint}", ErrorCode.RUN_FAILED) from None
         self.stats.compute_s += chunk.compute_s
         ids = [o.run_id for o in chunk.outcomes]
         if ids != [s.run_id for s in task.runs]:
             raise EvaluationError(f"{what} came back with other runs ({len(ids)} outcomes): "
-                                  "do the workers run another version of humps?", "RUN_FAILED")
+                                  "do the workers run another version of humps?",
+                                  ErrorCode.RUN_FAILED)
         return chunk.outcomes
 
     def _fetch_timeout(self) -> float:
@@ -504,7 +505,7 @@ class ClusterEvaluator:
         return EvaluationError(
             f"the cluster at {address} went away with {self.in_flight()} of {runs} runs in "
             f"flight (client {status}: the scheduler stopped or the link to it broke)",
-            "PIPELINE_TIMEOUT")
+            ErrorCode.PIPELINE_TIMEOUT)
 
     def _workers_text(self, client) -> str:
         try:

@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 
 from humps_msgs.msg import RunRequest
-from humps_optimiser.core.search import Evaluation, EvaluationError
+from humps_optimiser.core.search import ErrorCode, Evaluation, EvaluationError
 from humps_sim.core.comfort import objective as paper_objective
 from humps_sim.core.params import HumpDesign
 from humps_sim.ros import conversions
@@ -122,7 +122,7 @@ class PipelineEvaluator:
                 f"outstanding runs in {stall_s:.0f} s ({submitted} of {len(runs)} sent), e.g. run "
                 f"{example.run_id} (length {example.design.length_m:g} m, "
                 f"{example.speed_mps * 3.6:g} km/h): is every pipeline node alive?",
-                "PIPELINE_TIMEOUT")
+                ErrorCode.PIPELINE_TIMEOUT)
         for index in pending:
             if not runs[index].done.is_set():
                 runs[index] = self.client.resend(runs[index])
@@ -135,7 +135,7 @@ class PipelineEvaluator:
                 raise EvaluationError(
                     f"no pipeline is connected after {self.connect_timeout_s:g} s (road node or "
                     "comfort node missing, or in another namespace or ROS_DOMAIN_ID)",
-                    "PIPELINE_TIMEOUT")
+                    ErrorCode.PIPELINE_TIMEOUT)
             self.on_wait()
             time.sleep(0.05)
 
@@ -150,7 +150,7 @@ class PipelineEvaluator:
                 # The pipeline went away (launch.sh stops every node when one
                 # dies): fail now rather than at the timeout.
                 raise EvaluationError("the pipeline disconnected while runs were in flight "
-                                      "(a node died or was stopped)", "PIPELINE_TIMEOUT")
+                                      "(a node died or was stopped)", ErrorCode.PIPELINE_TIMEOUT)
             if time.monotonic() >= deadline:
                 return False
 
@@ -169,7 +169,7 @@ def evaluation_of_runs(design: HumpDesign, runs) -> Evaluation:
         if not success:
             raise EvaluationError(
                 f"run {request.run_id} ({design.describe()}, {request.speed_mps * 3.6:g} "
-                f"km/h) failed: {message}", "RUN_FAILED")
+                f"km/h) failed: {message}", ErrorCode.RUN_FAILED)
     per_speed = tuple(conversions.speed_row_from_msg(msg) for *_, msg in runs)
     az = [m.head_vertical_rms_mps2 for m in per_speed]
     ax = [m.head_horizontal_rms_mps2 for m in per_speed]

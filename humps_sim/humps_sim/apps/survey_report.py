@@ -12,12 +12,13 @@ import json
 import math
 from pathlib import Path
 
+from humps_sim.core.errors import HumpsError
 from humps_sim.core.iso2631_limits import COMFORT_REACTIONS
 
 _COLOURS = ("#1a9850", "#91cf60", "#fee08b", "#fc8d59", "#d73027", "#7f0000")
 
 
-class SurveyReportError(ValueError):
+class SurveyReportError(HumpsError, ValueError):
     """A file that is not a survey: one line saying why."""
 
 

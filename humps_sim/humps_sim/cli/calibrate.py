@@ -41,16 +41,7 @@ from humps_sim.cli.imu import (
     gravity_verdict,
 )
 
-
-def _known_errors():
-    from humps_sim.core.calibration import CalibrationError
-    from humps_sim.io.imu_csv import CsvError
-    from humps_sim.io.imu_mcap import ImuLogError
-
-    return {CsvError: EXIT_USAGE, ImuLogError: EXIT_FAILED, CalibrationError: EXIT_FAILED}
-
-
-_guard = one_line_errors(_known_errors, "the input files and the command line")
+_guard = one_line_errors("the input files and the command line")
 
 
 

@@ -2,6 +2,7 @@
 
 Errors in the input print one line naming the field and exit with status 2;
 a run that fails (diverged integration, no pipeline) exits with status 1.
+Which is which each error says itself (``core.errors.HumpsError.exit_code``).
 """
 
 from __future__ import annotations
@@ -14,54 +15,45 @@ import re
 import sys
 from pathlib import Path
 
+from humps_sim.core.errors import INPUT_WRONG, WORK_FAILED, HumpsError
 from humps_sim.core.params import SHAPES, HumpDesign, ParameterError, RunOptions, load_config_dir
 from humps_sim.io.config_files import default_config_dir
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, WORK_FAILED, INPUT_WRONG
 MAX_SPEEDS = 10000
 """Most speeds one command evaluates (a list or START:STOP:STEP)."""
 
-class CommandError(Exception):
-    """A failure to report as one line (not a traceback)."""
+class CommandError(HumpsError):
+    """A failure to report as one line (not a traceback); ``code`` is its exit status."""
 
     def __init__(self, message: str, code: int = EXIT_FAILED):
         super().__init__(message)
-        self.code = code
+        self.code = self.exit_code = code
 
 
-def _client_error_type():
-    # The ROS glue's ClientError, without importing rclpy: session.py imports
-    # it only inside RosSession.
-    from humps_sim.ros.session import ClientError
-
-    return ClientError
-
-
-def one_line_errors(known_errors, subject: str):
+def one_line_errors(subject: str, input_errors: tuple = ()):
     """Decorator for a command: whatever goes wrong is one line, never a traceback.
 
-    ``known_errors()`` returns {exception type: exit code} (a function, so the
-    command's modules are imported only when it runs); OS errors exit 1 with
-    the file's name; a closed stdout (``humps info LOG | head``) ends quietly,
-    as cat does; anything else is reported as a bug, naming ``subject`` (what
-    to send with the report).
+    A project error (``HumpsError``) goes on to ``cli.main``, which prints its
+    message and exits with its ``exit_code``; ``input_errors`` are other
+    exception types that mean the input is wrong (one line, exit 2); OS
+    errors exit 1 with the file's name; a closed stdout (``humps info LOG |
+    head``) ends quietly, as cat does; anything else is reported as a bug,
+    naming ``subject`` (what to send with the report).
     """
     def wrap(function):
         @functools.wraps(function)
         def run(args):
             try:
                 return function(args)
-            except (KeyboardInterrupt, CommandError, ParameterError):
+            except (KeyboardInterrupt, HumpsError):
                 raise
-            except _client_error_type() as exc:
-                raise CommandError(str(exc), exc.code) from None
             except BrokenPipeError:
                 os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
                 return EXIT_FAILED
             except Exception as exc:  # noqa: BLE001 - the promise is one line, whatever happens
-                for kind, code in known_errors().items():
-                    if isinstance(exc, kind):
-                        raise CommandError(str(exc), code) from None
+                if isinstance(exc, input_errors):
+                    raise CommandError(str(exc), EXIT_USAGE) from None
                 if isinstance(exc, OSError):
                     raise CommandError(
                         f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "),

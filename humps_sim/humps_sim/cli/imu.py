@@ -35,14 +35,7 @@ from humps_sim.cli.common import (
 EXIT_NO_SUBSCRIBER = 3
 
 
-def _known_errors():
-    from humps_sim.io.imu_csv import CsvError
-    from humps_sim.io.imu_mcap import ImuLogError
-
-    return {CsvError: EXIT_USAGE, ImuLogError: EXIT_FAILED}
-
-
-_guard = one_line_errors(_known_errors, "the input")
+_guard = one_line_errors("the input")
 
 
 def _csv_options(args) -> dict:

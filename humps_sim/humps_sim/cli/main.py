@@ -16,8 +16,8 @@ import argparse
 import importlib
 import sys
 
-from humps_sim.cli.common import EXIT_USAGE, CommandError, forget_noted_files
-from humps_sim.core.params import ParameterError
+from humps_sim.cli.common import forget_noted_files
+from humps_sim.core.errors import HumpsError
 
 COMMAND_GROUP = "humps.commands"
 
@@ -95,7 +95,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     import signal
 
-    from humps_sim.ros.session import ClientError, raise_terminated
+    from humps_sim.ros.session import raise_terminated
 
     # SIGTERM raises like Ctrl-C from the first moment (imports included), so
     # either ends in one line and 130 / 143, never a traceback.
@@ -110,12 +110,11 @@ def main(argv=None) -> int:
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # here, where a closed pipe is caught, not at the interpreter's exit
         return code
-    except ParameterError as exc:
+    except HumpsError as exc:
+        # The one mapping from the project's errors to the command line: the
+        # message on one line, the exit status the error names.
         print(f"humps {command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except (CommandError, ClientError) as exc:
-        print(f"humps {command}: error: {exc}", file=sys.stderr)
-        return exc.code
+        return exc.exit_code
     except KeyboardInterrupt as exc:
         code = getattr(exc, "exit_code", 130)
         what = "terminated (SIGTERM)" if code == 143 else "interrupted"

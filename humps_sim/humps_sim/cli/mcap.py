@@ -17,7 +17,6 @@ import sys
 import time
 
 from humps_sim.cli.common import (
-    EXIT_FAILED,
     EXIT_OK,
     non_negative_number,
     one_line_errors,
@@ -28,13 +27,7 @@ from humps_sim.cli.common import (
 EXIT_DIFFERS = 1
 
 
-def _known_errors():
-    from humps_sim.io.mcap_reader import LogError
-
-    return {LogError: EXIT_FAILED}
-
-
-_guard = one_line_errors(_known_errors, "the log")
+_guard = one_line_errors("the log")
 
 
 def _time(ns: int) -> str:

@@ -16,7 +16,6 @@ import time
 from humps_sim.cli.common import (
     EXIT_FAILED,
     EXIT_OK,
-    EXIT_USAGE,
     CommandError,
     one_line_errors,
     positive_number,
@@ -30,8 +29,9 @@ _TYPE_WORDS = {1: "Boolean", 2: "Integer", 3: "Double", 4: "String", 5: "Byte ar
                6: "Boolean array", 7: "Integer array", 8: "Double array", 9: "String array"}
 
 
-def _known_errors():
-    return {ValueError: EXIT_USAGE}
+# A VALUE that does not fit the parameter's type (convert's ValueError) is the
+# command line's fault.
+_guard = one_line_errors("the command line", input_errors=(ValueError,))
 
 
 def node_name(node: str, namespace: str) -> str:
@@ -219,7 +219,7 @@ def add_commands(sub) -> None:
                                        "list NODE).")
     common(lst)
     lst.add_argument("--param-type", action="store_true", help="add each parameter's type")
-    lst.set_defaults(func=one_line_errors(_known_errors, "the command line")(cmd_list))
+    lst.set_defaults(func=_guard(cmd_list))
 
     get = verbs.add_parser("get", help="a parameter's value",
                            description="Print NAME of NODE as 'Double value is: 1.0' (as ros2 "
@@ -227,7 +227,7 @@ def add_commands(sub) -> None:
     common(get)
     get.add_argument("name", metavar="NAME", help="parameter name, e.g. vehicle.ms_kg")
     get.add_argument("--hide-type", action="store_true", help="print the value only")
-    get.set_defaults(func=one_line_errors(_known_errors, "the command line")(cmd_get))
+    get.set_defaults(func=_guard(cmd_get))
 
     st = verbs.add_parser("set", help="set a parameter",
                           description="Set NAME of NODE to VALUE, converted to the declared "
@@ -237,4 +237,4 @@ def add_commands(sub) -> None:
     common(st)
     st.add_argument("name", metavar="NAME", help="parameter name, e.g. vehicle.ms_kg")
     st.add_argument("value", metavar="VALUE", help="new value (YAML: 1.5, true, [1, 2])")
-    st.set_defaults(func=one_line_errors(_known_errors, "the command line")(cmd_set))
+    st.set_defaults(func=_guard(cmd_set))

@@ -13,16 +13,13 @@ from __future__ import annotations
 
 import sys
 
-from humps_sim.cli.common import EXIT_FAILED, EXIT_OK, CommandError, output_path
+from humps_sim.cli.common import EXIT_OK, one_line_errors, output_path
 
 
 def cmd_survey_report(args) -> int:
-    from humps_sim.apps.survey_report import SurveyReportError, build_survey_report
+    from humps_sim.apps.survey_report import build_survey_report
 
-    try:
-        page_path, figures = build_survey_report(args.source, args.out)
-    except SurveyReportError as exc:
-        raise CommandError(str(exc), EXIT_FAILED) from None
+    page_path, figures = build_survey_report(args.source, args.out)
     print(f"humps report: a survey: {len(figures)} figures", file=sys.stderr)
     print(page_path)
     return EXIT_OK
@@ -34,10 +31,8 @@ def cmd_report(args) -> int:
     if is_survey_file(args.source):
         return cmd_survey_report(args)
     from humps_sim.apps.report import page
-    from humps_sim.apps.report.build import ReportError, build_report
-    from humps_sim.apps.report.sources import SourceError
+    from humps_sim.apps.report.build import build_report
     from humps_sim.core.params import ParameterError
-    from humps_sim.io.mcap_reader import LogError
 
     if args.comfort_threshold is not None:
         if not args.comfort_threshold > 0:
@@ -45,19 +40,8 @@ def cmd_report(args) -> int:
         level = page.custom_level(args.comfort_threshold)
     else:
         level = page.comfort_levels()[args.comfort_level]
-    try:
-        report = build_report(args.source, args.out, args.format, level, args.config,
-                              use_record=not args.runs_only, check_log=args.check_log)
-    except (SourceError, ReportError, LogError) as exc:
-        raise CommandError(str(exc), EXIT_FAILED) from None
-    except OSError as exc:
-        raise CommandError(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "),
-                           EXIT_FAILED) from None
-    except (KeyboardInterrupt, CommandError, ParameterError):
-        raise
-    except Exception as exc:  # noqa: BLE001 - the promise is one line, whatever happens
-        raise CommandError(f"unexpected {type(exc).__name__}: {exc} (a bug; please report it "
-                           "with the results folder)", EXIT_FAILED) from None
+    report = build_report(args.source, args.out, args.format, level, args.config,
+                          use_record=not args.runs_only, check_log=args.check_log)
     for line in report.lacking:
         print(f"humps report: missing: {line}", file=sys.stderr)
     print(f"humps report: {len(report.figures)} figures, "
@@ -111,4 +95,4 @@ def add_commands(sub) -> None:
                             "up to 2 GB)")
     check.add_argument("--no-log-check", dest="check_log", action="store_const", const=False,
                        help="do not rebuild the tables from the folder's study.mcap")
-    p.set_defaults(func=cmd_report)
+    p.set_defaults(func=one_line_errors("the results folder")(cmd_report))

@@ -13,14 +13,7 @@ import time
 from humps_sim.cli.common import EXIT_OK, one_line_errors, output_path, positive_number
 from humps_sim.core.params import ParameterError
 
-
-def _known_errors():
-    from humps_sim.io.mcap_reader import LogError
-
-    return {LogError: 1}
-
-
-_guard = one_line_errors(_known_errors, "the log")
+_guard = one_line_errors("the log")
 
 
 def cmd_scene(args) -> int:

@@ -39,18 +39,7 @@ RELATIVE_START_NS = 1_000_000_000 * 1_000_000_000
 stamp means "no stamp" in ROS)."""
 
 
-def _known_errors():
-    from humps_sim.core.drive_sim import RouteError
-    from humps_sim.core.survey import SurveyError
-    from humps_sim.io.gnss import GnssError
-    from humps_sim.io.imu_csv import CsvError
-    from humps_sim.io.imu_mcap import ImuLogError
-
-    return {CsvError: EXIT_USAGE, ImuLogError: EXIT_FAILED, RouteError: EXIT_USAGE,
-            SurveyError: EXIT_FAILED, GnssError: EXIT_FAILED}
-
-
-_guard = one_line_errors(_known_errors, "the input files and the command line")
+_guard = one_line_errors("the input files and the command line")
 
 
 def _vehicle(args):

@@ -28,10 +28,6 @@ EXIT_NO_TOPIC = 3
 DEFAULT_NAMESPACE = "/humps"
 
 
-def _known_errors():
-    return {}
-
-
 def _resolve(topic: str, namespace: str) -> str:
     """A relative name resolves in ``namespace``, as a node in that namespace would."""
     if topic.startswith("/"):
@@ -360,7 +356,7 @@ def add_commands(sub) -> None:
                      help="also topics with a segment starting with '_' (action internals)")
     lst.add_argument("--spin-time", type=positive_number, default=1.0, metavar="S",
                      help="listen to discovery this long before listing [s] (default 1)")
-    lst.set_defaults(func=one_line_errors(_known_errors, "the command line")(cmd_list))
+    lst.set_defaults(func=one_line_errors("the command line")(cmd_list))
 
     echo = verbs.add_parser("echo", help="print a topic's messages",
                             description="Print each message of TOPIC as YAML-like text "
@@ -378,7 +374,7 @@ def add_commands(sub) -> None:
     echo.add_argument("--timeout", type=positive_number, default=30.0, metavar="S",
                       help="give up if the topic has no publisher or no message comes "
                            "within this time [s] (default 30)")
-    echo.set_defaults(func=one_line_errors(_known_errors, "the command line")(cmd_echo))
+    echo.set_defaults(func=one_line_errors("the command line")(cmd_echo))
 
     hz = verbs.add_parser("hz", help="measure a topic's rate, jitter and bandwidth",
                           description="Print the rate of TOPIC every second (as ros2 topic "
@@ -397,7 +393,7 @@ def add_commands(sub) -> None:
     hz.add_argument("--timeout", type=positive_number, default=30.0, metavar="S",
                     help="give up if the topic has no publisher or no message comes "
                          "within this time [s] (default 30)")
-    hz.set_defaults(func=one_line_errors(_known_errors, "the command line")(cmd_hz))
+    hz.set_defaults(func=one_line_errors("the command line")(cmd_hz))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from . import chain
+from .errors import HumpsError
 from .imu_stream import StreamConfig, quaternion_matrices, resample
 from .params import HumpDesign, ParameterError, RunOptions, VehicleParams
 
@@ -87,7 +88,7 @@ data (a wrong geometry, speed or start vehicle): its rates are not results.  The
 example's fit is at 1.07 times, a height given 10 % wrong at 2.6 times."""
 
 
-class CalibrationError(ValueError):
+class CalibrationError(HumpsError, ValueError):
     """The data cannot be calibrated against: the message says why, in one line."""
 
 

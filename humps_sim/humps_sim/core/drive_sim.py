@@ -29,6 +29,7 @@ import numpy as np
 
 from . import halfcar, iso8608, road
 from .dsp import sos_filter, steady_state
+from .errors import INPUT_WRONG, HumpsError
 from .imu_stream import rpy_matrix
 from .params import HumpDesign, ParameterError, VehicleParams, check_range
 
@@ -52,8 +53,10 @@ BRAKING_PITCH_HZ = 1.5
 """Natural frequency of the body's pitch response to braking (critically damped)."""
 
 
-class RouteError(ValueError):
+class RouteError(HumpsError, ValueError):
     """A route that cannot be driven: the message names the field and the allowed range."""
+
+    exit_code = INPUT_WRONG
 
 
 @dataclass(frozen=True)

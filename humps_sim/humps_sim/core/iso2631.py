@@ -40,6 +40,7 @@ from functools import lru_cache
 import numpy as np
 
 from .dsp import Interpolator, bilinear_section, interpolator_phases, sos_filter, steady_state
+from .errors import INPUT_WRONG, HumpsError
 from .iso2631_limits import (
     COMFORT_REACTIONS,
     VDV_COMFORTABLE_MPS175,
@@ -68,8 +69,10 @@ additional methods (running r.m.s., VDV) besides the basic one."""
 STANDARD_GRAVITY_MPS2 = 9.80665
 
 
-class IsoError(ValueError):
+class IsoError(HumpsError, ValueError):
     """An input outside what the ISO computations accept; the message names it."""
+
+    exit_code = INPUT_WRONG
 
 
 # --- weightings -------------------------------------------------------------------------

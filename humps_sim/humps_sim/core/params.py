@@ -16,12 +16,16 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
 
+from humps_sim.core.errors import INPUT_WRONG, HumpsError
+
 SHAPES = ("circular", "sinusoidal", "half_sine", "trapezoidal")
 """Hump shapes, in the order of the ``HumpDesign`` message constants."""
 
 
-class ParameterError(ValueError):
+class ParameterError(HumpsError, ValueError):
     """A parameter is outside its allowed range; the message names it."""
+
+    exit_code = INPUT_WRONG
 
     def __init__(self, field_name: str, value: Any, allowed: str):
         self.field = field_name

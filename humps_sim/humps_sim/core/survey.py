@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import iso2631
+from .errors import HumpsError
 from .iso2631_limits import comfort_reaction
 
 MOVED_DEG = 10.0
@@ -107,7 +108,7 @@ DEFAULT_WHEELBASE_M = 2.7
 KINDS = ("raised_crossing", "pothole", "other")
 
 
-class SurveyError(ValueError):
+class SurveyError(HumpsError, ValueError):
     """A drive that cannot be surveyed: the message says why, in one line."""
 
 

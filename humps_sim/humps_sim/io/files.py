@@ -15,8 +15,10 @@ import os
 import stat
 from pathlib import Path
 
+from humps_sim.core.errors import HumpsError
 
-class NotRegularFile(OSError):
+
+class NotRegularFile(HumpsError, OSError):
     """The path is a FIFO, a directory, a device or a socket; str() is one line."""
 
     def __str__(self) -> str:

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from humps_sim.core.errors import HumpsError
+
 NAVSATFIX_TYPE = "sensor_msgs/msg/NavSatFix"
 TWIST_STAMPED_TYPE = "geometry_msgs/msg/TwistStamped"
 FIX_TOPIC = "/gnss/fix"
@@ -29,7 +31,7 @@ VEL_TOPIC = "/gnss/vel"
 CSV_HEADER = ("time_s", "latitude_deg", "longitude_deg", "altitude_m", "speed_mps")
 
 
-class GnssError(ValueError):
+class GnssError(HumpsError, ValueError):
     """A GNSS file or log that cannot be read: the message names it and the problem."""
 
 

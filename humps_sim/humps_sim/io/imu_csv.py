@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from humps_sim.core.errors import INPUT_WRONG, HumpsError
 from humps_sim.io.imu_mcap import DEFAULT_FRAME_ID, ImuData
 
 TIME = "time_s"
@@ -38,8 +39,10 @@ RELATIVE_START_S = 1e9
 to ROS."""
 
 
-class CsvError(ValueError):
+class CsvError(HumpsError, ValueError):
     """A CSV that cannot be read as IMU samples; the message names file, line and column."""
+
+    exit_code = INPUT_WRONG
 
 
 def parse_columns(text: str | None) -> dict:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from humps_sim.core.errors import HumpsError
 from humps_sim.io.files import open_regular, regular_file_problem
 
 IMU_TYPE = "sensor_msgs/msg/Imu"
@@ -30,7 +31,7 @@ DEFAULT_FRAME_ID = "imu_link"
 _FLOATS = 37      # orientation 4, covariance 9, angular velocity 3, cov 9, accel 3, cov 9
 
 
-class ImuLogError(ValueError):
+class ImuLogError(HumpsError, ValueError):
     """A log that is not what it should be; the message says what and where."""
 
 

@@ -20,13 +20,15 @@ from typing import Iterable, Iterator
 
 import yaml
 
+from humps_sim.core.errors import HumpsError
+
 MAGIC = b"\x89MCAP0\r\n"
 FOOTER_OPCODE = 0x02
 FOOTER_RECORD = 1 + 8 + 8 + 8 + 4  # opcode, length, summary_start, summary_offset_start, crc
 RECOVER_HINT = "humps mcap-recover"
 
 
-class LogError(Exception):
+class LogError(HumpsError):
     """A log that cannot be read, with the reason in one line."""
 
 

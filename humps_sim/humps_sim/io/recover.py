@@ -35,6 +35,7 @@ import zlib
 from dataclasses import dataclass, field
 from io import BytesIO
 
+from humps_sim.core.errors import HumpsError
 from humps_sim.io.mcap_reader import (
     _READ_ERRORS,
     MAGIC,
@@ -89,7 +90,7 @@ class RecoverResult:
         return sum(s.end - s.start for s in self.skipped)
 
 
-class _Bad(Exception):
+class _Bad(HumpsError):
     """A record at this offset is not readable or not verified."""
 
 

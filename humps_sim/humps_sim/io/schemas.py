@@ -19,6 +19,8 @@ import re
 from functools import lru_cache
 from pathlib import Path
 
+from humps_sim.core.errors import HumpsError
+
 SEPARATOR = "=" * 80
 
 # The field-type pattern of rosbag2: the first word of a line, optionally
@@ -34,7 +36,7 @@ _TYPE_NAME = re.compile(rf"^({_NAME})/(?:({_NAME})/)?({_NAME})$")
 MAX_DEPTH = 50
 
 
-class SchemaError(Exception):
+class SchemaError(HumpsError):
     """A type whose definition cannot be found or understood."""
 
 

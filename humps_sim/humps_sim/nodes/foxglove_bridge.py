@@ -56,6 +56,7 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from humps_sim.core.errors import HumpsError
 from humps_sim.io import schemas
 from humps_sim.nodes.common import (
     ReadyReporter,
@@ -75,7 +76,7 @@ FLOOD_CHANGES_PER_S = 1000
 SUBSCRIPTION_DEPTH = 50
 
 
-class BridgeError(Exception):
+class BridgeError(HumpsError):
     """A configuration problem or a port that cannot be had (one line, exit 1)."""
 
 
@@ -386,7 +387,7 @@ def main(args=None):
             executor.spin()
     except BridgeError as exc:
         print(f"foxglove bridge: error: {exc}", file=sys.stderr)
-        rc = 1
+        rc = exc.exit_code
     finally:
         if node is not None:
             node.close()

@@ -15,13 +15,14 @@ ROS drivers publish expensive diagnostics.
 
 from humps_msgs.msg import RoadExcitation, VehicleResponse, VehicleSeries
 from humps_sim.core import chain, kernels
+from humps_sim.core.errors import HumpsError
 from humps_sim.core.params import ParameterError, VehicleParams, run_memory_bytes
 from humps_sim.nodes.common import DataclassParameters, declare_vehicle_name, main_for
 from humps_sim.nodes.stage import PipelineStage
 from humps_sim.ros import conversions, qos
 
 
-class _Upstream(Exception):
+class _Upstream(HumpsError):
     """A failure that arrived from the road node: answered with its reason as it is."""
 
 

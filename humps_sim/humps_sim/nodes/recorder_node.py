@@ -46,6 +46,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from humps_msgs.msg import RecorderProgress
+from humps_sim.core.errors import INPUT_WRONG, HumpsError
 from humps_sim.io import schemas
 from humps_sim.io.mcap_writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, LogWriter, qos_yaml
 from humps_sim.nodes.common import ReadyReporter, start_up_signals_held, try_shutdown
@@ -59,8 +60,10 @@ DRAIN_MAX_S = 5.0
 PROGRESS_PERIOD_S = 0.05  # RecorderProgress at most this often: a requester waits on it per batch
 
 
-class RecorderError(Exception):
+class RecorderError(HumpsError):
     """A configuration or I/O problem that ends the recording (one log line)."""
+
+    exit_code = INPUT_WRONG
 
 
 def _weaker(new: QoSProfile, old: QoSProfile) -> bool:
@@ -505,7 +508,7 @@ def main(args=None):
             rc = 1
     except RecorderError as exc:
         print(f"recorder: error: {exc}", file=sys.stderr)
-        rc = 2
+        rc = exc.exit_code
     except KeyboardInterrupt:
         pass
     finally:

@@ -20,6 +20,8 @@ from __future__ import annotations
 import time
 import uuid
 
+from humps_sim.core.errors import HumpsError
+
 
 def call_service(client, request, spin_until, timeout_s: float, resend_after_s: float = 5.0):
     """The response of an idempotent service (sent again while unanswered), or None.
@@ -38,7 +40,7 @@ def call_service(client, request, spin_until, timeout_s: float, resend_after_s: 
     return None
 
 
-class GoalNotAccepted(Exception):
+class GoalNotAccepted(HumpsError):
     """The server rejected the goal, or never answered."""
 
 

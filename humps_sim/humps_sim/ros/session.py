@@ -13,21 +13,24 @@ import signal
 import threading
 import time
 
+from humps_sim.core.errors import HumpsError
+
 EXIT_FAILED, EXIT_NO_SERVER = 1, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
 """Exit codes a command gives for a :class:`ClientError` (3: nobody answered)."""
 
 
-class ClientError(Exception):
+class ClientError(HumpsError):
     """A client's request failed in a way to report as one line (never a traceback).
 
-    ``code`` is the exit status a command should end with: 1 when the other
-    side answered with a failure or went away, 3 when no server answered.
+    ``code`` (its ``exit_code``) is the exit status a command should end with:
+    1 when the other side answered with a failure or went away, 3 when no
+    server answered.
     """
 
     def __init__(self, message: str, code: int = EXIT_FAILED):
         super().__init__(message)
-        self.code = code
+        self.code = self.exit_code = code
 
 
 class Terminated(KeyboardInterrupt):

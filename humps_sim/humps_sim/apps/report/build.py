@@ -8,11 +8,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from humps_sim.apps.report import page, sources
+from humps_sim.core.errors import HumpsError
 
 FIGURE_DIR = "figures"
 
 
-class ReportError(Exception):
+class ReportError(HumpsError):
     """A report that cannot be built, with the reason in one line."""
 
 

@@ -44,6 +44,7 @@ from humps_sim.apps.study_results import (
     parse_record,
     relative_maximum,
 )
+from humps_sim.core.errors import HumpsError
 from humps_sim.core.params import SHAPES, mps_to_kmh
 
 RUN_REQUEST = "humps_msgs/msg/RunRequest"
@@ -53,7 +54,7 @@ COMPARISON_LENGTHS = tuple(f"{length:g}" for length in COMPARISON_LENGTHS_M)
 """The keys of study.json's circular_vs_half_sine."""
 
 
-class SourceError(Exception):
+class SourceError(HumpsError):
     """A path that gives no report, with the reason in one line."""
 
 
