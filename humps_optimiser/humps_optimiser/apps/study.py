@@ -31,7 +31,7 @@ from humps_sim.apps.study_results import (
     simulated_speeds_text,
     verdict_speeds_of,
 )
-from humps_sim.core.params import SHAPES, mps_to_kmh
+from humps_sim.core.params import SHAPES, kmh_to_mps, mps_to_kmh
 from humps_sim.core.speed_range import verdict_speeds
 from humps_sim.ros.session import ClientError, RosSession
 
@@ -63,7 +63,7 @@ class Remote:
 
         design = HumpDesign(shape, length_m, height_m, ramp_ratio)
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
-                                         speeds_mps=[v / 3.6 for v in speeds_kmh],
+                                         speeds_mps=[kmh_to_mps(v) for v in speeds_kmh],
                                          vehicle_name=self.vehicle_name)
         gone = [None]
 
@@ -108,7 +108,8 @@ class Remote:
                       vehicle_name=self.vehicle_name)
         values.update(fields)
         goal = OptimiseHump.Goal(shape=conversions.SHAPE_CONSTANTS[shape],
-                                 speeds_mps=[v / 3.6 for v in speeds_kmh], algorithm=algorithm,
+                                 speeds_mps=[kmh_to_mps(v) for v in speeds_kmh],
+                                 algorithm=algorithm,
                                  population=population, generations=generations,
                                  sweep_points=sweep_points, seed=seed, **values)
         result = run_optimise(self.session, goal, 30.0, progress)
@@ -253,8 +254,8 @@ def run_limit_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, pop
 
         result = remote.optimise(shape, "ga", speeds_kmh, population, generations, 2, seed,
                                  progress, objective="goal", metric=metric,
-                                 speed_limit_mps=limit_kmh / 3.6,
-                                 tolerance_band_mps=band_kmh / 3.6 if band_kmh > 0 else -1.0,
+                                 speed_limit_mps=kmh_to_mps(limit_kmh),
+                                 tolerance_band_mps=kmh_to_mps(band_kmh) if band_kmh > 0 else -1.0,
                                  length_min_m=2.5, length_max_m=9.0, optimise_height=True,
                                  height_min_m=0.025, height_max_m=0.1,
                                  ramp_ratio=0.15 if shape == "trapezoidal" else 0.2)
@@ -318,14 +319,14 @@ def run_fleet_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, fle
     from humps_sim.io.config_files import default_config_dir
 
     members = parse_fleet(fleet_text)
-    spec = ObjectiveSpec("goal", metric, speed_limit_mps=limit_kmh / 3.6,
-                         tolerance_band_mps=band_kmh / 3.6, fleet=members)
+    spec = ObjectiveSpec("goal", metric, speed_limit_mps=kmh_to_mps(limit_kmh),
+                         tolerance_band_mps=kmh_to_mps(band_kmh), fleet=members)
     unit = METRICS[metric][1]
     config = default_config_dir()
     _, driver, options = load_config_dir(config)
     asked = list(speeds_kmh)
     speeds_kmh = verdict_speeds(asked, limit_kmh, band_kmh)
-    speeds = [v / 3.6 for v in speeds_kmh]
+    speeds = [kmh_to_mps(v) for v in speeds_kmh]
     out = {"settings": {"speed_limit_kmh": limit_kmh, "tolerance_band_kmh": band_kmh,
                         "metric": metric, "metric_unit": unit,
                         "metric_meaning": METRICS[metric][2],
@@ -388,8 +389,8 @@ def run_fleet_study(remote: Remote, speeds_kmh, limit_kmh, band_kmh, metric, fle
 
         result = remote.optimise(
             shape, "ga", speeds_kmh, population, generations, 2, seed, progress,
-            objective="goal", metric=metric, speed_limit_mps=limit_kmh / 3.6,
-            tolerance_band_mps=band_kmh / 3.6 if band_kmh > 0 else -1.0,
+            objective="goal", metric=metric, speed_limit_mps=kmh_to_mps(limit_kmh),
+            tolerance_band_mps=kmh_to_mps(band_kmh) if band_kmh > 0 else -1.0,
             length_min_m=2.5, length_max_m=9.0, optimise_height=True, height_min_m=0.025,
             height_max_m=0.1, ramp_ratio=0.2,
             fleet_vehicles=[m.vehicle for m in spec.fleet],

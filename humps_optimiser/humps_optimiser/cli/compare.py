@@ -29,7 +29,9 @@ from humps_sim.core.params import (
     PAPER_SPEEDS_KMH,
     SHAPES,
     ParameterError,
+    kmh_to_mps,
     tyre_name,
+    unrounded_kmh,
     vehicle_unilateral_tyre,
 )
 from humps_sim.ros.session import EXIT_NO_SERVER
@@ -74,8 +76,8 @@ def street_from_args(args):
         members = (FleetMember(args.vehicle or "paper", "car"),)
     if args.speed_limit_kmh <= 0:
         raise ParameterError("speed_limit_kmh", args.speed_limit_kmh, "> 0 km/h")
-    spec = ObjectiveSpec("goal", args.metric, speed_limit_mps=args.speed_limit_kmh / 3.6,
-                         tolerance_band_mps=args.band_kmh / 3.6,
+    spec = ObjectiveSpec("goal", args.metric, speed_limit_mps=kmh_to_mps(args.speed_limit_kmh),
+                         tolerance_band_mps=kmh_to_mps(args.band_kmh),
                          comfort_threshold=args.comfort_threshold or 0.0,
                          discomfort_threshold=args.discomfort_threshold or 0.0, fleet=members)
     return Street(spec)
@@ -118,7 +120,7 @@ class PipelineEvaluator:
 
         surface = road_from_args(self.args)
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
-                                         speeds_mps=[v / 3.6 for v in speeds_kmh],
+                                         speeds_mps=[kmh_to_mps(v) for v in speeds_kmh],
                                          timeout_s=self.args.timeout, vehicle_name=vehicle_name,
                                          road_class=surface.road_class if surface else "",
                                          road_seed=surface.seed if surface else 0)
@@ -165,13 +167,13 @@ def evaluate_street(street, designs: dict, speeds_kmh, args):
     if remaining:
         config = default_config_dir()
         _, driver, options = load_config_dir(config)
-        speeds_mps = [v / 3.6 for v in speeds_kmh]
+        speeds_mps = [kmh_to_mps(v) for v in speeds_kmh]
         for name in remaining:
             evaluations = core_evaluations(list(designs.values()), speeds_mps, name,
                                            vehicle_params(name, args), driver, options,
                                            road_from_args(args), workers=2)
             curves[name] = {
-                label: ([s * 3.6 for s in speeds_mps],
+                label: ([unrounded_kmh(s) for s in speeds_mps],
                         [float(getattr(m, field)) for m in e.per_speed])
                 for label, e in zip(designs, evaluations)}
             where[name] = "process"
@@ -373,7 +375,7 @@ def cmd_compare(args) -> int:
     from humps_sim.core.params import check_speed
 
     for v in speeds:
-        check_speed("speed_mps", v / 3.6)
+        check_speed("speed_mps", kmh_to_mps(v))
     curves, where = evaluate_street(street, designs, speeds, args)
     data = to_dict(compare(street, curves), designs, where)
     if args.plot:

@@ -28,7 +28,7 @@ from humps_sim.cli.common import (
     road_from_args,
     vehicle_name_from_args,
 )
-from humps_sim.core.params import SHAPES, tyre_name, vehicle_unilateral_tyre
+from humps_sim.core.params import SHAPES, kmh_to_mps, tyre_name, vehicle_unilateral_tyre
 from humps_sim.ros.session import EXIT_NO_SERVER, RosSession
 
 
@@ -59,7 +59,7 @@ def goal_from_args(args):
     if args.ramp_ratio_range:
         goal.optimise_ramp_ratio = True
         goal.ramp_ratio_min, goal.ramp_ratio_max = args.ramp_ratio_range
-    goal.speeds_mps = [v / 3.6 for v in (args.speeds_kmh or [])]
+    goal.speeds_mps = [kmh_to_mps(v) for v in (args.speeds_kmh or [])]
     goal.algorithm = args.algorithm
     goal.population = args.population
     goal.generations = args.generations
@@ -67,8 +67,8 @@ def goal_from_args(args):
     goal.seed = args.seed
     goal.objective = args.objective
     goal.metric = args.metric
-    goal.speed_limit_mps = args.speed_limit_kmh / 3.6
-    goal.tolerance_band_mps = args.band_kmh / 3.6 if args.band_kmh > 0 else -1.0
+    goal.speed_limit_mps = kmh_to_mps(args.speed_limit_kmh)
+    goal.tolerance_band_mps = kmh_to_mps(args.band_kmh) if args.band_kmh > 0 else -1.0
     goal.comfort_threshold = args.comfort_threshold or 0.0
     goal.discomfort_threshold = args.discomfort_threshold or 0.0
     goal.comfort_weight = args.comfort_weight
@@ -168,7 +168,8 @@ def cmd_evaluate_remote(args) -> int:
                                EXIT_NO_SERVER)
         surface = road_from_args(args)
         request = EvaluateDesign.Request(design=conversions.design_to_msg(design),
-                                         speeds_mps=[v / 3.6 for v in (args.speeds_kmh or [])],
+                                         speeds_mps=[kmh_to_mps(v)
+                                                     for v in (args.speeds_kmh or [])],
                                          timeout_s=args.timeout,
                                          vehicle_name=vehicle_name_from_args(args),
                                          road_class=surface.road_class if surface else "",

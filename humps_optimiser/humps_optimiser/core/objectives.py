@@ -27,7 +27,7 @@ import math
 from dataclasses import dataclass
 
 from humps_sim.core.iso2631_limits import VDV_COMFORTABLE_MPS175, VDV_HEALTH_CAUTION_MPS175
-from humps_sim.core.params import ParameterError
+from humps_sim.core.params import ParameterError, kmh_to_mps, unrounded_kmh
 from humps_sim.core.results import MEASURES
 
 OBJECTIVES = ("paper", "limit", "goal")
@@ -54,8 +54,8 @@ DEFAULT_THRESHOLDS = {
     # standard gives peak comfort limits).
     "peak": (4.9, 9.81),
 }
-DEFAULT_SPEED_LIMIT_MPS = 30 / 3.6
-DEFAULT_TOLERANCE_BAND_MPS = 10 / 3.6
+DEFAULT_SPEED_LIMIT_MPS = kmh_to_mps(30)
+DEFAULT_TOLERANCE_BAND_MPS = kmh_to_mps(10)
 
 # Fleet roles.  Cars (and vans, driven like them) must be comfortable at or
 # below the limit and uncomfortable from limit + band: they are whom the hump
@@ -172,9 +172,10 @@ class ObjectiveSpec:
         above = [v for v in speeds_mps if v >= first_uncomfortable - 1e-9]
         if not below or not above:
             raise ParameterError(
-                "speeds_mps", [round(v * 3.6, 3) for v in speeds_mps],
-                f"speeds (km/h) at or below the limit {self.speed_limit_mps * 3.6:g} and at or "
-                f"above limit + band {(self.speed_limit_mps + self.tolerance_band_mps) * 3.6:g}")
+                "speeds_mps", [round(unrounded_kmh(v), 3) for v in speeds_mps],
+                f"speeds (km/h) at or below the limit {unrounded_kmh(self.speed_limit_mps):g} "
+                "and at or above limit + band "
+                f"{unrounded_kmh(self.speed_limit_mps + self.tolerance_band_mps):g}")
 
 
 @dataclass(frozen=True)
@@ -255,7 +256,7 @@ class Term:
         state = (f"misses by {-self.margin:.3g}" if self.margin < 0
                  else f"margin {self.margin:.3g}")
         return (f"{self.vehicle} ({self.role}): {self.kind} {sign} {self.threshold:.3g} {unit} "
-                f"at {self.speed_mps * 3.6:.4g} km/h, value {self.value:.3g} ({state})")
+                f"at {unrounded_kmh(self.speed_mps):.4g} km/h, value {self.value:.3g} ({state})")
 
 
 def vehicle_per_speed(evaluation) -> tuple:

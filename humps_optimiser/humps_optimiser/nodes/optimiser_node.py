@@ -65,6 +65,8 @@ from humps_sim.core.params import (
     RunOptions,
     VehicleParams,
     check_speed,
+    kmh_to_mps,
+    unrounded_kmh,
     vehicle_unilateral_tyre,
 )
 from humps_sim.nodes.common import (
@@ -94,7 +96,7 @@ class GoalError(HumpsError):
 
 
 def validate_speeds(speeds_mps) -> list[float]:
-    speeds = list(speeds_mps) or [v / 3.6 for v in PAPER_SPEEDS_KMH]
+    speeds = list(speeds_mps) or [kmh_to_mps(v) for v in PAPER_SPEEDS_KMH]
     try:
         return [check_speed(f"speeds_mps[{i}]", v) for i, v in enumerate(speeds)]
     except ParameterError as exc:
@@ -153,8 +155,8 @@ def objective_note(spec: ObjectiveSpec) -> str:
     if spec.name == "paper":
         return "Eq. 45: 0.5 mean RMS a_z,head + 0.5 mean RMS a_x,head over the speeds [m/s^2]"
     field, unit, what = METRICS[spec.metric]
-    limit = spec.speed_limit_mps * 3.6
-    above = (spec.speed_limit_mps + spec.tolerance_band_mps) * 3.6
+    limit = unrounded_kmh(spec.speed_limit_mps)
+    above = unrounded_kmh(spec.speed_limit_mps + spec.tolerance_band_mps)
     if spec.fleet:
         fleet = ", ".join(f"{m.vehicle} ({m.role}, comfort <= {m.comfort_threshold:.3g})"
                           for m in spec.fleet)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 import time
 
-from humps_sim.core.params import tyre_name, vehicle_unilateral_tyre
+from humps_sim.core.params import tyre_name, unrounded_kmh, vehicle_unilateral_tyre
 from humps_sim.ros.session import EXIT_NO_SERVER, ClientError, RosSession
 
 CANCEL_WAIT_S = 10.0
@@ -98,7 +98,7 @@ def fleet_to_list(result) -> list[dict]:
 
     out = []
     for i, name in enumerate(result.fleet_vehicles):
-        ranges = [[lo * 3.6, hi * 3.6] for k, lo, hi in zip(
+        ranges = [[unrounded_kmh(lo), unrounded_kmh(hi)] for k, lo, hi in zip(
             result.fleet_comfortable_vehicle, result.fleet_comfortable_from_mps,
             result.fleet_comfortable_to_mps) if k == i]
         frm = result.fleet_uncomfortable_from_mps[i]
@@ -107,7 +107,7 @@ def fleet_to_list(result) -> list[dict]:
             "evaluated_by": result.fleet_evaluated_by[i],
             "comfort_threshold": result.fleet_comfort_thresholds[i],
             "comfortable_kmh": ranges,
-            "uncomfortable_from_kmh": None if math.isnan(frm) else frm * 3.6,
+            "uncomfortable_from_kmh": None if math.isnan(frm) else unrounded_kmh(frm),
             "goal_met": result.fleet_goal_met[i], "margin": result.fleet_margin[i],
             "binding": result.fleet_binding[i],
             "per_speed": [conversions.per_speed_to_dict(r) for r in result.fleet_per_speed

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from humps_msgs.msg import RunRequest
 from humps_optimiser.core.search import ErrorCode, Evaluation, EvaluationError
 from humps_sim.core.comfort import objective as paper_objective
-from humps_sim.core.params import HumpDesign
+from humps_sim.core.params import HumpDesign, unrounded_kmh
 from humps_sim.ros import conversions
 from humps_sim.ros.pipeline_client import PipelineClient
 
@@ -121,7 +121,7 @@ class PipelineEvaluator:
                 f"the pipeline answered {len(outstanding) - len(late)} of {len(outstanding)} "
                 f"outstanding runs in {stall_s:.0f} s ({submitted} of {len(runs)} sent), e.g. run "
                 f"{example.run_id} (length {example.design.length_m:g} m, "
-                f"{example.speed_mps * 3.6:g} km/h): is every pipeline node alive?",
+                f"{unrounded_kmh(example.speed_mps):g} km/h): is every pipeline node alive?",
                 ErrorCode.PIPELINE_TIMEOUT)
         for index in pending:
             if not runs[index].done.is_set():
@@ -168,7 +168,7 @@ def evaluation_of_runs(design: HumpDesign, runs) -> Evaluation:
     for request, success, message, _ in runs:
         if not success:
             raise EvaluationError(
-                f"run {request.run_id} ({design.describe()}, {request.speed_mps * 3.6:g} "
+                f"run {request.run_id} ({design.describe()}, {unrounded_kmh(request.speed_mps):g} "
                 f"km/h) failed: {message}", ErrorCode.RUN_FAILED)
     per_speed = tuple(conversions.speed_row_from_msg(msg) for *_, msg in runs)
     az = [m.head_vertical_rms_mps2 for m in per_speed]

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from humps_sim.core.errors import HumpsError
 from humps_sim.core.iso2631_limits import COMFORT_REACTIONS
+from humps_sim.core.params import unrounded_kmh
 
 _COLOURS = ("#1a9850", "#91cf60", "#fee08b", "#fc8d59", "#d73027", "#7f0000")
 
@@ -126,7 +127,7 @@ def build_survey_report(path, out_dir=None) -> tuple[Path, list]:
                         f"{ident['length_m']:.2f} +- {ident['length_standard_error_m']:.2f} m x "
                         f"{ident['height_m']:.3f} +- {ident['height_standard_error_m']:.3f} m"
                         + ("" if ident.get("identified") else " (not identifiable)"))
-            speed = None if c.get("speed_mps") is None else 3.6 * c["speed_mps"]
+            speed = None if c.get("speed_mps") is None else unrounded_kmh(c["speed_mps"])
             lines.append(f"| {c['index']} | {c['kind']} | {c['start_s']:.2f} | {_fmt(speed, 1)} | "
                          f"{c.get('speed_source') or '-'} | {_fmt(c.get('awz_wk_mps2'))} | "
                          f"{_fmt(c.get('vdv_z_mps175'))} | {_fmt(c.get('mtvv_z_mps2'))} | "

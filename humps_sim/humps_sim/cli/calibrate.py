@@ -40,6 +40,7 @@ from humps_sim.cli.imu import (
     _warn,
     gravity_verdict,
 )
+from humps_sim.core.params import KMH_PER_MPS, kmh_to_mps
 
 _guard = one_line_errors("the input files and the command line")
 
@@ -128,14 +129,14 @@ def _crossings(args, design, speeds, start, config, unilateral_tyre):
                            "crossings: give one per crossing, in order", EXIT_USAGE)
     out = []
     for i, (series, c, label) in enumerate(found):
-        speed = None if speeds is None else speeds[i] / 3.6
+        speed = None if speeds is None else kmh_to_mps(speeds[i])
         data = cal.crossing_data(series, c, design, speed, not args.no_pitch_rate, label)
         if speed is None:
             # The axle delay (wheelbase / delay) bounds the search: alone, the shape match
             # of a start vehicle whose rates are far off can prefer a speed twice the truth.
             seed = cal.axle_delay_speed(series, c, start.wheelbase_m, design)
-            bounds = {} if seed is None else {"low_kmh": 0.85 * 3.6 * seed,
-                                              "high_kmh": 1.15 * 3.6 * seed}
+            bounds = {} if seed is None else {"low_kmh": 0.85 * KMH_PER_MPS * seed,
+                                              "high_kmh": 1.15 * KMH_PER_MPS * seed}
             v, t0 = cal.estimate_speed(start, data, args.imu_position_m,
                                        unilateral_tyre=unilateral_tyre, **bounds)
             data = replace(data, speed_mps=v, front_event_s=t0)

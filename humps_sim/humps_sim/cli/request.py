@@ -19,6 +19,7 @@ from humps_sim.cli.common import (
     speed_kmh,
     vehicle_name_from_args,
 )
+from humps_sim.core.params import kmh_to_mps
 
 EXIT_NO_PIPELINE = 3
 RESEND_AFTER_S = 5.0
@@ -32,7 +33,7 @@ def cmd_request(args) -> int:
     from humps_sim.ros.session import RosSession
 
     design = design_from_args(args)  # validate locally first: a clear error, no wait
-    check_speed("speed_mps", args.speed_kmh / 3.6)
+    check_speed("speed_mps", kmh_to_mps(args.speed_kmh))
     # The run's options and window, with the paper's values where the pipeline's own
     # apply: the ranges are the same, so a bad value is refused here, at once.
     RunOptions(**{name: value for name, value in (
@@ -57,7 +58,7 @@ def cmd_request(args) -> int:
             session.spin_once()
         unilateral = _request_tyre(args, vehicle_name, session, deadline)
         request = RunRequest(design=conversions.design_to_msg(design),
-                             speed_mps=args.speed_kmh / 3.6,
+                             speed_mps=kmh_to_mps(args.speed_kmh),
                              duration_s=args.duration or 0.0,
                              sample_rate_hz=args.sample_rate or 0.0,
                              unilateral_tyre=unilateral,

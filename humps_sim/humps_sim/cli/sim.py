@@ -19,7 +19,7 @@ from humps_sim.cli.common import (
     road_from_args,
     speed_kmh,
 )
-from humps_sim.core.params import PAPER_SPEEDS_KMH, mps_to_kmh
+from humps_sim.core.params import PAPER_SPEEDS_KMH, kmh_to_mps, mps_to_kmh
 
 
 def cmd_presets(args) -> int:
@@ -141,7 +141,7 @@ def cmd_simulate(args) -> int:
     design = design_from_args(args)
     vehicle, driver, options, name = models_from_args(args, with_vehicle_name=True)
     surface = road_from_args(args)
-    result = simulate(design, [args.speed_kmh / 3.6], vehicle, driver, options,
+    result = simulate(design, [kmh_to_mps(args.speed_kmh)], vehicle, driver, options,
                       keep_series=args.out is not None, surface=surface)
     if args.out is not None and result.runs[0].success:
         write_series_csv(Path(args.out), result.runs[0])
@@ -160,7 +160,7 @@ def cmd_evaluate(args) -> int:
     design = design_from_args(args)
     vehicle, driver, options, name = models_from_args(args, with_vehicle_name=True)
     surface = road_from_args(args)
-    speeds = [v / 3.6 for v in (args.speeds_kmh or PAPER_SPEEDS_KMH)]
+    speeds = [kmh_to_mps(v) for v in (args.speeds_kmh or PAPER_SPEEDS_KMH)]
     result = simulate_batch([design], speeds, vehicle, driver, options, surface=surface)[0]
     if args.json:
         print(json.dumps(result_to_json(result, vehicle, options, name, surface), indent=2))

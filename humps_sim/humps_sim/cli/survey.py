@@ -33,6 +33,7 @@ from humps_sim.cli.common import (
     output_path,
 )
 from humps_sim.cli.imu import _add_csv_arguments, _csv_options
+from humps_sim.core.params import unrounded_kmh
 
 RELATIVE_START_NS = 1_000_000_000 * 1_000_000_000
 """Stamps of a simulated drive start at 1e9 s, as imu-import puts relative times (a zero
@@ -268,7 +269,7 @@ def _row(c: dict) -> dict:
 
     return {"index": c["index"], "kind": c["kind"], "start_s": num(c["start_s"], 3),
             "end_s": num(c["end_s"], 3),
-            "speed_kmh": num(None if c["speed_mps"] is None else 3.6 * c["speed_mps"], 2),
+            "speed_kmh": num(None if c["speed_mps"] is None else unrounded_kmh(c["speed_mps"]), 2),
             "speed_source": c["speed_source"] or "", "latitude_deg": num(c["latitude_deg"], 7),
             "longitude_deg": num(c["longitude_deg"], 7), "awz_wk_mps2": num(c["awz_wk_mps2"], 3),
             "vdv_z_mps175": num(c["vdv_z_mps175"], 3), "mtvv_z_mps2": num(c["mtvv_z_mps2"], 3),

@@ -42,7 +42,7 @@ import numpy as np
 from . import chain
 from .errors import HumpsError
 from .imu_stream import StreamConfig, quaternion_matrices, resample
-from .params import HumpDesign, ParameterError, RunOptions, VehicleParams
+from .params import HumpDesign, ParameterError, RunOptions, VehicleParams, kmh_to_mps, unrounded_kmh
 
 DEFAULT_FIT = ("front_spring_stiffness_npm", "rear_spring_stiffness_npm",
                "front_damper_extension_nspm", "rear_damper_extension_nspm")
@@ -409,7 +409,8 @@ def axle_delay_speed(series: SeatSeries, crossing: Crossing, wheelbase_m: float,
     t = np.arange(env.size) / rate
     onset = crossing.front_event_s
     t0 = onset + np.arange(-0.1, 0.1001, 1.0 / rate)
-    speeds = np.exp(np.arange(math.log(low_kmh), math.log(high_kmh), math.log(1.003))) / 3.6
+    speeds = kmh_to_mps(np.exp(np.arange(math.log(low_kmh), math.log(high_kmh),
+                                          math.log(1.003))))
     score = np.zeros((t0.size, speeds.size))
     for d in (0.0, design.length_m, wheelbase_m, design.length_m + wheelbase_m):
         times = t0[:, None] + d / speeds[None, :]
@@ -454,7 +455,8 @@ def estimate_speed(vehicle: VehicleParams, data: CrossingData, imu_behind_cg_m: 
                     best = (cost, float(v), float(t0))
         return best
 
-    coarse = np.exp(np.arange(math.log(low_kmh), math.log(high_kmh), math.log(1.04))) / 3.6
+    coarse = kmh_to_mps(np.exp(np.arange(math.log(low_kmh), math.log(high_kmh),
+                                          math.log(1.04))))
     best = search(coarse, data.front_event_s + np.arange(-0.1, 0.1001, 0.01),
                   (math.inf, float(coarse[0]), data.front_event_s))
     fine = best[1] * np.exp(np.arange(-8, 9) * math.log(1.005))
@@ -729,8 +731,8 @@ def fit_vehicle(start: VehicleParams, crossings, fit=DEFAULT_FIT, imu_behind_cg_
         acc_res.append(ra)
         acc_noise.append(c.noise_vertical_mps2)
         entry = {"label": c.label or f"crossing_{i + 1}", "design": c.design.describe(),
-                 "speed_kmh": v * 3.6, "speed_estimated": c.estimate_speed,
-                 "speed_standard_error_kmh": float(v * se_x[spd] * 3.6) if spd is not None
+                 "speed_kmh": unrounded_kmh(v), "speed_estimated": c.estimate_speed,
+                 "speed_standard_error_kmh": float(unrounded_kmh(v * se_x[spd])) if spd is not None
                  else None,
                  "front_event_s": t0,
                  "front_event_standard_error_s": float(se_x[off]) if off is not None else None,

@@ -25,6 +25,7 @@ from .params import (
     RunOptions,
     VehicleParams,
     check_speed,
+    unrounded_kmh,
 )
 from .results import IsoFigures, RunMetrics
 
@@ -657,7 +658,7 @@ def simulate(design: HumpDesign, speeds_mps, vehicle: VehicleParams | None = Non
 def _assemble(design: HumpDesign, options: RunOptions, runs: list) -> SimulationResult:
     failed = [r for r in runs if not r.success]
     if failed:
-        message = "; ".join(f"{r.speed_mps * 3.6:g} km/h: {r.message}" for r in failed)
+        message = "; ".join(f"{unrounded_kmh(r.speed_mps):g} km/h: {r.message}" for r in failed)
         return SimulationResult(design, options, runs, None, False, message)
     value = comfort.objective([r.metrics.head_vertical_rms_mps2 for r in runs],
                               [r.metrics.head_horizontal_rms_mps2 for r in runs])

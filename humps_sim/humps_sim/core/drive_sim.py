@@ -31,7 +31,7 @@ from . import halfcar, iso8608, road
 from .dsp import sos_filter, steady_state
 from .errors import INPUT_WRONG, HumpsError
 from .imu_stream import rpy_matrix
-from .params import HumpDesign, ParameterError, VehicleParams, check_range
+from .params import HumpDesign, ParameterError, VehicleParams, check_range, kmh_to_mps
 
 SIM_RATE_HZ = 1000.0
 """Rate the half-car is integrated at [Hz] (RK4; the body modes are 1-15 Hz)."""
@@ -109,7 +109,7 @@ class GnssSpec:
 class Route:
     humps: tuple
     events: tuple = ()
-    cruise_speed_mps: float = 40.0 / 3.6
+    cruise_speed_mps: float = kmh_to_mps(40.0)
     road_class: str | None = "B"
     length_m: float = 0.0                   # 0: 100 m after the last feature
     decel_mps2: float = 1.2                 # slowing before a hump
@@ -450,8 +450,8 @@ def route_from_dict(data: dict) -> Route:
     if unknown:
         raise RouteError(f"unknown route field(s) {', '.join(unknown)}: allowed "
                          + ", ".join(sorted(_ROUTE_KEYS)))
-    cruise = _number("cruise_speed_kmh", data.get("cruise_speed_kmh", 40.0), 5.0, 130.0,
-                     low_open=False, high_open=False) / 3.6
+    cruise = kmh_to_mps(_number("cruise_speed_kmh", data.get("cruise_speed_kmh", 40.0), 5.0,
+                                130.0, low_open=False, high_open=False))
     humps = []
     for i, item in enumerate(data.get("humps") or []):
         where = f"humps[{i}]"
@@ -459,8 +459,8 @@ def route_from_dict(data: dict) -> Route:
             raise RouteError(f"{where}: a mapping with at_m, preset or design, speed_kmh")
         design, name = _design(where, item)
         at = _number(f"{where}.at_m", item.get("at_m"), 0.0, 1e6, low_open=False)
-        speed = _number(f"{where}.speed_kmh", item.get("speed_kmh", 20.0), 3.0, 130.0,
-                        low_open=False, high_open=False) / 3.6
+        speed = kmh_to_mps(_number(f"{where}.speed_kmh", item.get("speed_kmh", 20.0), 3.0,
+                                   130.0, low_open=False, high_open=False))
         humps.append(HumpOnRoute(at, design, min(speed, cruise), name))
     humps.sort(key=lambda h: h.at_m)
     for a, b in zip(humps, humps[1:]):
@@ -487,8 +487,9 @@ def route_from_dict(data: dict) -> Route:
         else:
             events.append(RoadEvent(kind, at, decel_mps2=_number(
                 f"{where}.decel_mps2", item.get("decel_mps2", 6.0), 0.5, 10.0, high_open=False),
-                to_speed_mps=_number(f"{where}.to_speed_kmh", item.get("to_speed_kmh", 10.0),
-                                     3.0, 130.0, low_open=False) / 3.6))
+                to_speed_mps=kmh_to_mps(_number(f"{where}.to_speed_kmh",
+                                                item.get("to_speed_kmh", 10.0), 3.0, 130.0,
+                                                low_open=False))))
     road_class = data.get("road_class", "B")
     if road_class is not None and str(road_class).upper() not in tuple("ABCDEFGH"):
         raise RouteError(f"road_class: {road_class!r}: allowed A to H or null (smooth)")

@@ -378,8 +378,13 @@ def check_speed(name: str, speed_mps: Any) -> float:
     return check_range(name, speed_mps, 0.0, 100.0, high_open=False)
 
 
-def kmh_to_mps(speed_kmh: float) -> float:
-    return float(speed_kmh) / 3.6
+KMH_PER_MPS = 3.6
+"""km/h in one m/s: the one place the factor is written."""
+
+
+def kmh_to_mps(speed_kmh):
+    """m/s of a speed in km/h (a number or a numpy array), ``speed_kmh / 3.6`` to the bit."""
+    return speed_kmh / KMH_PER_MPS
 
 
 def mps_to_kmh(speed_mps: float) -> float:
@@ -387,7 +392,17 @@ def mps_to_kmh(speed_mps: float) -> float:
     30.000000000000004 (x / 3.6 * 3.6 is off in the last bit).  Rounded to 1e-9 km/h,
     far below any speed anyone asks for (and 0.3 nm/s), so the speed asked for is
     the speed reported."""
-    return round(float(speed_mps) * 3.6, 9)
+    return round(float(speed_mps) * KMH_PER_MPS, 9)
+
+
+def unrounded_kmh(speed_mps):
+    """km/h of a speed in m/s (a number or a numpy array), ``speed_mps * 3.6`` to the bit.
+
+    For a speed that was never asked for in km/h (an estimate, a measured speed,
+    a bound computed in m/s) and for text; ``mps_to_kmh`` for a speed a user
+    gave in km/h, which it gives back as given.
+    """
+    return speed_mps * KMH_PER_MPS
 
 
 PAPER_SPEEDS_KMH = tuple(range(10, 61, 5))
@@ -461,7 +476,8 @@ def as_dict(obj) -> dict:
 
 __all__ = [
     "SHAPES", "ParameterError", "VehicleParams", "DriverParams", "HumpDesign",
-    "RunOptions", "check_speed", "kmh_to_mps", "PAPER_SPEEDS_KMH", "replace",
+    "RunOptions", "check_speed", "KMH_PER_MPS", "kmh_to_mps", "mps_to_kmh", "unrounded_kmh",
+    "PAPER_SPEEDS_KMH", "replace",
     "load_yaml_section", "load_vehicle", "load_driver", "load_run_options",
     "load_config_dir", "as_dict", "check_positive", "check_range",
     "check_non_negative", "PAPER_VEHICLE_NAME", "vehicle_unilateral_tyre", "with_vehicle_tyre",

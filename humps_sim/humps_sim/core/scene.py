@@ -38,7 +38,14 @@ import numpy as np
 
 from . import chain, halfcar
 from . import driver as driver_model
-from .params import DriverParams, ParameterError, RunOptions, VehicleParams, check_range
+from .params import (
+    DriverParams,
+    ParameterError,
+    RunOptions,
+    VehicleParams,
+    check_range,
+    unrounded_kmh,
+)
 
 SCENE_FRAME = "crossing"
 DEFAULT_FRAME_RATE_HZ = 60.0
@@ -380,8 +387,8 @@ def scene_frame(crossing: Crossing, sample: int, geometry: SceneGeometry | None 
     markers.append(Marker(
         "legend", "text", (0.0, 0.0, g.cg_height_m + g.body_top_above_cg_m + 0.45), IDENTITY,
         (0.0, 0.0, 0.14), TEXT_COLOUR,
-        text=(f"t = {t:.3f} s, {crossing.speed_mps * 3.6:.1f} km/h; car, wheels and road to "
-              f"scale; occupant's displacements relative to the seat x{scale:g}")))
+        text=(f"t = {t:.3f} s, {unrounded_kmh(crossing.speed_mps):.1f} km/h; car, wheels and "
+              f"road to scale; occupant's displacements relative to the seat x{scale:g}")))
     return SceneFrame(int(sample), t, tuple(markers))
 
 

@@ -30,6 +30,7 @@ from humps_sim.apps.report.figures import (
 )
 from humps_sim.apps.report.formatting import design_text, size_text
 from humps_sim.core import scene
+from humps_sim.core.params import kmh_to_mps
 
 GIF_FPS = 20
 GIF_DPI = 72
@@ -169,7 +170,7 @@ def crossing_figures(study, model: Model, out_dir: Path, shape: str) -> list:
     speed, why = peak_speed(study, shape)
     design = baseline_design(study, shape)
     try:
-        crossing = scene.crossing_of_run(design, speed / 3.6, model.vehicle, model.driver,
+        crossing = scene.crossing_of_run(design, kmh_to_mps(speed), model.vehicle, model.driver,
                                          model.options)
     except ValueError as exc:
         return [f"the crossing of {design_text(design)} at {speed:g} km/h: {exc}"]

@@ -38,7 +38,13 @@ from humps_sim.apps.study_results import (  # noqa: E402
     verdict_speeds_of,
 )
 from humps_sim.core import chain, comfort, iso2631, road  # noqa: E402
-from humps_sim.core.params import DriverParams, HumpDesign, RunOptions, VehicleParams  # noqa: E402
+from humps_sim.core.params import (  # noqa: E402
+    DriverParams,
+    HumpDesign,
+    RunOptions,
+    VehicleParams,
+    kmh_to_mps,
+)
 
 DPI = 150
 WIDTH_IN = 6.5
@@ -78,7 +84,7 @@ class Model:
     def run(self, design: HumpDesign, speed_kmh: float):
         key = (design, round(speed_kmh, 9))
         if key not in self._runs:
-            self._runs[key] = chain.run(design, speed_kmh / 3.6, self.vehicle, self.driver,
+            self._runs[key] = chain.run(design, kmh_to_mps(speed_kmh), self.vehicle, self.driver,
                                         self.options)
         return self._runs[key]
 
@@ -128,10 +134,10 @@ def fig09_profiles(study, model: Model, out_dir: Path) -> Figure:
     s = _settings(study)
     length = s.get("baseline_length_m", 3.5)
     for ax, speed in zip(axes[0], PROFILE_SPEEDS_KMH):
-        duration = length / (speed / 3.6)
+        duration = length / kmh_to_mps(speed)
         t = np.linspace(-0.1 * duration, 1.1 * duration, 1201)
         for shape in SHAPE_COLOURS:
-            z, _ = road.profile(baseline_design(study, shape), speed / 3.6, t)
+            z, _ = road.profile(baseline_design(study, shape), kmh_to_mps(speed), t)
             ax.plot(t, z * 1000.0, color=SHAPE_COLOURS[shape], label=shape_label(shape))
         ax.set_title(f"v = {speed:g} km/h")
         ax.set_xlabel("time from the front wheel's arrival t [s]")
@@ -149,10 +155,10 @@ def fig10_inputs(study, model: Model, out_dir: Path) -> Figure:
     s = _settings(study)
     length = s.get("baseline_length_m", 3.5)
     for col, speed in enumerate(PROFILE_SPEEDS_KMH):
-        duration = length / (speed / 3.6)
+        duration = length / kmh_to_mps(speed)
         t = np.linspace(-0.1 * duration, 1.1 * duration, 2401)
         for shape, style in (("circular", "-"), ("half_sine", "--")):
-            z, zdot = road.profile(baseline_design(study, shape), speed / 3.6, t)
+            z, zdot = road.profile(baseline_design(study, shape), kmh_to_mps(speed), t)
             kw = dict(color=SHAPE_COLOURS[shape], linestyle=style, label=shape_label(shape))
             axes[0][col].plot(t, z * 1000.0, **kw)
             axes[1][col].plot(t, zdot, **kw)

@@ -45,7 +45,7 @@ from humps_sim.apps.study_results import (
     relative_maximum,
 )
 from humps_sim.core.errors import HumpsError
-from humps_sim.core.params import SHAPES, mps_to_kmh
+from humps_sim.core.params import SHAPES, kmh_to_mps, mps_to_kmh
 
 RUN_REQUEST = "humps_msgs/msg/RunRequest"
 COMFORT_METRICS = "humps_msgs/msg/ComfortMetrics"
@@ -169,7 +169,7 @@ class Runs:
     def at(self, key: tuple, speeds_kmh) -> list | None:
         """The design's rows at ``speeds_kmh`` in that order, or None if one is missing."""
         rows = self.by_design.get(key, {})
-        out = [rows.get(_speed_key(v / 3.6)) for v in speeds_kmh]
+        out = [rows.get(_speed_key(kmh_to_mps(v))) for v in speeds_kmh]
         return None if any(r is None for r in out) else out
 
 
