@@ -14,7 +14,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Mapping
+from types import MappingProxyType
+from typing import Any, ClassVar, Mapping
 
 from humps_sim.core.errors import INPUT_WRONG, HumpsError
 
@@ -111,6 +112,33 @@ def _validate_all(obj, rules: Mapping[str, str]) -> None:
         object.__setattr__(obj, f.name, checked)
 
 
+UNIT_SUFFIXES = (("_kgm2", "kg m^2"), ("_kg", "kg"), ("_npm", "N/m"), ("_nspm", "N s/m"),
+                 ("_mps2", "m/s^2"), ("_mps", "m/s"), ("_hz", "Hz"), ("_m", "m"), ("_s", "s"))
+"""The units a field's name ends with (``body_mass_kg``, ``duration_s``): the core's rule."""
+DIMENSIONLESS = "-"
+"""The unit of a field that has none: an exponent, a ratio, a switch."""
+DAMPING_UNITS = ("N s/m", "N m s/rad")
+
+
+def field_units(cls) -> dict[str, str]:
+    """{field: unit} of one of the core's parameter dataclasses.
+
+    A field whose name carries no unit (the paper's symbols ``m1``, ``k43``,
+    ``cr``) takes it from the class's ``SYMBOL_UNITS`` table; any other from
+    the end of its name (``UNIT_SUFFIXES``); a field with neither is
+    dimensionless.  The nodes' parameter descriptors show these units.
+    """
+    symbols = getattr(cls, "SYMBOL_UNITS", {})
+    units = {}
+    for f in fields(cls):
+        unit = symbols.get(f.name)
+        if unit is None:
+            unit = next((u for suffix, u in UNIT_SUFFIXES if f.name.endswith(suffix)),
+                        DIMENSIONLESS)
+        units[f.name] = unit
+    return units
+
+
 @dataclass(frozen=True)
 class VehicleParams:
     """Non-linear half-car of Table 1 (paper symbol in brackets)."""
@@ -175,9 +203,21 @@ class DriverParams:
     Masses: 1 thigh (upper legs), 2 pelvis, 3 viscera, 4 upper torso, 5 head
     and neck.  ``k1v`` etc. are the paper's symbols: ``v`` vertical, ``h``
     horizontal, ``ij`` the element between segments i and j, ``r`` the neck's
-    rotational spring and damper.  Stiffness in N/m (``kr`` in N m/rad),
-    damping in N s/m (``cr`` in N m s/rad).
+    rotational spring and damper.  The symbols carry no unit in their names;
+    ``SYMBOL_UNITS`` gives them (``field_units`` reads it): masses in kg,
+    stiffness in N/m (``kr`` in N m/rad), damping in N s/m (``cr`` in
+    N m s/rad).  A damping may be zero, every other value must be positive.
     """
+
+    SYMBOL_UNITS: ClassVar[Mapping[str, str]] = MappingProxyType({
+        **dict.fromkeys(("m1", "m2", "m3", "m4", "m5"), "kg"),
+        **dict.fromkeys(("k1v", "k1h", "k2v", "k2h", "k4v", "k4h", "k5v", "k5h", "k21", "k32",
+                         "k42", "k43", "k54", "k34"), "N/m"),
+        "kr": "N m/rad",
+        **dict.fromkeys(("c1v", "c1h", "c2v", "c2h", "c4v", "c4h", "c5v", "c5h", "c21", "c32",
+                         "c42", "c43", "c54", "c34"), "N s/m"),
+        "cr": "N m s/rad",
+    })
 
     m1: float = 15.13
     m2: float = 8.95
@@ -223,9 +263,13 @@ class DriverParams:
     seat_damping_nspm: float = 1500.0
 
     def __post_init__(self):
-        _validate_all(self, {name: "non_negative" for name in (
-            "c1v", "c1h", "c2v", "c2h", "c4v", "c4h", "c5v", "c5h", "c21",
-            "c32", "c42", "c43", "c54", "c34", "cr", "seat_damping_nspm")})
+        _validate_all(self, _DRIVER_RULES)
+
+
+_DRIVER_RULES = MappingProxyType({name: "non_negative"
+                                  for name, unit in field_units(DriverParams).items()
+                                  if unit in DAMPING_UNITS})
+"""Every damping of the driver may be zero (the rest must be positive)."""
 
 
 @dataclass(frozen=True)

@@ -27,11 +27,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from humps_sim.core import compiled
-from humps_sim.core.params import ParameterError
+from humps_sim.core.params import ParameterError, field_units
 
-_UNITS = (("_kgm2", "kg m^2"), ("_kg", "kg"), ("_npm", "N/m"), ("_nspm", "N s/m"),
-          ("_mps2", "m/s^2"), ("_mps", "m/s"), ("_hz", "Hz"), ("_m", "m"), ("_s", "s"))
-# Paper-symbol fields of the driver: k.. stiffness, c.. damping, m1..m5 masses.
 # ReadyReporter polls the graph this often at first, then, once a launcher
 # would have given up, at the slow period.
 FAST_CHECK_FOR_S = 10.0
@@ -47,31 +44,15 @@ SLOW_CHECK_PERIOD_S = 1.0
 # that long; an idle node pays one empty timer callback a second.
 STOP_CHECK_PERIOD_S = 1.0
 
-_SYMBOL_UNITS = {"kr": "N m/rad", "cr": "N m s/rad"}
-
-
-def unit_of(name: str) -> str:
-    for suffix, unit in _UNITS:
-        if name.endswith(suffix):
-            return unit
-    if name in _SYMBOL_UNITS:
-        return _SYMBOL_UNITS[name]
-    if name.startswith("k") and name[1:2].isdigit():
-        return "N/m"
-    if name.startswith("c") and name[1:2].isdigit():
-        return "N s/m"
-    if name.startswith("m") and name[1:].isdigit():
-        return "kg"
-    return "-"
-
 
 class DataclassParameters:
     """Declare one ROS parameter per field of a frozen core dataclass.
 
     Parameters are named ``<section>.<field>`` (the layout of the YAML files
     in ros_ws/config), declared with a descriptor giving the unit and the
-    range, and validated on set by building the dataclass: a value the core
-    would reject is refused with the core's message.  ``snapshot()`` returns
+    range (the unit from the core's ``field_units``), and validated on set by
+    building the dataclass: a value the core would reject is refused with the
+    core's message.  ``snapshot()`` returns
     the current, validated dataclass; a node takes one snapshot per run, so
     a change applies to the next run, never to one it is computing.
     """
@@ -83,9 +64,10 @@ class DataclassParameters:
         self._lock = threading.Lock()
         defaults = cls()
         descriptions = descriptions or {}
+        units = field_units(cls)
         for f in dataclasses.fields(cls):
             value = getattr(defaults, f.name)
-            unit = unit_of(f.name)
+            unit = units[f.name]
             text = descriptions.get(f.name, f.name.replace("_", " "))
             descriptor = ParameterDescriptor(description=f"{text} [{unit}]")
             if isinstance(value, bool):
