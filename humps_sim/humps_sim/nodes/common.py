@@ -55,6 +55,12 @@ class DataclassParameters:
     core's message.  ``snapshot()`` returns
     the current, validated dataclass; a node takes one snapshot per run, so
     a change applies to the next run, never to one it is computing.
+
+    The check is an on-set callback, the update a post-set one (as rclpy's
+    demos do): a node's on-set callbacks are asked in turn and any of them
+    may refuse the whole set (another section's, in an atomic set of
+    several), so the state changes only once rclpy has accepted and stored
+    the set.
     """
 
     def __init__(self, node: Node, section: str, cls, descriptions: dict | None = None):
@@ -82,6 +88,7 @@ class DataclassParameters:
             node.declare_parameter(f"{section}.{f.name}", value, descriptor)
         self._current = self._build({})
         node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._after_set)
 
     def _build(self, overrides: dict):
         values = {}
@@ -90,22 +97,33 @@ class DataclassParameters:
             values[f.name] = overrides.get(name, self._node.get_parameter(name).value)
         return self._cls(**values)
 
+    def _mine(self, parameters) -> dict:
+        return {p.name: p.value for p in parameters if p.name.startswith(self._section + ".")}
+
     def _on_set(self, parameters) -> SetParametersResult:
-        mine = {p.name: p.value for p in parameters if p.name.startswith(self._section + ".")}
+        """Refuse a set the core would refuse; change nothing (``_after_set`` does)."""
+        mine = self._mine(parameters)
         if not mine:
             return SetParametersResult(successful=True)
         try:
-            candidate = self._build(mine)
+            self._build(mine)
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         except TypeError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _after_set(self, parameters) -> None:
+        """The set was accepted and the node's parameters hold it: the new state."""
+        mine = self._mine(parameters)
+        if not mine:
+            return
+        candidate = self._build({})
         with self._lock:
             self._current = candidate
         self._node.get_logger().info(
             f"{self._section} parameters changed ({', '.join(sorted(mine))}); "
             "they apply from the next run")
-        return SetParametersResult(successful=True)
 
     def snapshot(self):
         with self._lock:
