@@ -27,17 +27,21 @@ _NODES = itertools.count()
 
 @pytest.fixture
 def node_and_client(ros_client):
-    node = Node(f"parameters_under_test_{os.getpid()}_{next(_NODES)}")
+    number = next(_NODES)
+    node = Node(f"parameters_under_test_{os.getpid()}_{number}")
     vehicle = DataclassParameters(node, "vehicle", VehicleParams)
     driver = DataclassParameters(node, "driver", DriverParams)
-    ros_client.executor.add_node(node)
-    client = AsyncParameterClient(ros_client.node, node.get_fully_qualified_name())
-    wait_until(client.services_are_ready, 30, "the node's parameter services")
+    asking = Node(f"parameters_client_{os.getpid()}_{number}")
+    client = AsyncParameterClient(asking, node.get_fully_qualified_name())
+    for each in (node, asking):
+        ros_client.executor.add_node(each)
     try:
+        wait_until(client.services_are_ready, 30, "the node's parameter services")
         yield node, vehicle, driver, client
     finally:
-        ros_client.executor.remove_node(node)
-        node.destroy_node()
+        for each in (asking, node):
+            ros_client.executor.remove_node(each)
+            each.destroy_node()
 
 
 def _answer(future):
