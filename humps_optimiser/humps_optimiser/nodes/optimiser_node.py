@@ -54,7 +54,9 @@ from humps_optimiser.core.search import (
     run_search,
 )
 from humps_optimiser.ros.cluster_evaluator import ClusterConnection, ClusterEvaluator, check_address
+from humps_optimiser.ros.error_codes import action_code, service_code
 from humps_optimiser.ros.pipeline_evaluator import PipelineEvaluator
+from humps_sim.core.errors import INPUT_WRONG, HumpsError
 from humps_sim.core.params import (
     PAPER_SPEEDS_KMH,
     DriverParams,
@@ -63,6 +65,8 @@ from humps_sim.core.params import (
     RunOptions,
     VehicleParams,
     check_speed,
+    kmh_to_mps,
+    unrounded_kmh,
     vehicle_unilateral_tyre,
 )
 from humps_sim.nodes.common import (
@@ -81,14 +85,18 @@ CLUSTER_RUN_REQUESTS = "cluster/run_requests"
 CLUSTER_COMFORT_METRICS = "cluster/comfort_metrics"
 
 
-class GoalError(Exception):
+class GoalError(HumpsError):
+    """A goal the node refuses; ``code`` the result's error_code (an INVALID_* constant)."""
+
+    exit_code = INPUT_WRONG
+
     def __init__(self, code: int, message: str):
         super().__init__(message)
         self.code = code
 
 
 def validate_speeds(speeds_mps) -> list[float]:
-    speeds = list(speeds_mps) or [v / 3.6 for v in PAPER_SPEEDS_KMH]
+    speeds = list(speeds_mps) or [kmh_to_mps(v) for v in PAPER_SPEEDS_KMH]
     try:
         return [check_speed(f"speeds_mps[{i}]", v) for i, v in enumerate(speeds)]
     except ParameterError as exc:
@@ -147,8 +155,8 @@ def objective_note(spec: ObjectiveSpec) -> str:
     if spec.name == "paper":
         return "Eq. 45: 0.5 mean RMS a_z,head + 0.5 mean RMS a_x,head over the speeds [m/s^2]"
     field, unit, what = METRICS[spec.metric]
-    limit = spec.speed_limit_mps * 3.6
-    above = (spec.speed_limit_mps + spec.tolerance_band_mps) * 3.6
+    limit = unrounded_kmh(spec.speed_limit_mps)
+    above = unrounded_kmh(spec.speed_limit_mps + spec.tolerance_band_mps)
     if spec.fleet:
         fleet = ", ".join(f"{m.vehicle} ({m.role}, comfort <= {m.comfort_threshold:.3g})"
                           for m in spec.fleet)
@@ -444,7 +452,7 @@ class OptimiserNode(Node):
             evaluation = evaluator.evaluate([design])[0]
         except EvaluationError as exc:
             response.success = False
-            response.error_code = getattr(codes, exc.code, codes.RUN_FAILED)
+            response.error_code = service_code(exc.code)
             response.error_msg = str(exc)
             self.get_logger().warning(f"evaluate_design failed: {exc}")
             return response
@@ -526,7 +534,7 @@ class OptimiserNode(Node):
         except EvaluationError as exc:
             self.get_logger().error(f"optimisation failed: {exc}")
             result.success = False
-            result.error_code = getattr(codes, exc.code, codes.RUN_FAILED)
+            result.error_code = action_code(exc.code)
             result.error_msg = str(exc)
             result.runs, result.retries = pipeline.stats.runs, pipeline.stats.retries
             result.evaluations = evaluator.evaluations

@@ -33,24 +33,14 @@ from humps_sim.cli.common import (
     output_path,
 )
 from humps_sim.cli.imu import _add_csv_arguments, _csv_options
+from humps_sim.core.params import unrounded_kmh
 
 RELATIVE_START_NS = 1_000_000_000 * 1_000_000_000
 """Stamps of a simulated drive start at 1e9 s, as imu-import puts relative times (a zero
 stamp means "no stamp" in ROS)."""
 
 
-def _known_errors():
-    from humps_sim.core.drive_sim import RouteError
-    from humps_sim.core.survey import SurveyError
-    from humps_sim.io.gnss import GnssError
-    from humps_sim.io.imu_csv import CsvError
-    from humps_sim.io.imu_mcap import ImuLogError
-
-    return {CsvError: EXIT_USAGE, ImuLogError: EXIT_FAILED, RouteError: EXIT_USAGE,
-            SurveyError: EXIT_FAILED, GnssError: EXIT_FAILED}
-
-
-_guard = one_line_errors(_known_errors, "the input files and the command line")
+_guard = one_line_errors("the input files and the command line")
 
 
 def _vehicle(args):
@@ -279,7 +269,7 @@ def _row(c: dict) -> dict:
 
     return {"index": c["index"], "kind": c["kind"], "start_s": num(c["start_s"], 3),
             "end_s": num(c["end_s"], 3),
-            "speed_kmh": num(None if c["speed_mps"] is None else 3.6 * c["speed_mps"], 2),
+            "speed_kmh": num(None if c["speed_mps"] is None else unrounded_kmh(c["speed_mps"]), 2),
             "speed_source": c["speed_source"] or "", "latitude_deg": num(c["latitude_deg"], 7),
             "longitude_deg": num(c["longitude_deg"], 7), "awz_wk_mps2": num(c["awz_wk_mps2"], 3),
             "vdv_z_mps175": num(c["vdv_z_mps175"], 3), "mtvv_z_mps2": num(c["mtvv_z_mps2"], 3),

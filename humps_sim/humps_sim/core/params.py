@@ -14,14 +14,19 @@ import dataclasses
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Mapping
+from types import MappingProxyType
+from typing import Any, ClassVar, Mapping
+
+from humps_sim.core.errors import INPUT_WRONG, HumpsError
 
 SHAPES = ("circular", "sinusoidal", "half_sine", "trapezoidal")
 """Hump shapes, in the order of the ``HumpDesign`` message constants."""
 
 
-class ParameterError(ValueError):
+class ParameterError(HumpsError, ValueError):
     """A parameter is outside its allowed range; the message names it."""
+
+    exit_code = INPUT_WRONG
 
     def __init__(self, field_name: str, value: Any, allowed: str):
         self.field = field_name
@@ -107,6 +112,33 @@ def _validate_all(obj, rules: Mapping[str, str]) -> None:
         object.__setattr__(obj, f.name, checked)
 
 
+UNIT_SUFFIXES = (("_kgm2", "kg m^2"), ("_kg", "kg"), ("_npm", "N/m"), ("_nspm", "N s/m"),
+                 ("_mps2", "m/s^2"), ("_mps", "m/s"), ("_hz", "Hz"), ("_m", "m"), ("_s", "s"))
+"""The units a field's name ends with (``body_mass_kg``, ``duration_s``): the core's rule."""
+DIMENSIONLESS = "-"
+"""The unit of a field that has none: an exponent, a ratio, a switch."""
+DAMPING_UNITS = ("N s/m", "N m s/rad")
+
+
+def field_units(cls) -> dict[str, str]:
+    """{field: unit} of one of the core's parameter dataclasses.
+
+    A field whose name carries no unit (the paper's symbols ``m1``, ``k43``,
+    ``cr``) takes it from the class's ``SYMBOL_UNITS`` table; any other from
+    the end of its name (``UNIT_SUFFIXES``); a field with neither is
+    dimensionless.  The nodes' parameter descriptors show these units.
+    """
+    symbols = getattr(cls, "SYMBOL_UNITS", {})
+    units = {}
+    for f in fields(cls):
+        unit = symbols.get(f.name)
+        if unit is None:
+            unit = next((u for suffix, u in UNIT_SUFFIXES if f.name.endswith(suffix)),
+                        DIMENSIONLESS)
+        units[f.name] = unit
+    return units
+
+
 @dataclass(frozen=True)
 class VehicleParams:
     """Non-linear half-car of Table 1 (paper symbol in brackets)."""
@@ -171,9 +203,21 @@ class DriverParams:
     Masses: 1 thigh (upper legs), 2 pelvis, 3 viscera, 4 upper torso, 5 head
     and neck.  ``k1v`` etc. are the paper's symbols: ``v`` vertical, ``h``
     horizontal, ``ij`` the element between segments i and j, ``r`` the neck's
-    rotational spring and damper.  Stiffness in N/m (``kr`` in N m/rad),
-    damping in N s/m (``cr`` in N m s/rad).
+    rotational spring and damper.  The symbols carry no unit in their names;
+    ``SYMBOL_UNITS`` gives them (``field_units`` reads it): masses in kg,
+    stiffness in N/m (``kr`` in N m/rad), damping in N s/m (``cr`` in
+    N m s/rad).  A damping may be zero, every other value must be positive.
     """
+
+    SYMBOL_UNITS: ClassVar[Mapping[str, str]] = MappingProxyType({
+        **dict.fromkeys(("m1", "m2", "m3", "m4", "m5"), "kg"),
+        **dict.fromkeys(("k1v", "k1h", "k2v", "k2h", "k4v", "k4h", "k5v", "k5h", "k21", "k32",
+                         "k42", "k43", "k54", "k34"), "N/m"),
+        "kr": "N m/rad",
+        **dict.fromkeys(("c1v", "c1h", "c2v", "c2h", "c4v", "c4h", "c5v", "c5h", "c21", "c32",
+                         "c42", "c43", "c54", "c34"), "N s/m"),
+        "cr": "N m s/rad",
+    })
 
     m1: float = 15.13
     m2: float = 8.95
@@ -219,9 +263,13 @@ class DriverParams:
     seat_damping_nspm: float = 1500.0
 
     def __post_init__(self):
-        _validate_all(self, {name: "non_negative" for name in (
-            "c1v", "c1h", "c2v", "c2h", "c4v", "c4h", "c5v", "c5h", "c21",
-            "c32", "c42", "c43", "c54", "c34", "cr", "seat_damping_nspm")})
+        _validate_all(self, _DRIVER_RULES)
+
+
+_DRIVER_RULES = MappingProxyType({name: "non_negative"
+                                  for name, unit in field_units(DriverParams).items()
+                                  if unit in DAMPING_UNITS})
+"""Every damping of the driver may be zero (the rest must be positive)."""
 
 
 @dataclass(frozen=True)
@@ -374,8 +422,13 @@ def check_speed(name: str, speed_mps: Any) -> float:
     return check_range(name, speed_mps, 0.0, 100.0, high_open=False)
 
 
-def kmh_to_mps(speed_kmh: float) -> float:
-    return float(speed_kmh) / 3.6
+KMH_PER_MPS = 3.6
+"""km/h in one m/s: the one place the factor is written."""
+
+
+def kmh_to_mps(speed_kmh):
+    """m/s of a speed in km/h (a number or a numpy array), ``speed_kmh / 3.6`` to the bit."""
+    return speed_kmh / KMH_PER_MPS
 
 
 def mps_to_kmh(speed_mps: float) -> float:
@@ -383,7 +436,17 @@ def mps_to_kmh(speed_mps: float) -> float:
     30.000000000000004 (x / 3.6 * 3.6 is off in the last bit).  Rounded to 1e-9 km/h,
     far below any speed anyone asks for (and 0.3 nm/s), so the speed asked for is
     the speed reported."""
-    return round(float(speed_mps) * 3.6, 9)
+    return round(float(speed_mps) * KMH_PER_MPS, 9)
+
+
+def unrounded_kmh(speed_mps):
+    """km/h of a speed in m/s (a number or a numpy array), ``speed_mps * 3.6`` to the bit.
+
+    For a speed that was never asked for in km/h (an estimate, a measured speed,
+    a bound computed in m/s) and for text; ``mps_to_kmh`` for a speed a user
+    gave in km/h, which it gives back as given.
+    """
+    return speed_mps * KMH_PER_MPS
 
 
 PAPER_SPEEDS_KMH = tuple(range(10, 61, 5))
@@ -457,7 +520,8 @@ def as_dict(obj) -> dict:
 
 __all__ = [
     "SHAPES", "ParameterError", "VehicleParams", "DriverParams", "HumpDesign",
-    "RunOptions", "check_speed", "kmh_to_mps", "PAPER_SPEEDS_KMH", "replace",
+    "RunOptions", "check_speed", "KMH_PER_MPS", "kmh_to_mps", "mps_to_kmh", "unrounded_kmh",
+    "PAPER_SPEEDS_KMH", "replace",
     "load_yaml_section", "load_vehicle", "load_driver", "load_run_options",
     "load_config_dir", "as_dict", "check_positive", "check_range",
     "check_non_negative", "PAPER_VEHICLE_NAME", "vehicle_unilateral_tyre", "with_vehicle_tyre",

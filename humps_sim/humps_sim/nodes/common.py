@@ -27,11 +27,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from humps_sim.core import compiled
-from humps_sim.core.params import ParameterError
+from humps_sim.core.params import ParameterError, field_units
 
-_UNITS = (("_kgm2", "kg m^2"), ("_kg", "kg"), ("_npm", "N/m"), ("_nspm", "N s/m"),
-          ("_mps2", "m/s^2"), ("_mps", "m/s"), ("_hz", "Hz"), ("_m", "m"), ("_s", "s"))
-# Paper-symbol fields of the driver: k.. stiffness, c.. damping, m1..m5 masses.
 # ReadyReporter polls the graph this often at first, then, once a launcher
 # would have given up, at the slow period.
 FAST_CHECK_FOR_S = 10.0
@@ -47,33 +44,23 @@ SLOW_CHECK_PERIOD_S = 1.0
 # that long; an idle node pays one empty timer callback a second.
 STOP_CHECK_PERIOD_S = 1.0
 
-_SYMBOL_UNITS = {"kr": "N m/rad", "cr": "N m s/rad"}
-
-
-def unit_of(name: str) -> str:
-    for suffix, unit in _UNITS:
-        if name.endswith(suffix):
-            return unit
-    if name in _SYMBOL_UNITS:
-        return _SYMBOL_UNITS[name]
-    if name.startswith("k") and name[1:2].isdigit():
-        return "N/m"
-    if name.startswith("c") and name[1:2].isdigit():
-        return "N s/m"
-    if name.startswith("m") and name[1:].isdigit():
-        return "kg"
-    return "-"
-
 
 class DataclassParameters:
     """Declare one ROS parameter per field of a frozen core dataclass.
 
     Parameters are named ``<section>.<field>`` (the layout of the YAML files
     in ros_ws/config), declared with a descriptor giving the unit and the
-    range, and validated on set by building the dataclass: a value the core
-    would reject is refused with the core's message.  ``snapshot()`` returns
+    range (the unit from the core's ``field_units``), and validated on set by
+    building the dataclass: a value the core would reject is refused with the
+    core's message.  ``snapshot()`` returns
     the current, validated dataclass; a node takes one snapshot per run, so
     a change applies to the next run, never to one it is computing.
+
+    The check is an on-set callback, the update a post-set one (as rclpy's
+    demos do): a node's on-set callbacks are asked in turn and any of them
+    may refuse the whole set (another section's, in an atomic set of
+    several), so the state changes only once rclpy has accepted and stored
+    the set.
     """
 
     def __init__(self, node: Node, section: str, cls, descriptions: dict | None = None):
@@ -83,9 +70,10 @@ class DataclassParameters:
         self._lock = threading.Lock()
         defaults = cls()
         descriptions = descriptions or {}
+        units = field_units(cls)
         for f in dataclasses.fields(cls):
             value = getattr(defaults, f.name)
-            unit = unit_of(f.name)
+            unit = units[f.name]
             text = descriptions.get(f.name, f.name.replace("_", " "))
             descriptor = ParameterDescriptor(description=f"{text} [{unit}]")
             if isinstance(value, bool):
@@ -100,6 +88,7 @@ class DataclassParameters:
             node.declare_parameter(f"{section}.{f.name}", value, descriptor)
         self._current = self._build({})
         node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._after_set)
 
     def _build(self, overrides: dict):
         values = {}
@@ -108,22 +97,33 @@ class DataclassParameters:
             values[f.name] = overrides.get(name, self._node.get_parameter(name).value)
         return self._cls(**values)
 
+    def _mine(self, parameters) -> dict:
+        return {p.name: p.value for p in parameters if p.name.startswith(self._section + ".")}
+
     def _on_set(self, parameters) -> SetParametersResult:
-        mine = {p.name: p.value for p in parameters if p.name.startswith(self._section + ".")}
+        """Refuse a set the core would refuse; change nothing (``_after_set`` does)."""
+        mine = self._mine(parameters)
         if not mine:
             return SetParametersResult(successful=True)
         try:
-            candidate = self._build(mine)
+            self._build(mine)
         except ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         except TypeError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _after_set(self, parameters) -> None:
+        """The set was accepted and the node's parameters hold it: the new state."""
+        mine = self._mine(parameters)
+        if not mine:
+            return
+        candidate = self._build({})
         with self._lock:
             self._current = candidate
         self._node.get_logger().info(
             f"{self._section} parameters changed ({', '.join(sorted(mine))}); "
             "they apply from the next run")
-        return SetParametersResult(successful=True)
 
     def snapshot(self):
         with self._lock:
