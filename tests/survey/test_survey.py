@@ -121,8 +121,9 @@ def test_50_hz_drive_recall(drives):
 def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
     drive, result = drives[10.0]
     recall, precision, _, potholes = score(result, drive.truth)
-    # The goal is 90 %; measured 85-90 % over three seeded drives (90 % on this one).
-    assert recall >= 0.85 and precision >= 0.85 and potholes == 0
+    # The goal is 90 %: measured 90-100 % over three seeded drives (100 % on this one),
+    # precision 95-100 %.
+    assert recall >= 0.90 and precision >= 0.90 and potholes == 0
     assert result.band["weighted_figures"] is False
     assert any("no VDV, MTVV, weighted r.m.s. or comfort class" in n for n in result.notes)
     for c in result.crossings:
@@ -130,6 +131,32 @@ def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
         assert c["awz_wk_mps2"] is None and c["comfort_class"] is None
         assert c["axle_delay_s"] is None           # no wheel impacts at 10 Hz
         assert c["band"]["peak_band_hz"] == [0.0, 5.0]
+
+
+@pytest.fixture(scope="module")
+def class_c_drive():
+    route = ds.route_from_dict(route_dict(rate_hz=100.0, road_class="C"))
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    return drive, sv.survey(recording_of(drive), VEHICLE)
+
+
+def test_class_c_road_no_pothole_as_a_hump(class_c_drive):
+    """A class C road between the humps: the road's own velocity excursions before a hump no
+    longer take its sign, nor lift a pothole into a raised crossing."""
+    drive, result = class_c_drive
+    recall, precision, _, potholes = score(result, drive.truth)
+    # Measured over three seeded drives: recall 75-80 % (was 65-80 %), precision 100 % (was
+    # 87-100 %), no pothole as a hump (was 2).
+    assert potholes == 0 and precision >= 0.95 and recall >= 0.75
+
+
+@pytest.mark.xfail(strict=True, reason="not met: 75-80 % of the humps on a class C road; the "
+                   "rest are found but start downward (a road excursion larger than four "
+                   "times its background before the hump) and are taken for potholes")
+def test_class_c_road_recall_goal(class_c_drive):
+    drive, result = class_c_drive
+    recall, precision, _, _ = score(result, drive.truth)
+    assert recall >= 0.95 and precision >= 0.95
 
 
 def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():

@@ -4,6 +4,7 @@
         [--truth TRUTH.json]
     humps survey DRIVE... [--vehicle NAME|--vehicle-file F] [--out CSV] [--json]
         [--geojson FILE] [--location FILE] [CSV options as imu-import]
+    humps survey --windows WINDOW... [--json] [CSV options]
 
 ``simulate-drive`` writes the recording a device in the car would make on
 the route (``core.drive_sim``): sensor_msgs/Imu with NavSatFix and the GNSS
@@ -101,7 +102,7 @@ def cmd_simulate_drive(args) -> int:
     suffix = out.suffix.lower()
     written = [str(out)]
     if suffix == ".mcap":
-        _write_mcap(out, stamps, drive, track, route.gnss.position_noise_m)
+        write_drive_mcap(out, stamps, drive, track, route.gnss.position_noise_m)
     elif suffix == ".csv" and args.format:
         location = _write_phone(out, drive, args.format)
         if location:
@@ -126,7 +127,9 @@ def cmd_simulate_drive(args) -> int:
     return EXIT_OK
 
 
-def _write_mcap(out: Path, stamps, drive, track, sigma_m: float) -> None:
+def write_drive_mcap(out: Path, stamps, drive, track, sigma_m: float) -> None:
+    """A simulated drive as a log: sensor_msgs/Imu on /imu/data and, where the track has
+    fixes, NavSatFix and the speed (``io.gnss``); ``stamps`` [ns] of the IMU samples."""
     from humps_sim.io.gnss import add_gnss_topics
     from humps_sim.io.imu_mcap import IMU_TYPE, ImuData, encode_imu
     from humps_sim.io.mcap_writer import SENSOR_DATA_QOS, LogWriter, qos_yaml
@@ -322,6 +325,8 @@ def cmd_survey(args) -> int:
     from humps_sim.core import survey as sv
 
     started = time.perf_counter()
+    if args.windows:
+        return _survey_windows(args, started)
     chosen = _vehicle(args)
     vehicle, unilateral = (None, True) if chosen is None else (chosen[0], chosen[2])
     drives = []
@@ -390,6 +395,35 @@ def cmd_survey(args) -> int:
     return EXIT_OK
 
 
+def _survey_windows(args, started: float) -> int:
+    """--windows: each input one hand-cut window around one event, one kind per input."""
+    from humps_sim.apps.imu_offline import json_ready
+    from humps_sim.core import survey as sv
+
+    windows = []
+    for path in args.inputs:
+        rec, _ = _recording(path, args)
+        try:
+            found = sv.classify_window(rec)
+        except sv.SurveyError as exc:
+            raise sv.SurveyError(f"{path}: {exc}") from None
+        windows.append({"path": str(path), **found})
+    if args.json:
+        print(json.dumps(json_ready({"kind": "humps survey --windows", "windows": windows,
+                                     "survey_time_s": time.perf_counter() - started}),
+                         indent=2))
+        return EXIT_OK
+    for w in windows:
+        print(f"{w['path']}: {w['kind']} (strongest event at {w['peak_s']:.2f} s: envelope "
+              f"{w['peak_envelope_mps2']:.3g} m/s^2, {w['peak_to_floor']:.1f} times the "
+              f"window's floor; body's velocity {w['velocity_peak_mps']:.3f} m/s, first "
+              f"{w['first_excursion']})")
+    counts = {k: sum(w["kind"] == k for w in windows) for k in sv.KINDS + ("none",)}
+    print(", ".join(f"{n} {k}" for k, n in counts.items()) + f"; surveyed in "
+          f"{time.perf_counter() - started:.2f} s")
+    return EXIT_OK
+
+
 def _add_vehicle_arguments(p, required_help: str) -> None:
     g = p.add_argument_group("vehicle")
     g.add_argument("--vehicle", default=None, metavar="NAME",
@@ -435,6 +469,10 @@ def add_commands(sub) -> None:
     p.add_argument("--out", default=None, type=output_path, metavar="CROSSINGS.csv",
                    help="write the table as CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--windows", action="store_true",
+                   help="each input is one short window cut around one event (the phone data "
+                        "sets): one kind per input, measured against the window's own quiet "
+                        "part, not a drive's road background")
     p.add_argument("--geojson", default=None, type=output_path, metavar="FILE",
                    help="write the crossings with positions as GeoJSON points")
     p.add_argument("--location", default=None, metavar="LOCATION.csv",

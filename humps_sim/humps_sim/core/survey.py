@@ -84,6 +84,17 @@ FIRST_FRACTION = 0.35
 """The first excursion of the body's velocity larger than this fraction of its largest one
 gives the sign: over a hump the body rises first, then comes down harder (the rear axle's
 descent adds to the front's), so the largest excursion is often the downward one."""
+VELOCITY_RMS_S = 1.0
+"""Running r.m.s. of the body's velocity whose median over the stretch is the road's velocity
+background [s]."""
+FIRST_NOISE_FACTOR = 4.0
+"""The first excursion also exceeds this many times the road's velocity background (its
+r.m.s.): on a rough road the road's own excursions before a hump are larger than a fraction
+of the hump's, and took the sign (measured on class C at 100 Hz: the humps' velocity peaks
+4.5-15 times the background, the road's own excursions up to about 3 times)."""
+LIFT_NOISE_FACTOR = 4.0
+"""A raised crossing's velocity peak exceeds this many times the road's velocity background:
+a pothole on a rough road, its own lift small, took the road's for its own."""
 MAX_AXLE_DELAY_S = 1.3
 """The longest front-to-rear axle delay looked for: 3.2 m at 9 km/h."""
 MIN_AXLE_DELAY_S = 0.08
@@ -103,6 +114,20 @@ Wk's 4-8 Hz peak, so they would not even be useful lower bounds."""
 PRE_S = 0.5
 POST_S = 1.0
 """The figures' window: from PRE_S before the event to POST_S after it [s]."""
+WINDOW_FLOOR_QUANTILE = 0.2
+"""A window's own background: this quantile of its envelope (the event fills much of it)."""
+WINDOW_EVENT_S = 1.5
+"""The strongest event's share of a window's body-band energy is counted over this long."""
+WINDOW_PEAK_TO_FLOOR = 3.0
+"""A window's strongest event exceeds its floor by this factor, or nothing stands out."""
+WINDOW_MIN_ENERGY_SHARE = 0.7
+"""... and holds this share of the window's body-band energy (measured on the real windows:
+5 % of the regular-road windows above 0.71, the bumps' median 0.88-0.94)."""
+WINDOW_MIN_LIFT_MPS = 0.08
+"""A window's raised crossing lifts the body at least this fast [m/s] (metal bumps: 0.10 m/s
+and more in 95 % of the real windows)."""
+WINDOW_MIN_BODY_MPS2 = 1.0
+"""... and its body band peaks above this [m/s^2] (a raised crossing or a pothole)."""
 DEFAULT_WHEELBASE_M = 2.7
 KINDS = ("raised_crossing", "pothole", "other")
 
@@ -321,9 +346,12 @@ class Signals:
     background: np.ndarray
     body_background: np.ndarray
     rate_hz: float
+    velocity: np.ndarray | None = None             # the body band integrated [m/s]
+    velocity_background: np.ndarray | None = None  # the road's r.m.s. of it [m/s]
 
 
 def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
+    """The bands, envelope and backgrounds of the vertical (module docstring, step 3)."""
     slow = moving_average(vertical, int(round(BODY_SLOW_S * rate_hz)))
     above = vertical - slow
     smooth = moving_average(vertical, int(round(BODY_FAST_S * rate_hz)))
@@ -334,8 +362,21 @@ def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
     envelope = np.sqrt(np.maximum(moving_average(body * body,
                                                  int(round(ENVELOPE_S * rate_hz))), 0.0))
     background = _rolling_quantile(envelope, rate_hz, BACKGROUND_S, BACKGROUND_QUANTILE)
+    # The body's vertical velocity in the body band: the integral of a difference of moving
+    # averages is itself a finite filter of the signal (its weights sum to zero), so it does
+    # not drift.  Its road background is the median of its running r.m.s. over the stretch.
+    velocity = np.cumsum(body) / rate_hz
+    velocity_rms = np.sqrt(np.maximum(moving_average(velocity * velocity,
+                                                     int(round(VELOCITY_RMS_S * rate_hz))),
+                                      0.0))
+    if vertical.size >= BACKGROUND_S * rate_hz:
+        velocity_background = _rolling_quantile(velocity_rms, rate_hz, BACKGROUND_S, 0.5)
+    else:
+        # Less road than one background stretch (a window cut around one event): the event
+        # is much of it, so its median is the event's, not the road's; no such criterion.
+        velocity_background = np.zeros(vertical.size)
     return Signals(vertical, above, body, smooth, wheels, envelope, background, background,
-                   rate_hz)
+                   rate_hz, velocity, velocity_background)
 
 
 def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
@@ -458,7 +499,11 @@ def classify(sig: Signals, event: Event) -> dict:
     accel_peak = float(np.max(np.abs(a)))
     body_background = float(sig.body_background[event.start:event.end + 1].mean())
     body_level = max(BODY_FACTOR * body_background, MIN_BODY_MPS2)
-    big = np.flatnonzero(np.abs(b) >= FIRST_FRACTION * peak) if peak > 0 else np.zeros(1, int)
+    velocity_background = float(sig.velocity_background[event.start:event.end + 1].mean())
+    first_level = max(FIRST_FRACTION * peak, FIRST_NOISE_FACTOR * velocity_background)
+    if first_level >= peak:
+        first_level = FIRST_FRACTION * peak
+    big = np.flatnonzero(np.abs(b) >= first_level) if peak > 0 else np.zeros(1, int)
     first = int(big[0])
     first_sign = float(np.sign(b[first])) if peak > 0 else 0.0
     # The onset: where the acceleration that started that excursion departed.
@@ -469,7 +514,7 @@ def classify(sig: Signals, event: Event) -> dict:
            and np.sign(a[onset - 1]) == first_sign):
         onset -= 1
     moves_body = float(np.max(np.abs(sig.body[event.start:event.end + 1]))) >= body_level
-    lifts = peak >= MIN_LIFT_MPS
+    lifts = peak >= max(MIN_LIFT_MPS, LIFT_NOISE_FACTOR * velocity_background)
     if moves_body and lifts and first_sign > 0:
         kind = "raised_crossing"
     elif moves_body and first_sign < 0:
@@ -477,7 +522,7 @@ def classify(sig: Signals, event: Event) -> dict:
     else:
         kind = "other"
     return {"kind": kind, "body_peak_mps2": accel_peak, "body_level_mps2": body_level,
-            "velocity_peak_mps": peak,
+            "velocity_peak_mps": peak, "velocity_background_mps": velocity_background,
             "first_excursion": "up" if first_sign > 0 else "down",
             "onset": s + onset}
 
@@ -621,7 +666,8 @@ def survey(recording: Recording, vehicle=None,
                  "background_mps2": event.background_mps2,
                  "body_peak_mps2": kind["body_peak_mps2"],
                  "first_excursion": kind["first_excursion"],
-                 "velocity_peak_mps": kind["velocity_peak_mps"]}
+                 "velocity_peak_mps": kind["velocity_peak_mps"],
+                 "velocity_background_mps": kind["velocity_background_mps"],}
         entry.update(crossing_figures(weighted, sig, event.start, event.end))
         entry["identification"] = None
         if identify and vehicle is not None and kind["kind"] == "raised_crossing":
@@ -653,6 +699,73 @@ def survey(recording: Recording, vehicle=None,
     return result
 
 
+# --------------------------------------------------------------------------- one window
+
+def window_features(recording: Recording) -> dict:
+    """What :func:`classify_window` decides on: one hand-cut window around one event.
+
+    Such a window (the phone data sets: a few seconds cut around a bump, a pothole or
+    nothing) holds too little road for the drive's background, and the event fills much of
+    it; so the window's strongest event is measured against the window's own quiet part
+    (a low quantile of its envelope) and against itself (how much of the window's body-band
+    energy the event holds)."""
+    grid, values, rate = uniform_grid(recording.time_s, recording.acceleration)
+    mounting = estimate_mounting(grid, values, rate)
+    vertical = values @ mounting.up - mounting.gravity_mps2
+    sig = signals(vertical, rate)
+    n = vertical.size
+    peak_at = int(np.argmax(sig.envelope))
+    peak = float(sig.envelope[peak_at])
+    floor = float(np.quantile(sig.envelope, WINDOW_FLOOR_QUANTILE))
+    # The body's velocity over the window, at rest at both ends (a window is cut around
+    # one event), as classify measures it over an event.
+    a = sig.smooth - float(np.median(sig.smooth))
+    b = np.cumsum(a - a.mean()) / rate
+    v_peak = float(np.max(np.abs(b)))
+    big = np.flatnonzero(np.abs(b) >= FIRST_FRACTION * v_peak) if v_peak > 0 else np.zeros(1, int)
+    first_sign = float(np.sign(b[int(big[0])])) if v_peak > 0 else 0.0
+    half = int(round(WINDOW_EVENT_S * rate / 2))
+    s, e = max(peak_at - half, 0), min(peak_at + half + 1, n)
+    energy = sig.body * sig.body
+    total = float(energy.sum())
+    wheels_energy = float(np.sum(sig.wheels[s:e] ** 2))
+    body_to_wheels = math.sqrt(float(energy[s:e].sum()) / wheels_energy) \
+        if wheels_energy > 0 else math.inf
+    # The lift's share of the velocity: how much of the body's velocity swing the strongest
+    # event holds against the rest of the window.
+    outside = np.concatenate([b[:s], b[e:]])
+    velocity_outside = float(np.max(np.abs(outside))) if outside.size else 0.0
+    return {"samples": n, "sample_rate_hz": rate, "peak_envelope_mps2": peak,
+            "floor_envelope_mps2": floor,
+            "peak_to_floor": peak / floor if floor > 0 else math.inf,
+            "body_peak_mps2": float(np.max(np.abs(sig.body))),
+            "velocity_peak_mps": v_peak, "first_excursion": "up" if first_sign > 0 else "down",
+            "event_energy_share": float(energy[s:e].sum()) / total if total > 0 else 0.0,
+            "peak_s": peak_at / rate,
+            "body_to_wheels": body_to_wheels, "velocity_outside_mps": velocity_outside,
+            "wheels_rms_mps2": float(np.sqrt(np.mean(sig.wheels ** 2))),
+            "body_rms_mps2": float(np.sqrt(np.mean(sig.body ** 2)))}
+
+
+def classify_window(recording: Recording) -> dict:
+    """The kind of a hand-cut window's one event: ``raised_crossing``, ``pothole``,
+    ``other`` or ``none`` (nothing stands out of the window), with its features."""
+    f = window_features(recording)
+    stands_out = (f["peak_to_floor"] >= WINDOW_PEAK_TO_FLOOR
+                  and f["event_energy_share"] >= WINDOW_MIN_ENERGY_SHARE
+                  and f["peak_envelope_mps2"] >= MIN_LEVEL_MPS2)
+    if not stands_out:
+        kind = "none"
+    elif (f["first_excursion"] == "up" and f["velocity_peak_mps"] >= WINDOW_MIN_LIFT_MPS
+          and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2):
+        kind = "raised_crossing"
+    elif f["first_excursion"] == "down" and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2:
+        kind = "pothole"
+    else:
+        kind = "other"
+    return dict(f, kind=kind)
+
+
 def no_crossings_message(result: SurveyResult) -> str:
     """What the data look like when nothing was found (the one-line error)."""
     return (f"no crossings found: over {result.duration_s:.1f} s at {result.sample_rate_hz:g} "
@@ -663,4 +776,5 @@ def no_crossings_message(result: SurveyResult) -> str:
 
 __all__ = ["Recording", "Mounting", "SurveyResult", "SurveyError", "survey",
            "estimate_mounting", "detect_events", "classify", "axle_delay", "signals",
-           "band_statement", "crossing_figures", "no_crossings_message", "KINDS"]
+           "band_statement", "crossing_figures", "no_crossings_message", "KINDS",
+           "classify_window", "window_features"]
