@@ -1,9 +1,11 @@
 """The Foxglove layout names only topics and fields that a study log holds.
 
 The log is written as the recorder writes one (its LogWriter and schema text),
-with the five topics of a few runs, an IMU sample on /imu/data and one of the
-comfort node's IMU windows; every message path in the layout is then looked up
-in the log's own ros2msg schemas, filters (``{source==0}``) included.
+with the five topics of a few runs, an IMU sample on /imu/data, one of the
+comfort node's IMU windows, a GNSS fix on /gnss/fix and one hump crossing
+(hump_crossings and its position on hump_crossing_fixes); every message path
+in the layout is then looked up in the log's own ros2msg schemas, filters
+(``{source==0}``) included.
 """
 
 import json
@@ -39,6 +41,20 @@ def study_log(path):
     metrics = writer.add_topic("/humps/comfort_metrics", "humps_msgs/msg/ComfortMetrics")
     writer.write(metrics, serialize_message(ComfortMetrics(source=ComfortMetrics.SOURCE_IMU)),
                  t + 1, t + 1)
+    # A drive's GNSS and the comfort node's crossings with their positions (imu.hump_crossings,
+    # imu.navsatfix_topic:=/gnss/fix).
+    from sensor_msgs.msg import NavSatFix
+
+    from humps_msgs.msg import HumpCrossing
+
+    fix = writer.add_topic("/gnss/fix", "sensor_msgs/msg/NavSatFix")
+    writer.write(fix, serialize_message(NavSatFix(latitude=48.1, longitude=11.5)), t + 2, t + 2)
+    crossing = writer.add_topic("/humps/hump_crossings", "humps_msgs/msg/HumpCrossing")
+    writer.write(crossing, serialize_message(HumpCrossing(latitude_deg=48.1,
+                                                          longitude_deg=11.5)), t + 3, t + 3)
+    crossing_fix = writer.add_topic("/humps/hump_crossing_fixes", "sensor_msgs/msg/NavSatFix")
+    writer.write(crossing_fix, serialize_message(NavSatFix(latitude=48.1, longitude=11.5)),
+                 t + 3, t + 3)
     writer.finish()
     # And a scene of one run, as `humps scene` writes it.
     from humps_sim.apps.scene_log import LoggedRun, SceneOfRun, write_scene
@@ -104,6 +120,10 @@ def message_paths(layout):
             yield panel, config["topicPath"]
         for topic in config.get("topics", {}):      # a 3D panel's topics
             yield panel, topic
+        if "followTopic" in config:                 # a map panel's
+            yield panel, config["followTopic"]
+        for topic in config.get("topicColors", {}):
+            yield panel, topic
 
 
 def resolve(topics, path):
@@ -137,7 +157,14 @@ def test_every_topic_and_field_of_the_layout_is_in_a_study_log(tmp_path):
     seen = {resolve(topics, path) for _, path in message_paths(layout)}
     # The panels the README promises.
     assert {"/humps/driver_response", "/humps/vehicle_response", "/humps/comfort_metrics",
-            "/imu/data", "/humps/scene", "/humps/scene_head_accelerations"} <= seen
+            "/imu/data", "/humps/scene", "/humps/scene_head_accelerations", "/gnss/fix",
+            "/humps/hump_crossings", "/humps/hump_crossing_fixes"} <= seen
+    # The map draws NavSatFix topics only: the drive's fixes and the crossings' positions.
+    route_map = layout["configById"]["Map!crossings"]
+    assert {topics[t][0] for t in [route_map["followTopic"], *route_map["topicColors"]]} == \
+        {"sensor_msgs/msg/NavSatFix"}
+    assert set(route_map["topicColors"]) == {"/gnss/fix", "/humps/hump_crossing_fixes"}
+    assert layout["configById"]["Table!crossings"]["topicPath"] == "/humps/hump_crossings"
     # The 3D panel draws the scene in its own frame; the head's plot is on the timeline.
     assert layout["configById"]["3D!scene"]["followTf"] == "crossing"
     assert all(p["timestampMethod"] == "headerStamp"

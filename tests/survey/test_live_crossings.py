@@ -1,5 +1,6 @@
-"""hump_crossings from a running comfort node while `humps imu-play` streams a drive, and the
-recorder recording them (real processes over DDS)."""
+"""hump_crossings from a running comfort node while `humps imu-play` streams a drive and its
+NavSatFix fixes, each crossing with its position, and the recorder recording them (real
+processes over DDS)."""
 
 import os
 import shutil
@@ -13,15 +14,24 @@ import numpy as np
 import pytest
 from waiting import wait_until
 
+from humps_sim.cli.survey import write_drive_mcap
 from humps_sim.core import drive_sim as ds
 from humps_sim.core import survey as sv
 from humps_sim.core.vehicles import get_vehicle, vehicle_to_yaml
-from humps_sim.io import imu_mcap as mcap_io
+from humps_sim.io.gnss import GnssTrack
 from humps_sim.io.mcap_reader import open_log
 from humps_sim.ros import qos
 from humps_sim.ros.log_messages import typed_messages
 
 VEHICLE = get_vehicle("bmw_e90").params
+
+
+def metres_apart(a, b):
+    """Distance [m] between two points given in degrees (a local tangent plane)."""
+    lat = np.radians(b["latitude_deg"])
+    north = np.radians(a["latitude_deg"] - b["latitude_deg"]) * 6378137.0
+    east = np.radians(a["longitude_deg"] - b["longitude_deg"]) * 6378137.0 * np.cos(lat)
+    return float(np.hypot(north, east))
 T0 = 1_000_000_000 * 1_000_000_000
 
 
@@ -37,17 +47,18 @@ def drive():
 @pytest.mark.slow
 def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ros_env,
                                                      tmp_path):
-    from sensor_msgs.msg import Imu
+    from sensor_msgs.msg import Imu, NavSatFix
 
     from humps_msgs.msg import HumpCrossing
 
     namespace = f"/live_survey_{os.getpid()}"
     imu_topic = f"{namespace}/imu"
+    fix_topic = f"{namespace}/fix"
     d = drive()
-    data = mcap_io.ImuData(T0 + np.round(d.imu_time_s * 1e9).astype(np.int64), d.acceleration,
-                           d.angular_velocity, None, "imu_link")
+    track = GnssTrack(T0 + np.round(d.gnss_time_s * 1e9).astype(np.int64), d.latitude_deg,
+                      d.longitude_deg, d.altitude_m, d.speed_mps)
     log = tmp_path / "drive.mcap"
-    mcap_io.write_imu_mcap(log, data)
+    write_drive_mcap(log, T0 + np.round(d.imu_time_s * 1e9).astype(np.int64), d, track, 1.5)
     offline = sv.survey(sv.Recording(d.imu_time_s, d.acceleration), VEHICLE)
     expected = offline.by_kind("raised_crossing")
     assert len(expected) == 2
@@ -60,14 +71,19 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
                            name="recorder_node")
     ros_process("comfort_node", "--ros-args", "-r", f"__ns:={namespace}",
                 "-p", f"imu_topic:={imu_topic}", "-p", "imu.hump_crossings:=true",
+                "-p", f"imu.navsatfix_topic:={fix_topic}",
                 "-p", "imu.head_estimate:=false", "-p", "imu.end_timeout_s:=3.0",
                 "--params-file", str(params), name="comfort_node")
-    received, first_sample = [], []
+    received, first_sample, fixes = [], [], []
     lock = threading.Lock()
 
     def on_crossing(msg):
         with lock:
             received.append((msg, time.monotonic()))
+
+    def on_fix(msg):
+        with lock:
+            fixes.append(msg)
 
     def on_imu(_msg):
         if not first_sample:
@@ -76,14 +92,20 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
     sub = ros_client.node.create_subscription(HumpCrossing, f"{namespace}/hump_crossings",
                                               on_crossing, qos.PIPELINE)
     imu_sub = ros_client.node.create_subscription(Imu, imu_topic, on_imu, qos.IMU_INPUT)
+    fix_sub = ros_client.node.create_subscription(NavSatFix, f"{namespace}/hump_crossing_fixes",
+                                                  on_fix, qos.PIPELINE)
     try:
         wait_until(lambda: sub.get_publisher_count() > 0, 60,
                    "the comfort node's hump_crossings publisher")
         exe = shutil.which("humps", path=ros_env.get("PATH"))
         command = [exe] if exe else [sys.executable, "-m", "humps_sim.cli"]
-        play = subprocess.run(command + ["imu-play", str(log), "--topic", imu_topic],
+        play = subprocess.run(command + ["imu-play", str(log), "--topic", imu_topic,
+                                         "--fix-topic", fix_topic],
                               env=ros_env, capture_output=True, text=True, timeout=120)
         assert play.returncode == 0, play.stderr
+        # Every fix up to the last sample, each when its stamp was due.
+        due = int(np.sum(track.stamps_ns <= T0 + round(d.imu_time_s[-1] * 1e9)))
+        assert f", {due} sensor_msgs/NavSatFix on {fix_topic}" in play.stdout, play.stdout
         wait_until(lambda: len([m for m, _ in received if m.kind == m.KIND_RAISED_CROSSING])
                    >= 2, 15, "two raised crossings on hump_crossings")
         time.sleep(1.0)
@@ -92,20 +114,33 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
     finally:
         ros_client.node.destroy_subscription(sub)
         ros_client.node.destroy_subscription(imu_sub)
+        ros_client.node.destroy_subscription(fix_sub)
     raised = [(m, at) for m, at in received if m.kind == m.KIND_RAISED_CROSSING]
     assert len(raised) == 2
-    for (msg, at), want in zip(raised, expected):
+    for (msg, at), want, hump in zip(raised, expected, d.truth["humps"]):
         start = (msg.start.sec * 10 ** 9 + msg.start.nanosec - T0) / 1e9
         end = (msg.end.sec * 10 ** 9 + msg.end.nanosec - T0) / 1e9
         assert abs(start - want["start_s"]) < 0.05
         assert msg.vdv_z_mps175 > 0 and msg.mtvv_z_mps2 > 0 and msg.comfort_class
-        assert msg.band_high_hz == 45.0 and np.isnan(msg.latitude_deg)
+        assert msg.band_high_hz == 45.0
+        # Its position from the fixes (1 Hz, 1.5 m noise on each axis) at the front axle's
+        # impact: the hump's within 5 m (3.3 times the noise).
+        assert metres_apart({"latitude_deg": msg.latitude_deg,
+                             "longitude_deg": msg.longitude_deg}, hump) < 5.0
         # Within 2 s of the end of the crossing's window (its last activity + POST_S), in
         # the stream's time as the node received it (imu-play plays in real time).
         latency = at - (first_sample[0] + end + sv.POST_S)
         assert latency <= 2.0, latency
+    # Each positioned crossing also as a NavSatFix (the map's), stamped at its start.
+    positioned = [m for m, _ in received if np.isfinite(m.latitude_deg)]
+    assert len(positioned) >= 2
+    assert [(f.header.stamp.sec, f.header.stamp.nanosec, f.latitude) for f in fixes] == \
+        [(m.start.sec, m.start.nanosec, m.latitude_deg) for m in positioned]
     # The recorder took them with the rest of the namespace.
-    recorded = [m for record, m in typed_messages(open_log(output))
+    log_messages = list(typed_messages(open_log(output)))
+    recorded = [m for record, m in log_messages
                 if record.topic.name == f"{namespace}/hump_crossings"]
     assert len(recorded) == len(received)
     assert [m.start for m in recorded] == [m.start for m, _ in received]
+    assert len([m for record, m in log_messages
+                if record.topic.name == f"{namespace}/hump_crossing_fixes"]) == len(fixes)

@@ -145,8 +145,8 @@ def test_class_c_road_no_pothole_as_a_hump(class_c_drive):
     longer take its sign, nor lift a pothole into a raised crossing."""
     drive, result = class_c_drive
     recall, precision, _, potholes = score(result, drive.truth)
-    # Measured over three seeded drives: recall 75-80 % (was 65-80 %), precision 100 % (was
-    # 87-100 %), no pothole as a hump (was 2).
+    # Measured over three seeded drives: recall 75-80 % (was 65-80 %), precision 94-100 %
+    # (was 87-100 %), no pothole as a hump (was 2); this one 80 % and 100 %.
     assert potholes == 0 and precision >= 0.95 and recall >= 0.75
 
 

@@ -10,6 +10,14 @@ from humps_sim.core.vehicles import get_vehicle
 VEHICLE = get_vehicle("bmw_e90").params
 
 
+def metres_apart(a, b):
+    """Distance [m] between two points given in degrees (a local tangent plane)."""
+    lat = np.radians(b["latitude_deg"])
+    north = np.radians(a["latitude_deg"] - b["latitude_deg"]) * 6378137.0
+    east = np.radians(a["longitude_deg"] - b["longitude_deg"]) * 6378137.0 * np.cos(lat)
+    return float(np.hypot(north, east))
+
+
 def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
     route = ds.route_from_dict({
         "humps": [{"at_m": 100 + 150 * i, "preset": p, "speed_kmh": v} for i, (p, v) in
@@ -20,10 +28,19 @@ def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
     drive = ds.simulate_drive(route, VEHICLE, True)
     offline = sv.survey(sv.Recording(drive.imu_time_s, drive.acceleration), VEHICLE)
     stamps = 10 ** 18 + np.round(drive.imu_time_s * 1e9).astype(np.int64)
+    fix_stamps = 10 ** 18 + np.round(drive.gnss_time_s * 1e9).astype(np.int64)
     stream = CrossingStream(VEHICLE)
     reported = []          # (crossing, the stream's time when it was reported)
     chunk = 10             # 0.1 s at 100 Hz, the node's drain period
+    fed = 0
     for i in range(0, stamps.size, chunk):
+        # The GNSS fixes as a NavSatFix topic delivers them: each once it is due.
+        due = int(np.searchsorted(fix_stamps, stamps[min(i + chunk, stamps.size) - 1],
+                                  side="right"))
+        if due > fed:
+            stream.add_fixes(fix_stamps[fed:due], drive.latitude_deg[fed:due],
+                             drive.longitude_deg[fed:due])
+            fed = due
         for c in stream.feed(stamps[i:i + chunk], drive.acceleration[i:i + chunk]):
             reported.append((c, (stamps[min(i + chunk, stamps.size) - 1] - 10 ** 18) / 1e9))
     reported += [(c, drive.imu_time_s[-1]) for c in stream.finish()]
@@ -31,7 +48,11 @@ def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
     assert len(starts) == len(set(np.round(starts, 1)))        # each once
     raised = [(c, at) for c, at in reported if c["kind"] == "raised_crossing"]
     assert len(raised) == len(offline.by_kind("raised_crossing")) == 5
-    for (c, at), o in zip(raised, offline.by_kind("raised_crossing")):
+    for (c, at), o, hump in zip(raised, offline.by_kind("raised_crossing"),
+                                drive.truth["humps"]):
+        # Its position from the fixes (1 Hz, 1.5 m noise on each axis): the hump's within
+        # 5 m (3.3 times the noise).
+        assert metres_apart(c, hump) < 5.0
         # The same crossing as offline, its onset to within a sample or two.
         assert abs((c["start_ns"] - 10 ** 18) / 1e9 - o["start_s"]) < 0.05
         # Reported within 2 s of the end of its figures' window (its last activity + 1 s).

@@ -1,7 +1,7 @@
 """``humps`` subcommands for real vehicle IMU data.
 
     humps imu-import DATA.csv --out LOG.mcap [--columns ...] [--units ...] [--frame-id ...]
-    humps imu-play DATA.csv|LOG.mcap [--rate R] [--topic /imu/data]
+    humps imu-play DATA.csv|LOG.mcap [--rate R] [--topic /imu/data] [--fix-topic T]
     humps imu-analyze DATA.csv|LOG.mcap [--json] [--axis-map ...] [--window S --hop S]
 
 ``imu-import`` turns a CSV of time and accelerations (gravity included, as
@@ -134,6 +134,7 @@ def cmd_play(args) -> int:
     data = _load(args, "imu-play", "plays", "published")
     if len(data) == 0:
         raise CommandError(f"{args.input}: no samples", EXIT_FAILED)
+    fixes = _fixes_to_play(args)
     messages = encode_imu(data)
     stamps = data.stamps_ns
     session = RosSession("humps_imu_play")
@@ -144,6 +145,11 @@ def cmd_play(args) -> int:
         # 1000 deep rather than a driver's 5: on a loaded machine the reader's thread may
         # run late, and a 5-deep history would be overwritten before it takes the samples.
         pub = node.create_publisher(Imu, args.topic, qos.IMU_INPUT)
+        fix_pub = None
+        if fixes:
+            from sensor_msgs.msg import NavSatFix
+
+            fix_pub = node.create_publisher(NavSatFix, args.fix_topic, qos.IMU_INPUT)
         deadline = time.monotonic() + args.wait
         while args.wait > 0 and pub.get_subscription_count() == 0:
             if time.monotonic() > deadline:
@@ -159,9 +165,13 @@ def cmd_play(args) -> int:
         t0 = int(stamps[0])
         scale = 1.0 / (1e9 * args.rate)
         i, n = 0, len(messages)
+        j = 0
         while i < n:
             now = time.monotonic() - start
             # Publish everything due; sleep until the next one.
+            while j < len(fixes) and (fixes[j][0] - t0) * scale <= now:
+                fix_pub.publish(fixes[j][1])
+                j += 1
             while i < n and (int(stamps[i]) - t0) * scale <= now:
                 pub.publish(messages[i])
                 i += 1
@@ -182,6 +192,7 @@ def cmd_play(args) -> int:
             time.sleep(0.1)
         print(f"published {published} sensor_msgs/Imu messages on {args.topic} in "
               f"{elapsed:.2f} s (rate {args.rate:g})"
+              + (f", {j} sensor_msgs/NavSatFix on {args.fix_topic}" if fixes else "")
               + ("" if args.no_end_marker else ", then the end-of-stream marker"))
     except (KeyboardInterrupt, ExternalShutdownException) as exc:
         code = getattr(exc, "exit_code", 130)
@@ -191,6 +202,25 @@ def cmd_play(args) -> int:
     finally:
         session.close()
     return EXIT_OK
+
+
+def _fixes_to_play(args) -> list:
+    """The log's NavSatFix messages for --fix-topic: (stamp [ns], CDR), or [] without it."""
+    if not args.fix_topic:
+        return []
+    from humps_sim.io.gnss import GnssError, navsatfix_messages
+
+    if not str(args.input).lower().endswith(".mcap"):
+        raise CommandError(f"--fix-topic: the fixes are played from an MCAP log's "
+                           f"sensor_msgs/NavSatFix; {args.input} is not a log", EXIT_USAGE)
+    try:
+        fixes = navsatfix_messages(args.input)
+    except GnssError as exc:
+        raise CommandError(str(exc), EXIT_FAILED) from None
+    if not fixes:
+        raise CommandError(f"{args.input}: no sensor_msgs/NavSatFix to play on --fix-topic",
+                           EXIT_FAILED)
+    return fixes
 
 
 def _stream_config(args):
@@ -306,6 +336,9 @@ def add_commands(sub) -> None:
                    help="wait up to S s for a subscriber, else fail (0: play anyway; default 10)")
     p.add_argument("--no-end-marker", action="store_true",
                    help="do not send the end-of-stream marker (the node ends on its timeout)")
+    p.add_argument("--fix-topic", default=None, metavar="T",
+                   help="also publish the log's sensor_msgs/NavSatFix on T, in time with the "
+                        "samples (MCAP logs; the comfort node's imu.navsatfix_topic)")
     _add_force_argument(p, "play")
     _add_csv_arguments(p, "DATA.csv")
     p.set_defaults(func=_guard(cmd_play))

@@ -215,9 +215,12 @@ def moving_average(x: np.ndarray, n: int) -> np.ndarray:
     return (c[n:] - c[:-n]) / n
 
 
-def _rolling_quantile(x: np.ndarray, rate_hz: float, span_s: float, q: float) -> np.ndarray:
+def _rolling_quantile(x: np.ndarray, rate_hz: float, span_s: float, q: float,
+                      mirror: bool = False) -> np.ndarray:
     """The ``q`` quantile of ``x`` over ``span_s`` around each sample, vectorised by blocks:
-    quantiles of blocks of span / 4, then the median of the four or five blocks around."""
+    quantiles of blocks of span / 4, then the median of the four or five blocks around.
+    At the ends the blocks are padded with the end block, or (``mirror``) with the blocks
+    next to it."""
     n = x.size
     block = max(int(span_s * rate_hz / 4), 1)
     if n <= 4 * block:
@@ -226,7 +229,10 @@ def _rolling_quantile(x: np.ndarray, rate_hz: float, span_s: float, q: float) ->
     blocks = np.quantile(x[:m * block].reshape(m, block), q, axis=1)
     if n > m * block:
         blocks = np.append(blocks, np.quantile(x[m * block:], q))
-    padded = np.concatenate([np.full(2, blocks[0]), blocks, np.full(2, blocks[-1])])
+    if mirror and blocks.size >= 3:
+        padded = np.concatenate([blocks[2:0:-1], blocks, blocks[-2:-4:-1]])
+    else:
+        padded = np.concatenate([np.full(2, blocks[0]), blocks, np.full(2, blocks[-1])])
     windows = np.lib.stride_tricks.sliding_window_view(padded, 5)
     smooth = np.median(windows, axis=1)
     centres = (np.arange(blocks.size) + 0.5) * block
@@ -362,15 +368,21 @@ def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
     envelope = np.sqrt(np.maximum(moving_average(body * body,
                                                  int(round(ENVELOPE_S * rate_hz))), 0.0))
     background = _rolling_quantile(envelope, rate_hz, BACKGROUND_S, BACKGROUND_QUANTILE)
-    # The body's vertical velocity in the body band: the integral of a difference of moving
-    # averages is itself a finite filter of the signal (its weights sum to zero), so it does
-    # not drift.  Its road background is the median of its running r.m.s. over the stretch.
-    velocity = np.cumsum(body) / rate_hz
+    # The body's vertical velocity in the body band: the same difference of moving averages
+    # taken of the vertical's integral, a finite filter of the signal (no drift, and no
+    # offset from the recording's first samples, which the integral of the band would carry
+    # to its end).  Its road background is the median of its running r.m.s. over the stretch.
+    integral = np.cumsum(vertical - float(np.median(vertical))) / rate_hz
+    velocity = (moving_average(integral, int(round(BODY_FAST_S * rate_hz)))
+                - moving_average(integral, int(round(BODY_SLOW_S * rate_hz))))
     velocity_rms = np.sqrt(np.maximum(moving_average(velocity * velocity,
                                                      int(round(VELOCITY_RMS_S * rate_hz))),
                                       0.0))
     if vertical.size >= BACKGROUND_S * rate_hz:
-        velocity_background = _rolling_quantile(velocity_rms, rate_hz, BACKGROUND_S, 0.5)
+        # Mirrored at the ends: an event near the end of a stream's buffer counts once in its
+        # own background, not in every block the padding would repeat it into.
+        velocity_background = _rolling_quantile(velocity_rms, rate_hz, BACKGROUND_S, 0.5,
+                                                mirror=True)
     else:
         # Less road than one background stretch (a window cut around one event): the event
         # is much of it, so its median is the event's, not the road's; no such criterion.

@@ -7,7 +7,11 @@ every ``EVERY_S`` of new data the buffer is surveyed whole
 speed from the impacts' timing with the vehicle's wheelbase), and a crossing
 is reported once its last activity lies ``survey.MERGE_S`` before the
 buffer's end (nothing later can still join it) and it has not been reported
-before (the same front-axle impact, to within ``SAME_S``).  The latency is
+before (the same front-axle impact to within ``SAME_S``, or a stretch overlapping a
+reported one's).  GNSS fixes fed
+beside the samples (:meth:`CrossingStream.add_fixes`, a NavSatFix topic's)
+give each crossing its position at its front axle's impact, as the offline
+survey gives it.  The latency is
 therefore the merge gap plus at most ``EVERY_S``, counted from the crossing's
 last activity; from the end of its figures' window (``survey.POST_S`` later)
 it is 1 s plus ``EVERY_S``.
@@ -25,6 +29,8 @@ EVERY_S = 0.5
 """The buffer is surveyed after this much new data [s]."""
 EDGE_S = 5.0
 """A crossing starting this close to a full buffer's start was reported before [s]."""
+FIX_MARGIN_S = 5.0
+"""GNSS fixes are kept this much longer than the samples [s]."""
 SAME_S = 0.5
 """Two reports whose front-axle impacts are closer than this are the same crossing [s]."""
 
@@ -39,8 +45,28 @@ class CrossingStream:
         self._stamps = np.zeros(0, dtype=np.int64)
         self._acc = np.zeros((0, 3))
         self._since = 0
-        self._reported: list[int] = []
+        self._reported: list[tuple[int, int]] = []     # (start, end) [ns] of each report
         self.count = 0
+        self._fix_ns = np.zeros(0, dtype=np.int64)
+        self._fix_deg = np.zeros((0, 2))
+
+    def add_fixes(self, stamps_ns, latitude_deg, longitude_deg) -> None:
+        """GNSS fixes on the samples' time base; a fix without a finite position is left out.
+        Fixes older than the kept samples (and a stretch the interpolation needs) are
+        dropped."""
+        stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
+        deg = np.column_stack([np.asarray(latitude_deg, dtype=float).reshape(-1),
+                               np.asarray(longitude_deg, dtype=float).reshape(-1)])
+        ok = np.all(np.isfinite(deg), axis=1)
+        self._fix_ns = np.concatenate([self._fix_ns, stamps[ok]])
+        self._fix_deg = np.vstack([self._fix_deg, deg[ok]])
+        order = np.argsort(self._fix_ns, kind="stable")
+        self._fix_ns, self._fix_deg = self._fix_ns[order], self._fix_deg[order]
+        if self._fix_ns.size == 0:
+            return
+        newest = self._fix_ns[-1] if self._stamps.size == 0 else self._stamps[-1]
+        keep = self._fix_ns >= newest - int((BUFFER_S + FIX_MARGIN_S) * 1e9)
+        self._fix_ns, self._fix_deg = self._fix_ns[keep], self._fix_deg[keep]
 
     def feed(self, stamps_ns, acceleration) -> list[dict]:
         stamps = np.asarray(stamps_ns, dtype=np.int64)
@@ -66,7 +92,12 @@ class CrossingStream:
 
     def _survey(self, final: bool) -> list[dict]:
         t0 = int(self._stamps[0])
-        rec = survey.Recording((self._stamps - t0) / 1e9, self._acc)
+        fixes = {}
+        if self._fix_ns.size >= 2:
+            # Positions only: a NavSatFix carries no speed, so the speed stays the axles'.
+            fixes = {"gnss_time_s": (self._fix_ns - t0) / 1e9,
+                     "latitude_deg": self._fix_deg[:, 0], "longitude_deg": self._fix_deg[:, 1]}
+        rec = survey.Recording((self._stamps - t0) / 1e9, self._acc, **fixes)
         try:
             result = survey.survey(rec, self.vehicle)
         except survey.SurveyError:
@@ -80,16 +111,21 @@ class CrossingStream:
             if full and c["start_s"] < EDGE_S:
                 continue        # cut by the buffer's start: reported when it was whole
             start_ns = t0 + int(round(c["start_s"] * 1e9))
-            if any(abs(start_ns - r) < SAME_S * 1e9 for r in self._reported):
+            end_ns = t0 + int(round(c["end_s"] * 1e9))
+            # The same crossing: its front-axle impact within SAME_S of a reported one's, or
+            # its stretch overlapping one (the onset of a crossing can move by more as the
+            # road's background around it is measured over more road).
+            margin = int(SAME_S * 1e9)
+            if any(start_ns < e + margin and end_ns > s - margin for s, e in self._reported):
                 continue
-            self._reported.append(start_ns)
+            self._reported.append((start_ns, end_ns))
             self.count += 1
             c = dict(c, index=self.count, start_ns=start_ns,
                      end_ns=t0 + int(round(c["end_s"] * 1e9)),
                      window_s=[c["window_s"][0] - c["start_s"], c["window_s"][1] - c["start_s"]])
             out.append(c)
         oldest = int(self._stamps[0])
-        self._reported = [r for r in self._reported if r >= oldest - int(SAME_S * 1e9)]
+        self._reported = [r for r in self._reported if r[1] >= oldest - int(SAME_S * 1e9)]
         return out
 
 

@@ -132,6 +132,24 @@ def add_gnss_topics(writer, track: GnssTrack, sigma_m: float) -> int:
     return count
 
 
+def navsatfix_messages(path) -> list:
+    """Every sensor_msgs/NavSatFix of a log as (header stamp [ns], CDR bytes), in stamp
+    order: what ``humps imu-play --fix-topic`` publishes beside the samples."""
+    from mcap.reader import make_reader
+
+    out = []
+    try:
+        with open(path, "rb") as stream:
+            for schema, _channel, message in make_reader(stream).iter_messages():
+                if schema is not None and schema.name == NAVSATFIX_TYPE:
+                    out.append((decode_navsatfix(message.data)[0], bytes(message.data)))
+    except Exception as exc:  # noqa: BLE001 - a broken log is one line, whatever the library raises
+        raise GnssError(f"{path}: GNSS messages unreadable ({type(exc).__name__}: {exc})") \
+            from None
+    out.sort(key=lambda m: m[0])
+    return out
+
+
 def read_gnss_mcap(path) -> GnssTrack | None:
     """The NavSatFix (and TwistStamped speed) of a log; None when it has no NavSatFix."""
     from mcap.reader import make_reader
@@ -248,5 +266,6 @@ def find_location_file(imu_path) -> Path | None:
 
 
 __all__ = ["GnssTrack", "GnssError", "read_gnss_mcap", "read_gnss_csv", "write_gnss_csv",
-           "add_gnss_topics", "find_location_file", "encode_navsatfix", "decode_navsatfix",
+           "add_gnss_topics", "find_location_file", "navsatfix_messages", "encode_navsatfix",
+           "decode_navsatfix",
            "FIX_TOPIC", "VEL_TOPIC", "NAVSATFIX_TYPE"]

@@ -50,6 +50,8 @@ _END = END_OF_STREAM_FRAME_ID.encode()
 _END_LENGTH = (len(_END) + 1).to_bytes(4, "little")
 
 HUMP_CROSSINGS = "hump_crossings"
+HUMP_CROSSING_FIXES = "hump_crossing_fixes"
+MAX_PENDING_FIXES = 2000
 DEFAULT_END_TIMEOUT_S = 2.0
 # Each batch has a fixed cost: 0.1 s took 7.7 % of a core at 1 kHz, 0.05 s 12.3 %.
 DEFAULT_PROCESS_PERIOD_S = 0.1
@@ -142,13 +144,31 @@ class ImuInput:
             description="survey the stream and publish each crossing on hump_crossings "
                         "(humps_msgs/HumpCrossing; the speed from the axle delay with the "
                         "vehicle.* parameters' wheelbase) [-]"))
+        node.declare_parameter("imu.navsatfix_topic", "", ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING, read_only=True,
+            description="sensor_msgs/NavSatFix topic whose fixes give each crossing on "
+                        "hump_crossings its position, and publish it on "
+                        "hump_crossing_fixes ('': none, nothing subscribed) [-]"))
         self.crossing_publisher = None
         self.crossings = None
+        self.fix_subscription = None
+        self.fix_publisher = None
+        self._pending_fixes = []
         if node.get_parameter("imu.hump_crossings").value:
             from humps_msgs.msg import HumpCrossing
 
             self.crossing_publisher = node.create_publisher(HumpCrossing, HUMP_CROSSINGS,
                                                             qos.PIPELINE)
+            fix_topic = node.get_parameter("imu.navsatfix_topic").value
+            if fix_topic:
+                from sensor_msgs.msg import NavSatFix
+
+                self.fix_topic = node.resolve_topic_name(fix_topic)
+                # Fixes come at 1-10 Hz: an executor callback each costs nothing.
+                self.fix_subscription = node.create_subscription(
+                    NavSatFix, self.fix_topic, self._on_fix, qos.IMU_INPUT)
+                self.fix_publisher = node.create_publisher(NavSatFix, HUMP_CROSSING_FIXES,
+                                                           qos.PIPELINE)
         period = node.get_parameter("imu.process_period_s").value
         self.timer = node.create_timer(period, self._tick)
         self.log.info(f"IMU input: {self.topic} (best effort, depth {qos.IMU_INPUT.depth}) -> "
@@ -196,6 +216,21 @@ class ImuInput:
         return SetParametersResult(successful=True)
 
     # -- input ------------------------------------------------------------------------------
+    def _on_fix(self, msg) -> None:
+        # STATUS_NO_FIX (-1): the receiver has no position.
+        if msg.status.status < 0:
+            return
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._pending_fixes.append((stamp, msg.latitude, msg.longitude))
+        if len(self._pending_fixes) > MAX_PENDING_FIXES:   # no IMU stream to take them
+            del self._pending_fixes[:len(self._pending_fixes) // 2]
+
+    def _take_fixes(self) -> None:
+        pending, self._pending_fixes = self._pending_fixes, []
+        if self.crossings is not None and pending:
+            self.crossings.add_fixes(np.array([f[0] for f in pending], dtype=np.int64),
+                                     [f[1] for f in pending], [f[2] for f in pending])
+
     @staticmethod
     def _unused_callback(_data) -> None:
         """Never called: the helper node is not spun; _drain takes the messages."""
@@ -268,6 +303,7 @@ class ImuInput:
         self._streams = max(self._streams, proc.stream_id)
         self._publish(proc, results)
         if self.crossings is not None:
+            self._take_fixes()
             self._publish_crossings(proc.stream_id, data.frame_id,
                                     self.crossings.feed(data.stamps_ns, data.acceleration))
 
@@ -282,6 +318,7 @@ class ImuInput:
         if proc.active:
             self._publish(proc, proc.finish(reason))
         if self.crossings is not None:
+            self._take_fixes()
             crossings, self.crossings = self.crossings, None
             self._publish_crossings(proc.stream_id, "", crossings.finish())
 
@@ -324,6 +361,8 @@ class ImuInput:
         for c in crossings:
             self.crossing_publisher.publish(crossing_msg(c, stream_id, frame_id,
                                                          self.node.get_clock().now().to_msg()))
+            if self.fix_publisher is not None and c["latitude_deg"] is not None:
+                self.fix_publisher.publish(crossing_fix_msg(c, frame_id))
             self.log.info(f"IMU stream {stream_id}: crossing {c['index']} ({c['kind']}) at "
                           f"{c['start_ns'] / 1e9:.2f} s, peak {c['peak_mps2']:.2f} m/s^2")
 
@@ -363,6 +402,23 @@ def crossing_msg(c: dict, stream_id: int, frame_id: str, stamp):
     msg.band_high_hz = float(c["band"]["wk_covered_hz"][1])
     msg.window_start_s, msg.window_end_s = (float(v) for v in c["window_s"])
     msg.confidence = float(c["confidence"])
+    return msg
+
+
+def crossing_fix_msg(c: dict, frame_id: str):
+    """A crossing's position as sensor_msgs/NavSatFix, stamped at its front axle's impact
+    (what a map panel draws)."""
+    from sensor_msgs.msg import NavSatFix, NavSatStatus
+
+    msg = NavSatFix()
+    msg.header.stamp.sec = int(c["start_ns"] // 1_000_000_000)
+    msg.header.stamp.nanosec = int(c["start_ns"] % 1_000_000_000)
+    msg.header.frame_id = frame_id
+    msg.status.status = NavSatStatus.STATUS_FIX
+    msg.latitude = float(c["latitude_deg"])
+    msg.longitude = float(c["longitude_deg"])
+    msg.altitude = float("nan")
+    msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
     return msg
 
 
