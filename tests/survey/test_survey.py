@@ -357,3 +357,18 @@ def test_notes_for_a_slow_rate_and_no_gnss(tmp_path):
     assert any("no GNSS in the drive: no speeds (give --vehicle for the axle delay, at 20 Hz "
                "or more) and no positions" in n for n in notes)
     assert "GNSS none" in text
+
+
+def test_imu_play_fix_topic_bad_input_is_one_line(tmp_path):
+    """--fix-topic plays a log's NavSatFix: a CSV, or a log without fixes, is one line."""
+    route = tmp_path / "no_gnss.yaml"
+    route.write_text(yaml.safe_dump(dict(route_dict(humps=1, seed=2, gnss=False),
+                                         length_m=150)))
+    log, table = tmp_path / "no_gnss.mcap", tmp_path / "no_gnss.csv"
+    for out in (log, table):
+        assert run_humps(["simulate-drive", route, "--vehicle", "bmw_e90", "--out", out])[0] == 0
+    code, _, err = run_humps(["imu-play", table, "--fix-topic", "/gnss/fix", "--wait", "0"])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "--fix-topic" in err
+    code, _, err = run_humps(["imu-play", log, "--fix-topic", "/gnss/fix", "--wait", "0"])
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert "no sensor_msgs/NavSatFix to play on --fix-topic" in err
