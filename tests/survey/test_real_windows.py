@@ -79,8 +79,9 @@ def test_the_goals_met_on_real_windows(confusion):
 
 
 @pytest.mark.xfail(strict=True, reason="not met: 78 % of the bump windows found (asphalt 96 %, "
-                   "metal 60 %): a third of the metal bumps, short ridges that barely lift "
-                   "the body, start downward or hold too little of their window's energy")
+                   "metal 60 %): of the metal bumps, short ridges that barely lift the body, "
+                   "a fifth start downward and a fifth hold too little of their window's "
+                   "energy")
 def test_the_bump_goal_on_real_windows(confusion):
     bumps = (confusion["asphalt_bumps"]["raised_crossing"]
              + confusion["metal_bumps"]["raised_crossing"]) / 200

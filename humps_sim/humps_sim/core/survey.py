@@ -27,11 +27,15 @@ method and its measured accuracy.  The steps:
 4. **Classification** (:func:`classify`): a raised crossing (hump, table,
    bump) moves the body: its body-band peak stands out of the body band's
    own background, and the body's first large excursion is upward (the
-   front wheel is pushed up first).  A pothole's first excursion is
-   downward.  Anything else that triggers (a joint or a cover: wheel impacts
-   without body motion) is another short event.  Where the rate carries the
+   front wheel is pushed up first); "large" and the lift itself are also
+   measured against the road's own velocity background, where a drive is
+   long enough to have one.  A pothole's first excursion is downward.
+   Anything else that triggers (a joint or a cover: wheel impacts without
+   body motion) is another short event.  Where the rate carries the
    wheels' impacts (above 5 Hz), the delay between the front and the rear
    axle is the lag of the impacts' envelope autocorrelation within the event.
+   A hand-cut window around one event (the phone data sets) is decided as a
+   whole instead (:func:`classify_window`).
 5. **Speed**: the GNSS speed interpolated over the crossing, or the
    vehicle's wheelbase over the axle delay.
 6. **Figures** (:func:`crossing_figures`): ISO 2631-1 on the vertical axis
