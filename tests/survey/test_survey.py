@@ -121,8 +121,9 @@ def test_50_hz_drive_recall(drives):
 def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
     drive, result = drives[10.0]
     recall, precision, _, potholes = score(result, drive.truth)
-    # The goal is 90 %; measured 85-90 % over three seeded drives (90 % on this one).
-    assert recall >= 0.85 and precision >= 0.85 and potholes == 0
+    # The goal is 90 %: measured 90-100 % over three seeded drives (100 % on this one),
+    # precision 95-100 %.
+    assert recall >= 0.90 and precision >= 0.90 and potholes == 0
     assert result.band["weighted_figures"] is False
     assert any("no VDV, MTVV, weighted r.m.s. or comfort class" in n for n in result.notes)
     for c in result.crossings:
@@ -130,6 +131,32 @@ def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
         assert c["awz_wk_mps2"] is None and c["comfort_class"] is None
         assert c["axle_delay_s"] is None           # no wheel impacts at 10 Hz
         assert c["band"]["peak_band_hz"] == [0.0, 5.0]
+
+
+@pytest.fixture(scope="module")
+def class_c_drive():
+    route = ds.route_from_dict(route_dict(rate_hz=100.0, road_class="C"))
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    return drive, sv.survey(recording_of(drive), VEHICLE)
+
+
+def test_class_c_road_no_pothole_as_a_hump(class_c_drive):
+    """A class C road between the humps: the road's own velocity excursions before a hump no
+    longer take its sign, nor lift a pothole into a raised crossing."""
+    drive, result = class_c_drive
+    recall, precision, _, potholes = score(result, drive.truth)
+    # Measured over three seeded drives: recall 75-80 % (was 65-80 %), precision 94-100 %
+    # (was 87-100 %), no pothole as a hump (was 2); this one 80 % and 100 %.
+    assert potholes == 0 and precision >= 0.95 and recall >= 0.75
+
+
+@pytest.mark.xfail(strict=True, reason="not met: 75-80 % of the humps on a class C road; the "
+                   "rest are found but start downward (a road excursion larger than four "
+                   "times its background before the hump) and are taken for potholes")
+def test_class_c_road_recall_goal(class_c_drive):
+    drive, result = class_c_drive
+    recall, precision, _, _ = score(result, drive.truth)
+    assert recall >= 0.95 and precision >= 0.95
 
 
 def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():
@@ -330,3 +357,18 @@ def test_notes_for_a_slow_rate_and_no_gnss(tmp_path):
     assert any("no GNSS in the drive: no speeds (give --vehicle for the axle delay, at 20 Hz "
                "or more) and no positions" in n for n in notes)
     assert "GNSS none" in text
+
+
+def test_imu_play_fix_topic_bad_input_is_one_line(tmp_path):
+    """--fix-topic plays a log's NavSatFix: a CSV, or a log without fixes, is one line."""
+    route = tmp_path / "no_gnss.yaml"
+    route.write_text(yaml.safe_dump(dict(route_dict(humps=1, seed=2, gnss=False),
+                                         length_m=150)))
+    log, table = tmp_path / "no_gnss.mcap", tmp_path / "no_gnss.csv"
+    for out in (log, table):
+        assert run_humps(["simulate-drive", route, "--vehicle", "bmw_e90", "--out", out])[0] == 0
+    code, _, err = run_humps(["imu-play", table, "--fix-topic", "/gnss/fix", "--wait", "0"])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "--fix-topic" in err
+    code, _, err = run_humps(["imu-play", log, "--fix-topic", "/gnss/fix", "--wait", "0"])
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert "no sensor_msgs/NavSatFix to play on --fix-topic" in err
