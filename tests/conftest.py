@@ -20,10 +20,10 @@ No fixture imports rclpy: tests of the ROS-free core must stay ROS-free.
 ros_ws/test.sh runs the suite on two pytest-xdist workers.  Each worker has
 a ROS domain of its own (``_WORKER_DOMAIN``), so that the pipelines of one
 never see the other's; and each test file runs whole on one worker
-(``pytest_collection_modifyitems``), so that a module's shared pipeline is
-started once; tests/cluster, tests/foxglove and the two readers of
-``quick_study_run`` run whole on one worker (one set of emulated hosts, one
-``npm ci``, one ``run.sh --quick``).
+(``--dist loadfile``), so that a module's shared pipeline is started once,
+the longest files first (``pytest_collection_modifyitems``).  The two
+workers may each run ``run.sh --quick`` once (``quick_study_run``), and
+tests/foxglove's ``npm ci`` is guarded by a file lock.
 """
 import contextlib
 import itertools
@@ -54,35 +54,25 @@ if _WORKER and os.environ.get('ROS_DOMAIN_ID', '').strip():
     # Before any test: rclpy in this process and every child read it from the environment.
     os.environ['ROS_DOMAIN_ID'] = str(_worker_domain(int(os.environ['ROS_DOMAIN_ID']), _WORKER))
 
-# Run whole on one worker: the tests of each of these share a session fixture that must
-# exist once (the emulated hosts, npm ci, one run.sh --quick).
-_ONE_WORKER_GROUPS = {'cluster': 'cluster', 'foxglove': 'foxglove',
-                      'e2e/test_run_sh.py': 'quick study', 'report/test_report.py': 'quick study'}
-# The longest groups first (measured: each a minute or more on one worker), so that no long
-# group starts last and runs alone while the other worker idles.
-_LONG_FIRST = ('hostile/test_stalled_stage.py', 'cluster', 'quick study',
-               'pipeline/test_burst.py', 'survey/test_live_crossings.py')
-
-
-def _group_of(item, tests_dir: Path) -> str:
-    path = Path(str(item.fspath)).resolve()
-    try:
-        parts = path.relative_to(tests_dir).parts
-    except ValueError:
-        return str(path)
-    relative = '/'.join(parts)
-    return _ONE_WORKER_GROUPS.get(relative, _ONE_WORKER_GROUPS.get(parts[0], relative))
+# The longest files first (measured: each a minute or more on one worker), so that no long
+# file starts last and runs alone while the other worker idles.
+_LONG_FIRST = ('hostile/test_stalled_stage.py', 'cluster/test_cluster.py', 'e2e/test_run_sh.py',
+               'report/test_report.py', 'pipeline/test_burst.py', 'survey/test_live_crossings.py')
 
 
 def pytest_collection_modifyitems(config, items):
-    """Each test file (or group of ``_ONE_WORKER_GROUPS``) is one xdist group, the longest
-    first; within a group the collection order stays."""
+    """The longest test files first; within a file the collection order stays (test.sh's
+    ``--dist loadfile`` sends each file whole to one worker, in this order)."""
     tests_dir = Path(__file__).resolve().parent
-    groups = {id(item): _group_of(item, tests_dir) for item in items}
-    for item in items:
-        item.add_marker(pytest.mark.xdist_group(groups[id(item)]))
     rank = {name: i for i, name in enumerate(_LONG_FIRST)}
-    items.sort(key=lambda item: rank.get(groups[id(item)], len(rank)))
+
+    def file_rank(item):
+        try:
+            relative = Path(str(item.fspath)).resolve().relative_to(tests_dir).as_posix()
+        except ValueError:
+            return len(rank)
+        return rank.get(relative, len(rank))
+    items.sort(key=file_rank)
 
 
 @pytest.fixture(scope='session')

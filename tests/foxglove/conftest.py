@@ -1,5 +1,6 @@
 """Fixtures of the Foxglove tests: Foxglove's own client (Node.js), installed from npm."""
 
+import fcntl
 import json
 import shutil
 import subprocess
@@ -21,13 +22,16 @@ def foxglove_js():
                     "client (@foxglove/ws-protocol); install Node.js to run these tests")
     lock = JS_DIR / "package-lock.json"
     stamp = JS_DIR / "node_modules" / ".package-lock.json"
-    # npm writes node_modules/.package-lock.json; a copy newer than the lock is installed.
-    if not stamp.is_file() or stamp.stat().st_mtime < lock.stat().st_mtime:
-        done = subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--loglevel=error"],
-                              cwd=JS_DIR, capture_output=True, text=True, timeout=600)
-        if done.returncode != 0:
-            pytest.fail(f"npm ci in {JS_DIR} failed:\n{done.stdout}\n{done.stderr}",
-                        pytrace=False)
+    # Both test workers may get here at once: one installs while the other waits.
+    with open(JS_DIR / ".npm-ci.lock", "w") as guard:
+        fcntl.flock(guard, fcntl.LOCK_EX)
+        # npm writes node_modules/.package-lock.json; a copy newer than the lock is installed.
+        if not stamp.is_file() or stamp.stat().st_mtime < lock.stat().st_mtime:
+            done = subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--loglevel=error"],
+                                  cwd=JS_DIR, capture_output=True, text=True, timeout=600)
+            if done.returncode != 0:
+                pytest.fail(f"npm ci in {JS_DIR} failed:\n{done.stdout}\n{done.stderr}",
+                            pytrace=False)
     return JS_DIR
 
 

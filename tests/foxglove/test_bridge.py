@@ -166,9 +166,11 @@ def test_a_stalled_client_does_not_slow_the_pipeline(bridge, js_client):
           f"with a client reading everything, {with_stalled:.2f} with a stalled client")
     # The bridge's own work (taking every message from DDS) costs CPU on two cores; the
     # stalled client costs nothing more than a reading one: the SDK drops its oldest
-    # messages instead of making anyone wait.
-    assert with_stalled >= 0.7 * with_reader, (with_reader, with_stalled)
-    assert with_stalled >= 0.4 * without, (before, with_stalled, after)
+    # messages instead of making anyone wait.  A bridge that waited for it would stop the
+    # pipeline (a rate near zero); the bounds leave room for the other test worker's load,
+    # which moved the rate without any client from 96 to 67 runs/s within one test.
+    assert with_stalled >= 0.5 * with_reader, (with_reader, with_stalled)
+    assert with_stalled >= 0.25 * without, (before, with_stalled, after)
     log = bridge["log"].read_text()
     assert re.search(r"client 127\.0\.0\.1:\d+ is not keeping up: its outbox of 64 messages "
                      r"is full, the oldest are dropped", log), log[-3000:]
