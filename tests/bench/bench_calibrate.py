@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tests" / "calibration"))
+sys.path[:0] = [str(REPO / "tests" / "calibration"), str(REPO / "tests")]
 
 from synthetic_imu import START, imu_log, simulate_truth, truth_vehicle, write_csv  # noqa: E402
 

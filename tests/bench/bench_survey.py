@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tests" / "survey"))
+sys.path[:0] = [str(REPO / "tests" / "survey"), str(REPO / "tests")]
 
 from test_survey import VEHICLE, route_dict  # noqa: E402
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_runner import run_humps
 from synthetic_imu import START, imu_log, simulate_truth, truth_vehicle, write_csv
 
 from humps_sim.cli.main import main as humps
@@ -30,13 +31,6 @@ IMU_BEHIND_CG_M = 0.3
 ROUND_TOP = HumpDesign("circular", 3.7, 0.1)          # the uk_round_top preset
 TABLE = HumpDesign("trapezoidal", 6.7056, 0.0762, 6 * 0.3048 / 6.7056)  # us_22ft_table
 SUSPENSION = cal.DEFAULT_FIT
-
-
-def run_humps(args):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = humps([str(a) for a in args])
-    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")

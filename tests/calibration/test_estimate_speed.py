@@ -3,15 +3,13 @@ car and from cars whose masses and geometry are not the truth's: the speed from 
 impacts bounds the search, and a fit that does not explain the data says so instead of
 printing rates."""
 
-import contextlib
-import io
 import json
 from dataclasses import replace
 
 import pytest
+from cli_runner import run_humps
 from synthetic_imu import imu_log, simulate_truth, write_csv
 
-from humps_sim.cli.main import main as humps
 from humps_sim.core.params import HumpDesign
 from humps_sim.core.vehicles import get_vehicle
 
@@ -29,13 +27,6 @@ def truth():
                    front_damper_compression_nspm=3.3 * p.front_damper_compression_nspm,
                    rear_damper_extension_nspm=3.3 * p.rear_damper_extension_nspm,
                    rear_damper_compression_nspm=3.3 * p.rear_damper_compression_nspm)
-
-
-def run_humps(args):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = humps([str(a) for a in args])
-    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")

@@ -132,3 +132,18 @@ def test_second_run_is_a_fast_no_op():
     assert 'venv up to date' in r.stdout and 'build up to date' in r.stdout, r.stdout
     assert 'installing' not in r.stdout and 'building' not in r.stdout
     assert elapsed < 20, f'a no-op setup.sh took {elapsed:.1f} s'
+
+
+@pytest.mark.parametrize('value', ['two', '-1', '2.5', ' '])
+def test_a_bad_worker_count_is_one_line_and_exit_2(value):
+    """HUMPS_TEST_WORKERS: a whole number or nothing; anything else stops test.sh before
+    pytest starts, naming the variable and the value."""
+    if not (REPO / 'ros_ws' / 'install' / '.humps-build-stamp').exists():
+        pytest.skip('the workspace is not set up (run ros_ws/test.sh)')
+    r = subprocess.run([str(REPO / 'ros_ws' / 'test.sh'), 'tests/foundation/test_setup_prereqs.py'],
+                       env=dict(os.environ, HUMPS_TEST_WORKERS=value), capture_output=True,
+                       text=True, timeout=120, cwd=REPO)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert r.stderr.strip().splitlines() == [
+        f"test.sh: HUMPS_TEST_WORKERS must be a whole number (0: no workers), got '{value}'"]
+    assert 'test session starts' not in r.stdout

@@ -1,29 +1,20 @@
 """Surveying simulated drives against their truth (core.drive_sim -> core.survey, and the
 commands humps simulate-drive / humps survey on each format)."""
 
-import contextlib
-import io
 import json
 from dataclasses import replace
 
 import numpy as np
 import pytest
 import yaml
+from cli_runner import run_humps
 
-from humps_sim.cli.main import main as humps
 from humps_sim.core import drive_sim as ds
 from humps_sim.core import survey as sv
 from humps_sim.core.vehicles import get_vehicle
 
 PRESETS = ("uk_round_top", "us_12ft", "us_14ft", "us_22ft_table", "uk_flat_top")
 VEHICLE = get_vehicle("bmw_e90").params
-
-
-def run_humps(args):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = humps([str(a) for a in args])
-    return code, out.getvalue(), err.getvalue()
 
 
 def route_dict(rate_hz=100.0, seed=3, humps=20, road_class="B", gnss=True):

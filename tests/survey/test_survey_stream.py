@@ -11,11 +11,9 @@ VEHICLE = get_vehicle("bmw_e90").params
 
 
 def metres_apart(a, b):
-    """Distance [m] between two points given in degrees (a local tangent plane)."""
-    lat = np.radians(b["latitude_deg"])
-    north = np.radians(a["latitude_deg"] - b["latitude_deg"]) * 6378137.0
-    east = np.radians(a["longitude_deg"] - b["longitude_deg"]) * 6378137.0 * np.cos(lat)
-    return float(np.hypot(north, east))
+    """Distance [m] between two positions given as dicts of latitude_deg, longitude_deg."""
+    return float(ds.metres_between(a["latitude_deg"], a["longitude_deg"], b["latitude_deg"],
+                                   b["longitude_deg"]))
 
 
 def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():

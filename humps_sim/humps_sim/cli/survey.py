@@ -253,9 +253,11 @@ def _speed_from_positions(track, t):
     """Speed from the positions where the receiver gave none: a local line through 5 fixes."""
     import numpy as np
 
+    from humps_sim.core.drive_sim import EARTH_RADIUS_M
+
     lat0 = math.radians(float(np.nanmean(track.latitude_deg)))
-    north = np.radians(track.latitude_deg) * 6378137.0
-    east = np.radians(track.longitude_deg) * 6378137.0 * math.cos(lat0)
+    north = np.radians(track.latitude_deg) * EARTH_RADIUS_M
+    east = np.radians(track.longitude_deg) * EARTH_RADIUS_M * math.cos(lat0)
     speed = np.full(t.size, np.nan)
     for i in range(t.size):
         s = slice(max(i - 2, 0), min(i + 3, t.size))

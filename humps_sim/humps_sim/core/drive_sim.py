@@ -243,6 +243,15 @@ def _lat_lon(route: Route, east_m, north_m):
     return lat, lon
 
 
+def metres_between(lat_a_deg, lon_a_deg, lat_b_deg, lon_b_deg):
+    """Distance [m] between two positions [deg], on the tangent plane at b (``_lat_lon``'s
+    plane: exact enough over a route's few kilometres)."""
+    north = np.radians(np.subtract(lat_a_deg, lat_b_deg)) * EARTH_RADIUS_M
+    east = (np.radians(np.subtract(lon_a_deg, lon_b_deg)) * EARTH_RADIUS_M
+            * np.cos(np.radians(lat_b_deg)))
+    return np.hypot(north, east)
+
+
 def _boxcar(x: np.ndarray, n: int) -> np.ndarray:
     """Mean over the ``n`` samples ending at each one (causal, as a sensor's averaging)."""
     if n <= 1:
