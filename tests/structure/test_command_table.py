@@ -119,3 +119,13 @@ def test_optimise_refuses_a_count_out_of_range_before_sending(option, value, ros
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and option in lines[0], proc.stderr
     assert "no optimiser answered" not in proc.stderr
+
+
+def test_the_pipeline_nodes_that_do_not_discretise_the_driver_load_no_scipy():
+    """scipy takes 0.2 s of CPU to import; the road, half-car, comfort and recorder nodes
+    never call it (only the driver's discretisation does), and every pipeline starts them."""
+    code = ("import sys, json\n"
+            "import humps_sim.nodes.road_node, humps_sim.nodes.halfcar_node\n"
+            "import humps_sim.nodes.comfort_node, humps_sim.nodes.recorder_node\n"
+            "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy')))\n")
+    assert in_fresh_python(code) == []

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import scipy.linalg
 
 from . import kernels
 from .params import DriverParams, VehicleParams
@@ -189,6 +188,8 @@ def _discretise_block(a: np.ndarray, b: np.ndarray, h: float):
     big[:ns, :ns] = a * h
     big[:ns, ns:ns + nw] = b * h
     big[ns:ns + nw, ns + nw:] = np.eye(nw)
+    import scipy.linalg  # here: it takes 0.2 s to import, and a process that does not
+    # discretise the driver (the road, half-car and recorder nodes, most commands) skips it
     e = scipy.linalg.expm(big)
     gamma1 = e[:ns, ns:ns + nw]
     gamma2 = e[:ns, ns + nw:]

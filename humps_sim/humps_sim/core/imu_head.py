@@ -43,7 +43,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import scipy.linalg
 
 from . import driver as driver_model
 from . import kernels
@@ -218,6 +217,8 @@ def _stepper(driver: DriverParams, sample_period_s: float, seat_dof: bool,
     big[:ns, :ns] = a * h
     big[:ns, ns:ns + nw] = b * h
     big[ns:ns + nw, ns + nw:] = np.eye(nw)
+    import scipy.linalg  # here: it takes 0.2 s to import, and a process that does not
+    # discretise the driver (the road, half-car and recorder nodes, most commands) skips it
     e = scipy.linalg.expm(big)
     g1, g2 = e[:ns, ns:ns + nw], e[:ns, ns + nw:]
     n = matrices.n_dof
