@@ -34,3 +34,16 @@ def cpu_seconds(pid: int) -> float:
     except OSError:
         return 0.0
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run_together(commands: list, env: dict, timeout_s: float = 120.0) -> list:
+    """Each command run as ``subprocess.run(..., capture_output=True, text=True)`` would, all
+    at the same time: a ROS client's start (imports, discovery) is mostly waiting, so a test
+    that needs several waits once."""
+    started = [subprocess.Popen(c, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True) for c in commands]
+    done = []
+    for command, process in zip(commands, started):
+        out, err = process.communicate(timeout=timeout_s)
+        done.append(subprocess.CompletedProcess(command, process.returncode, out, err))
+    return done

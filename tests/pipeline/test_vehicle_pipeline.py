@@ -5,6 +5,7 @@ import math
 import subprocess
 
 import pytest
+from processes import run_together
 from waiting import wait_for, wait_until
 
 from humps_msgs.action import OptimiseHump
@@ -91,16 +92,13 @@ def test_humps_request_names_the_vehicle(pipeline, ros_env):
     _, namespace = pipeline
     base = ["humps", "request", "--namespace", namespace, "--preset", "uk_round_top",
             "--speed-kmh", "30", "--timeout", "60"]
-    ok = subprocess.run(base, capture_output=True, text=True, env=ros_env, timeout=120)
+    ok, bilateral, refused = run_together(
+        [base, base + ["--bilateral-tyre"], base + ["--vehicle", "city_bus"]], ros_env)
     assert ok.returncode == 0, ok.stderr
     # The pipeline's vehicle's tyre, asked of its half-car node: unilateral for a real car.
     assert f"vehicle {VEHICLE}, unilateral tyre, smooth road" in ok.stdout
-    bilateral = subprocess.run(base + ["--bilateral-tyre"], capture_output=True, text=True,
-                               env=ros_env, timeout=120)
     assert bilateral.returncode == 0, bilateral.stderr
     assert f"vehicle {VEHICLE}, bilateral tyre, smooth road" in bilateral.stdout
-    refused = subprocess.run(base + ["--vehicle", "city_bus"], capture_output=True, text=True,
-                             env=ros_env, timeout=120)
     assert refused.returncode == 1
     assert "vehicle_name = 'city_bus'" in refused.stderr
 

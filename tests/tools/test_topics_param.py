@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import run_together
 from waiting import wait_until
 
 from humps_msgs.msg import RunRequest
@@ -37,14 +38,15 @@ def client(pipeline, ros_client):
 def test_list_shows_the_pipeline_topics_with_types_and_counts(pipeline, ros_env):
     # Discovery without a daemon, on a loaded machine: a longer listen than the default
     # (a list after a short one can miss a topic, as `ros2 topic list --no-daemon` can).
-    listed = humps(ros_env, "topics", "list", "-t", "--namespace", pipeline, "--spin-time", "5")
-    assert listed.returncode == 0, listed.stderr
-    lines = listed.stdout.splitlines()
+    # The two listings listen at the same time (each waits its whole --spin-time).
+    short, verbose = run_together([["humps", "topics", "list", flag, "--namespace", pipeline,
+                                    "--spin-time", "5"] for flag in ("-t", "-v")], ros_env)
+    assert short.returncode == 0, short.stderr
+    lines = short.stdout.splitlines()
     for topic, kind in (("run_requests", "RunRequest"), ("comfort_metrics", "ComfortMetrics"),
                         ("driver_response", "DriverResponse")):
         assert f"{pipeline}/{topic} [humps_msgs/msg/{kind}]" in lines
     assert all(line.startswith(pipeline + "/") for line in lines), "--namespace narrows it"
-    verbose = humps(ros_env, "topics", "list", "-v", "--namespace", pipeline, "--spin-time", "5")
     assert verbose.returncode == 0, verbose.stderr
     published, subscribed = verbose.stdout.split("Subscribed topics:")
     # Two: the comfort node, and the road node's gate, which answers a request refused as
