@@ -49,43 +49,75 @@ def table_of(windows, kind_of):
             for name, values in windows.items()}
 
 
+def half_of(kinds, half):
+    """The table of one half: 0, the files with an even index in sorted order within each
+    class; 1, the odd ones."""
+    return {name: collections.Counter(k[half::2]) for name, k in kinds.items()}
+
+
 def share(table, name, kind="raised_crossing"):
     return table[name][kind] / sum(table[name].values())
 
 
-@pytest.fixture(scope="module")
-def confusion(windows):
-    return table_of(windows, lambda v: sv.classify_window(recording(v))["kind"])
+def bump_share(table):
+    """The bump goal's share: asphalt and metal bumps pooled."""
+    found = sum(table[name]["raised_crossing"] for name in ("asphalt_bumps", "metal_bumps"))
+    return found / sum(sum(table[name].values()) for name in ("asphalt_bumps", "metal_bumps"))
 
+
+@pytest.fixture(scope="module")
+def window_kinds(windows):
+    """Each file's kind as a window, in sorted order within each class."""
+    return {name: [sv.classify_window(recording(v))["kind"] for v in values]
+            for name, values in windows.items()}
+
+
+@pytest.fixture(scope="module")
+def confusion(window_kinds):
+    return {name: collections.Counter(k) for name, k in window_kinds.items()}
+
+
+# The window settings (survey.WINDOW_*) were chosen on the tuning half (the even-indexed files
+# of each class, sorted by name) and the odd-indexed half held out; the figures below are
+# those of all 500, the held-out half's in its own test.
 
 def test_the_confusion_table_as_measured(confusion):
     # Printed for the docs (humps_sim/doc/survey.md, "Real recordings").
     for name in CLASSES:
         print(name, dict(confusion[name]))
     assert [sum(confusion[c].values()) for c in CLASSES] == [100] * 5
-    # Measured: asphalt bumps 96 % raised, metal bumps 60 %, potholes 13 %, regular road 3 %,
+    # Measured: asphalt bumps 98 % raised, metal bumps 95 %, potholes 10 %, regular road 1 %,
     # worn-out road 7 %; a point or two of slack, no more.
-    assert share(confusion, "asphalt_bumps") >= 0.94
-    assert share(confusion, "metal_bumps") >= 0.57
-    assert share(confusion, "worn_out_road") <= 0.10
-    # A pothole's first excursion is downward: most pothole windows are potholes or nothing.
-    assert share(confusion, "potholes", "pothole") >= 0.45
+    assert share(confusion, "asphalt_bumps") >= 0.96
+    assert share(confusion, "metal_bumps") >= 0.93
+    assert share(confusion, "potholes") <= 0.12
+    assert share(confusion, "regular_road") <= 0.03
+    assert share(confusion, "worn_out_road") <= 0.09
+    # A pothole's wheels fall first: most pothole windows are potholes (55 %) or nothing.
+    assert share(confusion, "potholes", "pothole") >= 0.53
 
 
 def test_the_goals_met_on_real_windows(confusion):
-    # At most 5 % of the regular-road windows and 20 % of the pothole windows as raised.
+    # At least 90 % of the bump windows (asphalt and metal pooled; measured 96.5 %), at most
+    # 5 % of the regular-road windows and 20 % of the pothole windows as raised crossings.
+    assert bump_share(confusion) >= 0.90
     assert share(confusion, "regular_road") <= 0.05
     assert share(confusion, "potholes") <= 0.20
 
 
-@pytest.mark.xfail(strict=True, reason="not met: 78 % of the bump windows found (asphalt 96 %, "
-                   "metal 60 %): of the metal bumps, short ridges that barely lift the body, "
-                   "a fifth start downward and a fifth hold too little of their window's "
-                   "energy")
-def test_the_bump_goal_on_real_windows(confusion):
-    bumps = (confusion["asphalt_bumps"]["raised_crossing"]
-             + confusion["metal_bumps"]["raised_crossing"]) / 200
-    assert bumps >= 0.90
+def test_the_goals_met_on_the_held_out_half(window_kinds):
+    """The half the settings were not chosen on: measured bumps 95 % (asphalt 98 %, metal
+    92 %), potholes 6 %, regular road 2 %, worn-out road 6 % (the tuning half: 98 %, 14 %,
+    0 %, 8 %)."""
+    held_out = half_of(window_kinds, 1)
+    for name in CLASSES:
+        print("held out", name, dict(held_out[name]))
+    assert [sum(held_out[c].values()) for c in CLASSES] == [50] * 5
+    assert bump_share(held_out) >= 0.90
+    assert share(held_out, "metal_bumps") >= 0.88
+    assert share(held_out, "regular_road") <= 0.05
+    assert share(held_out, "potholes") <= 0.20
+    assert share(held_out, "worn_out_road") <= 0.10
 
 
 def test_the_drive_survey_on_the_windows_does_not_get_worse(windows):

@@ -420,10 +420,13 @@ def _survey_windows(args, started: float) -> int:
                          indent=2))
         return EXIT_OK
     for w in windows:
+        impacts = (f"axle impacts {w['impact_delay_s']:.2f} s apart, first "
+                   f"{'/'.join(w['impact_first_excursions'])}" if w["impact_pair"]
+                   else "no axle impact pair")
         print(f"{w['path']}: {w['kind']} (strongest event at {w['peak_s']:.2f} s: envelope "
               f"{w['peak_envelope_mps2']:.3g} m/s^2, {w['peak_to_floor']:.1f} times the "
               f"window's floor; body's velocity {w['velocity_peak_mps']:.3f} m/s, first "
-              f"{w['first_excursion']})")
+              f"{w['first_excursion']}; {impacts})")
     counts = {k: sum(w["kind"] == k for w in windows) for k in sv.KINDS + ("none",)}
     print(", ".join(f"{n} {k}" for k, n in counts.items()) + f"; surveyed in "
           f"{time.perf_counter() - started:.2f} s")

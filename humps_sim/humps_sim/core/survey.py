@@ -171,6 +171,29 @@ WINDOW_MIN_LIFT_MPS = 0.08
 and more in 95 % of the real windows)."""
 WINDOW_MIN_BODY_MPS2 = 1.0
 """... and its body band peaks above this [m/s^2] (a raised crossing or a pothole)."""
+WINDOW_IMPACT_RMS_S = 0.1
+"""A window's wheel impacts: the peaks of the 0.1 s running r.m.s. of the vertical above the
+body's slow band (the 1 s average taken off: body and wheels together) [s]."""
+WINDOW_MIN_AXLE_DELAY_S = 0.4
+"""The two axles' impacts of a short bump are at least this far apart [s] (a 2.5-3 m wheelbase
+at up to 22-27 km/h; closer peaks are one wheel's entry and exit of a hole, or the body's
+rebound); at most ``MAX_AXLE_DELAY_S`` (the slowest crossings)."""
+WINDOW_IMPACT_HALF_S = 0.25
+"""An impact's sign is read within this long either side of its peak [s]."""
+WINDOW_IMPACT_FRACTION = 0.3
+"""... from its first excursion larger than this fraction of the impact's largest: a wheel
+striking a ridge is pushed up first, one dropping into a hole falls first."""
+WINDOW_MIN_PAIR_SHARE = 0.9
+"""A short bump's two impacts, from ``WINDOW_EVENT_S`` / 2 before the first to as long after
+the second, hold this share of the window's body-band energy (measured on the real windows:
+all the bump windows above 0.9, their median 0.99; the regular road's median 0.58, one window
+in 100 above 0.9)."""
+WINDOW_MAX_IMPACT_BODY_TO_WHEELS = 3.0
+"""A window whose body band is at most this many times its wheels' band in r.m.s. around its
+strongest event (the wheels carry a tenth of the energy or more) is carried by its impacts:
+where both impacts start downward it is a pothole, whatever the body's velocity (measured,
+5th-95th percentile: asphalt humps 4.1-13 (the body's slow swing, whose lobes make the
+"impacts" of either sign), metal strips 0.7-2.9, potholes 0.9-6.3)."""
 DEFAULT_WHEELBASE_M = 2.7
 KINDS = ("raised_crossing", "pothole", "other")
 
@@ -928,7 +951,8 @@ def window_features(recording: Recording) -> dict:
     nothing) holds too little road for the drive's background, and the event fills much of
     it; so the window's strongest event is measured against the window's own quiet part
     (a low quantile of its envelope) and against itself (how much of the window's body-band
-    energy the event holds)."""
+    energy the event holds).  The window's two axle impacts (:func:`_window_impacts`) carry
+    a short bump, which barely moves the body as a whole."""
     grid, values, rate = uniform_grid(recording.time_s, recording.acceleration)
     mounting = estimate_mounting(grid, values, rate)
     vertical = values @ mounting.up - mounting.gravity_mps2
@@ -955,6 +979,7 @@ def window_features(recording: Recording) -> dict:
     # event holds against the rest of the window.
     outside = np.concatenate([b[:s], b[e:]])
     velocity_outside = float(np.max(np.abs(outside))) if outside.size else 0.0
+    impacts = _window_impacts(sig, energy, total)
     return {"samples": n, "sample_rate_hz": rate, "peak_envelope_mps2": peak,
             "floor_envelope_mps2": floor,
             "peak_to_floor": peak / floor if floor > 0 else math.inf,
@@ -964,26 +989,76 @@ def window_features(recording: Recording) -> dict:
             "peak_s": peak_at / rate,
             "body_to_wheels": body_to_wheels, "velocity_outside_mps": velocity_outside,
             "wheels_rms_mps2": float(np.sqrt(np.mean(sig.wheels ** 2))),
-            "body_rms_mps2": float(np.sqrt(np.mean(sig.body ** 2)))}
+            "body_rms_mps2": float(np.sqrt(np.mean(sig.body ** 2))), **impacts}
+
+
+def _window_impacts(sig: Signals, energy: np.ndarray, total: float) -> dict:
+    """A window's two axle impacts: the strongest peak of the impact envelope and the
+    strongest one an axle delay from it, each impact's first sharp excursion's sign, and the
+    share of the window's body-band energy the pair holds.
+
+    A short bump (a bolt-down strip) barely moves the body as a whole, but each axle's wheel
+    strikes it: two sharp impacts, the front's and the rear's, the wheelbase over the speed
+    apart, each pushing the body up before it drops back.  A pothole's wheels fall first."""
+    rate = sig.rate_hz
+    above = sig.above
+    n = above.size
+    envelope = np.sqrt(np.maximum(moving_average(above * above,
+                                                 int(round(WINDOW_IMPACT_RMS_S * rate))), 0.0))
+    strongest = int(np.argmax(envelope))
+    lag = np.abs(np.arange(n) - strongest)
+    candidates = np.flatnonzero((lag >= int(round(WINDOW_MIN_AXLE_DELAY_S * rate)))
+                                & (lag <= int(round(MAX_AXLE_DELAY_S * rate))))
+    if candidates.size == 0 or total <= 0:
+        return {"impact_pair": False, "impact_delay_s": math.nan,
+                "impact_first_excursions": ("none", "none"), "pair_energy_share": 0.0}
+    other = int(candidates[np.argmax(envelope[candidates])])
+    first, second = sorted((strongest, other))
+    half = int(round(WINDOW_IMPACT_HALF_S * rate))
+
+    def first_excursion(i: int) -> str:
+        seg = above[max(i - half, 0):min(i + half + 1, n)]
+        big = np.flatnonzero(np.abs(seg) >= WINDOW_IMPACT_FRACTION * float(np.max(np.abs(seg))))
+        sign = float(seg[int(big[0])])
+        return "up" if sign > 0 else "down" if sign < 0 else "none"
+
+    around = int(round(WINDOW_EVENT_S * rate / 2))
+    pair_share = float(energy[max(first - around, 0):min(second + around + 1, n)].sum()) / total
+    return {"impact_pair": True, "impact_delay_s": (second - first) / rate,
+            "impact_first_excursions": (first_excursion(first), first_excursion(second)),
+            "pair_energy_share": pair_share}
 
 
 def classify_window(recording: Recording) -> dict:
     """The kind of a hand-cut window's one event: ``raised_crossing``, ``pothole``,
     ``other`` or ``none`` (nothing stands out of the window), with its features."""
     f = window_features(recording)
+    loud = (f["peak_to_floor"] >= WINDOW_PEAK_TO_FLOOR
+            and f["peak_envelope_mps2"] >= MIN_LEVEL_MPS2
+            and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2)
     stands_out = (f["peak_to_floor"] >= WINDOW_PEAK_TO_FLOOR
                   and f["event_energy_share"] >= WINDOW_MIN_ENERGY_SHARE
                   and f["peak_envelope_mps2"] >= MIN_LEVEL_MPS2)
-    if not stands_out:
+    # A short bump: both axles' impacts, an axle delay apart, strike upward, and the pair
+    # holds the window's energy (the one event's share counted over both axles).
+    short_bump = (loud and f["impact_first_excursions"] == ("up", "up")
+                  and f["pair_energy_share"] >= WINDOW_MIN_PAIR_SHARE)
+    # An event carried by its wheel impacts, both of which fall first, is a hole.
+    impacts_fall = (f["impact_first_excursions"] == ("down", "down")
+                    and f["body_to_wheels"] <= WINDOW_MAX_IMPACT_BODY_TO_WHEELS)
+    if short_bump:
+        kind = "raised_crossing"
+    elif not stands_out:
         kind = "none"
     elif (f["first_excursion"] == "up" and f["velocity_peak_mps"] >= WINDOW_MIN_LIFT_MPS
-          and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2):
+          and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2 and not impacts_fall):
         kind = "raised_crossing"
-    elif f["first_excursion"] == "down" and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2:
+    elif ((f["first_excursion"] == "down" or impacts_fall)
+          and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2):
         kind = "pothole"
     else:
         kind = "other"
-    return dict(f, kind=kind)
+    return dict(f, kind=kind, short_bump=short_bump, impacts_fall=impacts_fall)
 
 
 def no_crossings_message(result: SurveyResult) -> str:
