@@ -86,15 +86,16 @@ def test_the_confusion_table_as_measured(confusion):
     for name in CLASSES:
         print(name, dict(confusion[name]))
     assert [sum(confusion[c].values()) for c in CLASSES] == [100] * 5
-    # Measured: asphalt bumps 98 % raised, metal bumps 95 %, potholes 10 %, regular road 1 %,
+    # Measured: asphalt bumps 98 % raised, metal bumps 95 %, potholes 16 %, regular road 3 %,
     # worn-out road 7 %; a point or two of slack, no more.
     assert share(confusion, "asphalt_bumps") >= 0.96
     assert share(confusion, "metal_bumps") >= 0.93
-    assert share(confusion, "potholes") <= 0.12
-    assert share(confusion, "regular_road") <= 0.03
+    assert share(confusion, "potholes") <= 0.18
+    assert share(confusion, "regular_road") <= 0.04
     assert share(confusion, "worn_out_road") <= 0.09
-    # A pothole's wheels fall first: most pothole windows are potholes (55 %) or nothing.
-    assert share(confusion, "potholes", "pothole") >= 0.53
+    # A pothole's first excursion is downward: most pothole windows are potholes (49 %) or
+    # nothing.
+    assert share(confusion, "potholes", "pothole") >= 0.47
 
 
 def test_the_goals_met_on_real_windows(confusion):
@@ -107,14 +108,14 @@ def test_the_goals_met_on_real_windows(confusion):
 
 def test_the_goals_met_on_the_held_out_half(window_kinds):
     """The half the settings were not chosen on: measured bumps 95 % (asphalt 98 %, metal
-    92 %), potholes 6 %, regular road 2 %, worn-out road 6 % (the tuning half: 98 %, 14 %,
-    0 %, 8 %)."""
+    92 %), potholes 10 %, regular road 4 %, worn-out road 6 % (the tuning half: bumps 98 %,
+    potholes 22 %, regular road 2 %, worn-out road 8 %)."""
     held_out = half_of(window_kinds, 1)
     for name in CLASSES:
         print("held out", name, dict(held_out[name]))
     assert [sum(held_out[c].values()) for c in CLASSES] == [50] * 5
     assert bump_share(held_out) >= 0.90
-    assert share(held_out, "metal_bumps") >= 0.88
+    assert share(held_out, "metal_bumps") >= 0.90
     assert share(held_out, "regular_road") <= 0.05
     assert share(held_out, "potholes") <= 0.20
     assert share(held_out, "worn_out_road") <= 0.10

@@ -188,12 +188,6 @@ WINDOW_MIN_PAIR_SHARE = 0.9
 the second, hold this share of the window's body-band energy (measured on the real windows:
 all the bump windows above 0.9, their median 0.99; the regular road's median 0.58, one window
 in 100 above 0.9)."""
-WINDOW_MAX_IMPACT_BODY_TO_WHEELS = 3.0
-"""A window whose body band is at most this many times its wheels' band in r.m.s. around its
-strongest event (the wheels carry a tenth of the energy or more) is carried by its impacts:
-where both impacts start downward it is a pothole, whatever the body's velocity (measured,
-5th-95th percentile: asphalt humps 4.1-13 (the body's slow swing, whose lobes make the
-"impacts" of either sign), metal strips 0.7-2.9, potholes 0.9-6.3)."""
 DEFAULT_WHEELBASE_M = 2.7
 KINDS = ("raised_crossing", "pothole", "other")
 
@@ -1043,22 +1037,18 @@ def classify_window(recording: Recording) -> dict:
     # holds the window's energy (the one event's share counted over both axles).
     short_bump = (loud and f["impact_first_excursions"] == ("up", "up")
                   and f["pair_energy_share"] >= WINDOW_MIN_PAIR_SHARE)
-    # An event carried by its wheel impacts, both of which fall first, is a hole.
-    impacts_fall = (f["impact_first_excursions"] == ("down", "down")
-                    and f["body_to_wheels"] <= WINDOW_MAX_IMPACT_BODY_TO_WHEELS)
     if short_bump:
         kind = "raised_crossing"
     elif not stands_out:
         kind = "none"
     elif (f["first_excursion"] == "up" and f["velocity_peak_mps"] >= WINDOW_MIN_LIFT_MPS
-          and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2 and not impacts_fall):
-        kind = "raised_crossing"
-    elif ((f["first_excursion"] == "down" or impacts_fall)
           and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2):
+        kind = "raised_crossing"
+    elif f["first_excursion"] == "down" and f["body_peak_mps2"] >= WINDOW_MIN_BODY_MPS2:
         kind = "pothole"
     else:
         kind = "other"
-    return dict(f, kind=kind, short_bump=short_bump, impacts_fall=impacts_fall)
+    return dict(f, kind=kind, short_bump=short_bump)
 
 
 def no_crossings_message(result: SurveyResult) -> str:
