@@ -322,14 +322,17 @@ def test_identification_with_the_vehicle_known():
         errors[hump["index"]] = (ident["length_m"] / design["length_m"] - 1.0,
                                  ident["height_m"] / design["height_m"] - 1.0, ident)
         assert ident["length_standard_error_m"] > 0 and ident["height_standard_error_m"] > 0
-    # The round-tops: the family and both dimensions within 10 % (measured within 8 %).
-    for index in (1, 2, 3):
-        dl, dh, ident = errors[index]
-        assert ident["family_best"] == "round-top (circular)"
+    # Each hump's family, and both dimensions within 10 % (measured: lengths within 3 %,
+    # heights within 8.1 %), each error within two of its standard errors (measured: 1.1 at
+    # most; the road's correlated response is in them).
+    families = {1: "round-top (circular)", 2: "round-top (circular)", 3: "round-top (circular)",
+                4: "speed table (trapezoidal)", 5: "sinusoidal"}
+    for index, (dl, dh, ident) in errors.items():
+        assert ident["family"] == families[index], (index, ident["family_best"])
         assert abs(dl) <= 0.10 and abs(dh) <= 0.10, (index, dl, dh)
-    # The table is told from them by its family.
-    assert errors[4][2]["family_best"] == "speed table (trapezoidal)"
-    assert abs(errors[4][0]) <= 0.10
+        # ident["length_m"] = (1 + dl) x the design's: the error is dl / (1 + dl) of the fit.
+        assert abs(dl) / (1 + dl) * ident["length_m"] <= 2 * ident["length_standard_error_m"]
+        assert abs(dh) / (1 + dh) * ident["height_m"] <= 2 * ident["height_standard_error_m"]
     # Pothole and other events are not identified.
     assert all(c["identification"] is None for c in result.crossings
                if c["kind"] != "raised_crossing")

@@ -15,11 +15,12 @@ front-axle event) with the vehicle known; what is fitted is the road:
    survey's speed: the model's speed is constant, the driver's is not), the
    residuals divided by the road's background before the crossing.
 3. **Uncertainty**: s^2 (J^T J)^-1 at the optimum, s^2 the residual variance
-   per degree of freedom, as the calibration's; a length or height whose
-   relative standard error exceeds ``RELATIVE_SE_LIMIT``, or which ends on a
-   bound, is "not identifiable", and so is the family when another's cost is
-   within ``FAMILY_MARGIN`` of the best.  The road's roughness makes the
-   residuals correlated, so read the standard errors as lower bounds.
+   per degree of freedom times the residual's correlation time in samples
+   (:func:`correlation_time`): the road's roughness makes neighbouring
+   residuals alike, and without that factor the standard errors were a third
+   of the errors.  A length or height whose relative standard error exceeds
+   ``RELATIVE_SE_LIMIT``, or which ends on a bound, is "not identifiable", and
+   so is the family when another's cost is within ``FAMILY_MARGIN`` of the best.
 """
 
 from __future__ import annotations
@@ -38,7 +39,10 @@ FAMILIES = {"round-top (circular)": ("circular", 0.2),
 RAMP_RATIOS = (0.11, 0.2, 0.3)
 STARTS_PER_FAMILY = 2
 RAMP_BOUNDS = (0.05, 0.45)
-LENGTHS_M = tuple(np.round(np.geomspace(0.6, 12.0, 16), 3))
+LENGTHS_M = tuple(np.round(np.geomspace(0.6, 12.0, 32), 3))
+"""10 % apart: a long table's ramps down come (length / speed) after its ramps up, and a
+grid 22 % apart left them further from the truth than the fit can walk (the wheel hop's
+period makes the cost ripple in the length)."""
 H0_M = 0.075
 SPEED_BOUND = 1.15
 RELATIVE_SE_LIMIT = 0.10
@@ -48,6 +52,23 @@ identifiable (a short round-top and a short table excite the car alike)."""
 SIM_RATE_HZ = 500.0
 PRE_S = 0.6
 POST_S = 2.0
+CORRELATION_LAGS_S = 0.5
+
+
+def correlation_time(residual: np.ndarray, rate_hz: float) -> float:
+    """How many samples of ``residual`` make one independent one: 1 + 2 sum of its
+    autocorrelation over lags up to ``CORRELATION_LAGS_S`` (stopped at its first zero)."""
+    x = residual - residual.mean()
+    r0 = float(x @ x)
+    if r0 <= 0.0:
+        return 1.0
+    tau = 1.0
+    for k in range(1, min(int(CORRELATION_LAGS_S * rate_hz), x.size - 1) + 1):
+        rho = float(x[:-k] @ x[k:]) / r0
+        if rho <= 0.0:
+            break
+        tau += 2.0 * rho
+    return tau
 
 
 def _run(vehicle, shape, ramp, length, height, speed, duration, lever, unilateral):
@@ -133,30 +154,39 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
         x0 = np.clip(np.array(x0), lower + 1e-9, upper - 1e-9)
         count = [0]
 
-        def residuals(x, shape=shape, ramp0=ramp0, fit_ramp=fit_ramp, count=count):
-            count[0] += 1
+        def model_minus_measured(x, shape=shape, ramp0=ramp0, fit_ramp=fit_ramp):
             length, height = math.exp(x[0]), math.exp(x[1])
             if shape == "circular" and height > length / 2.0:
-                return np.full(y.size, 1e3)
+                return None
             ramp = float(x[4]) if fit_ramp else ramp0
             run = _run(vehicle, shape, ramp, length, height, speed_mps * math.exp(x[3]),
                        duration + 0.4, imu_behind_cg_m, unilateral_tyre)
             if run is None:
-                return np.full(y.size, 1e3)
+                return None
             tau, acc = run
-            return (np.interp(t - onset_s - x[2], tau, acc, left=0.0, right=acc[-1]) - y) / noise
+            return np.interp(t - onset_s - x[2], tau, acc, left=0.0, right=acc[-1]) - y
+
+        def residuals(x, model_minus_measured=model_minus_measured, count=count):
+            count[0] += 1
+            raw = model_minus_measured(x)
+            return np.full(y.size, 1e3) if raw is None else raw / noise
 
         fit = least_squares(residuals, x0, bounds=(lower, upper), method="trf",
                             x_scale=np.array(scales), diff_step=1e-4, max_nfev=80)
         evaluations += count[0]
         if family not in results or fit.cost < results[family][0].cost:
-            results[family] = (fit, shape, lower, upper)
+            results[family] = (fit, shape, lower, upper, model_minus_measured)
     ranked = sorted(results.items(), key=lambda kv: kv[1][0].cost)
-    family, (fit, shape, lower, upper) = ranked[0]
+    family, (fit, shape, lower, upper, model_minus_measured) = ranked[0]
+    raw = model_minus_measured(fit.x)
+    raw = np.zeros(y.size) if raw is None else raw
     x = fit.x
     jac = fit.jac
-    dof = max(y.size - x.size, 1)
-    s2 = float(fit.fun @ fit.fun) / dof
+    dof = max(fit.fun.size - x.size, 1)
+    # The road's response makes neighbouring residuals alike: the variance per independent
+    # sample, not per sample, scales the covariance.
+    s2 = float(fit.fun @ fit.fun) / dof * correlation_time(
+        raw, 1.0 / float(np.median(np.diff(t))))
     try:
         cov = s2 * np.linalg.pinv(jac.T @ jac)
         se = np.sqrt(np.maximum(np.diag(cov), 0.0))
@@ -168,7 +198,7 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     height_ok = se[1] <= RELATIVE_SE_LIMIT and not on_bound[1]
     runner_up = ranked[1][1][0].cost if len(ranked) > 1 else math.inf
     family_ok = runner_up > FAMILY_MARGIN * fit.cost
-    residual_rms = float(np.sqrt(np.mean((fit.fun * noise) ** 2)))
+    residual_rms = float(np.sqrt(np.mean(raw ** 2)))
     return {
         "identified": bool(length_ok and height_ok),
         "family": family if family_ok else None,
@@ -187,7 +217,7 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
         # the report's figure: the model is the measurement plus the fit's residual.
         "series": {"time_s": [round(float(v), 4) for v in t - (onset_s + x[2])],
                    "measured_mps2": [round(float(v), 4) for v in y],
-                   "model_mps2": [round(float(v), 4) for v in y + fit.fun * noise]},
+                   "model_mps2": [round(float(v), 4) for v in y + raw]},
         "reason": None if (length_ok and height_ok) else "relative standard error above "
                   f"{RELATIVE_SE_LIMIT:.0%} or a value on its bound",
     }

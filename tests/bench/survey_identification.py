@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""How well the survey identifies humps (not a test): simulated drives with their truth.
+
+Each drive crosses the five presets at each of four speeds (20 humps), ``bmw_e90`` with its
+unilateral tyre, the device rotated, 100 Hz IMU, 1 Hz GNSS, on the ISO 8608 road class
+``--road`` (roughness everywhere, under the humps too).  Each raised crossing found at a
+hump is identified with the vehicle known (``core.survey.survey(..., identify=True)``), and
+the fitted length and height are compared with the hump's design.  Printed per drive: the
+humps within 10 % in both, the ones that are not, and over all drives how often the design
+lies within two standard errors of the fit (about 95 % if the standard errors are honest).
+
+    source ros_ws/env.sh; python tests/bench/survey_identification.py [--road B]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from humps_sim.core import drive_sim as ds
+from humps_sim.core import survey as sv
+from humps_sim.core.vehicles import get_vehicle
+
+PRESETS = ("uk_round_top", "us_12ft", "us_14ft", "us_22ft_table", "uk_flat_top")
+DRIVES = ((7, (14.0, 20.0, 28.0, 36.0)), (8, (12.0, 17.0, 24.0, 45.0)))
+
+
+def drive_of(seed: int, speeds_kmh, road_class: str, vehicle):
+    humps, at = [], 100.0
+    for speed in speeds_kmh:
+        for name in PRESETS:
+            humps.append({"at_m": at, "preset": name, "speed_kmh": speed})
+            at += 150.0
+    route = ds.route_from_dict({"humps": humps, "road_class": road_class,
+                                "cruise_speed_kmh": 45, "seed": seed,
+                                "device": {"rotation_rpy_deg": [10, -5, 100]}})
+    return ds.simulate_drive(route, vehicle, True)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--road", default="B", help="ISO 8608 road class (A-H), default B")
+    args = parser.parse_args()
+    vehicle = get_vehicle("bmw_e90").params
+    within, total, covered = 0, 0, []
+    for seed, speeds in DRIVES:
+        drive = drive_of(seed, speeds, args.road, vehicle)
+        recording = sv.Recording(drive.imu_time_s, drive.acceleration, drive.angular_velocity,
+                                 drive.gnss_time_s, drive.latitude_deg, drive.longitude_deg,
+                                 drive.speed_mps)
+        started = time.process_time()
+        result = sv.survey(recording, vehicle, identify=True)
+        cpu = time.process_time() - started
+        off = []
+        for hump in drive.truth["humps"]:
+            crossing = next((c for c in result.crossings if c["kind"] == "raised_crossing"
+                             and hump["front_axle_s"] - 0.6 <= c["start_s"]
+                             <= hump["end_s"] + 0.3), None)
+            name = f"{hump['preset']} at {hump['speed_mps'] * 3.6:.0f} km/h"
+            if crossing is None or not crossing.get("identification"):
+                off.append(f"{name}: not found")
+                total += 1
+                continue
+            ident, design = crossing["identification"], hump["design"]
+            dl = ident["length_m"] / design["length_m"] - 1.0
+            dh = ident["height_m"] / design["height_m"] - 1.0
+            total += 1
+            if abs(dl) <= 0.10 and abs(dh) <= 0.10:
+                within += 1
+            else:
+                off.append(f"{name}: length {dl:+.0%}, height {dh:+.0%}, "
+                           f"{ident['family_best']}")
+            covered.append((abs(design["length_m"] - ident["length_m"])
+                            <= 2 * ident["length_standard_error_m"],
+                            abs(design["height_m"] - ident["height_m"])
+                            <= 2 * ident["height_standard_error_m"]))
+        found = sum(1 for c in result.crossings if c.get("identification"))
+        print(f"drive seed {seed}, {len(drive.truth['humps'])} humps, road {args.road}: "
+              f"survey with identification {cpu:.1f} s of CPU ({cpu / max(found, 1):.2f} s "
+              f"per identified crossing)")
+        for line in off:
+            print(f"  off: {line}")
+    cover = np.array(covered)
+    print(f"within 10 % in length and height: {within} of {total}")
+    print(f"the design within two standard errors: length {cover[:, 0].mean():.1%}, "
+          f"height {cover[:, 1].mean():.1%} of {len(cover)} crossings")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
