@@ -73,7 +73,7 @@ for a in "$@"; do
   case "$a" in -n|-n[0-9]*|--numprocesses|--numprocesses=*|no:xdist) workers=0 ;; esac
 done
 if [ "$workers" -gt 0 ]; then
-  args=(-n "$workers" --dist loadfile "${args[@]}")
+  args=(-n "$workers" --dist loadfile --no-loadscope-reorder "${args[@]}")
 fi
 
 echo "test: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE, $([ "$workers" -gt 0 ] && echo "$workers pytest-xdist workers (domains from $ROS_DOMAIN_ID)" || echo "one pytest process")"

@@ -21,7 +21,7 @@ ros_ws/test.sh runs the suite on two pytest-xdist workers.  Each worker has
 a ROS domain of its own (``_WORKER_DOMAIN``), so that the pipelines of one
 never see the other's; and each test file runs whole on one worker
 (``--dist loadfile``), so that a module's shared pipeline is started once,
-the longest files first (``pytest_collection_modifyitems``).  The two
+the longest files first by their stored durations (``longest_files_first``).  The two
 workers may each run ``run.sh --quick`` once (``quick_study_run``), and
 tests/foxglove's ``npm ci`` is guarded by a file lock.
 """
@@ -37,6 +37,7 @@ import threading
 import time
 from pathlib import Path
 
+import file_order
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -54,25 +55,32 @@ if _WORKER and os.environ.get('ROS_DOMAIN_ID', '').strip():
     # Before any test: rclpy in this process and every child read it from the environment.
     os.environ['ROS_DOMAIN_ID'] = str(_worker_domain(int(os.environ['ROS_DOMAIN_ID']), _WORKER))
 
-# The longest files first (measured: each a minute or more on one worker), so that no long
-# file starts last and runs alone while the other worker idles.
-_LONG_FIRST = ('hostile/test_stalled_stage.py', 'cluster/test_cluster.py', 'e2e/test_run_sh.py',
-               'report/test_report.py', 'pipeline/test_burst.py', 'survey/test_live_crossings.py')
+
+def pytest_addoption(parser):
+    parser.addoption('--store-durations', action='store_true',
+                     help="write each test's duration into tests/durations.json (merged with the "
+                          "stored ones), which orders the test files of later runs")
 
 
+@pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
-    """The longest test files first; within a file the collection order stays (test.sh's
-    ``--dist loadfile`` sends each file whole to one worker, in this order)."""
-    tests_dir = Path(__file__).resolve().parent
-    rank = {name: i for i, name in enumerate(_LONG_FIRST)}
+    """After deselection (``-m``), so that a file's cost is that of the tests that run.
+    test.sh's ``--dist loadfile --no-loadscope-reorder`` sends each file whole to one
+    worker, in this order (xdist's own reorder would sort the files by their test count)."""
+    items[:] = file_order.longest_files_first(items, file_order.read_durations())
 
-    def file_rank(item):
-        try:
-            relative = Path(str(item.fspath)).resolve().relative_to(tests_dir).as_posix()
-        except ValueError:
-            return len(rank)
-        return rank.get(relative, len(rank))
-    items.sort(key=file_rank)
+
+def pytest_runtest_logreport(report):
+    if report.when in ('setup', 'call', 'teardown'):
+        file_order.MEASURED[report.nodeid] = (file_order.MEASURED.get(report.nodeid, 0.0)
+                                              + report.duration)
+
+
+def pytest_sessionfinish(session):
+    config = session.config
+    if config.getoption('--store-durations') and not hasattr(config, 'workerinput'):
+        # The controller (or the only process) writes, from every worker's reports.
+        file_order.store_durations(Path(str(config.rootpath)))
 
 
 @pytest.fixture(scope='session')

@@ -1,0 +1,45 @@
+"""The order in which the suite's files go to the workers, and the stored durations behind it."""
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import file_order
+import pytest
+
+TESTS = Path(__file__).resolve().parents[1]
+
+
+def items(*nodeids):
+    return [SimpleNamespace(nodeid=n) for n in nodeids]
+
+
+def test_files_in_decreasing_stored_time_and_each_file_whole_in_its_order():
+    run = items("tests/a.py::one", "tests/b.py::one", "tests/a.py::two", "tests/c.py::x[1]",
+                "tests/c.py::x[2]")
+    seconds = {"tests/a.py::one": 1.0, "tests/a.py::two": 2.0, "tests/b.py::one": 5.0,
+               "tests/c.py::x[1]": 0.5, "tests/c.py::x[2]": 0.5}
+    ordered = [i.nodeid for i in file_order.longest_files_first(run, seconds)]
+    assert ordered == ["tests/b.py::one", "tests/a.py::one", "tests/a.py::two",
+                       "tests/c.py::x[1]", "tests/c.py::x[2]"]
+
+
+def test_only_the_selected_tests_count_and_an_unknown_test_counts_as_the_median():
+    seconds = {"tests/a.py::slow": 100.0, "tests/a.py::quick": 1.0, "tests/b.py::one": 3.0}
+    # Without its slow test (deselected by -m), a.py is the shorter file.
+    assert [i.nodeid for i in file_order.longest_files_first(
+        items("tests/a.py::quick", "tests/b.py::one"), seconds)] == [
+        "tests/b.py::one", "tests/a.py::quick"]
+    # A new test of c.py counts 3 s (the median), two of them 6 s: c.py goes first.
+    assert file_order.longest_files_first(
+        items("tests/b.py::one", "tests/c.py::new", "tests/c.py::newer"), seconds)[0].nodeid \
+        == "tests/c.py::new"
+
+
+def test_every_test_file_has_stored_durations():
+    stored = {nodeid.split("::", 1)[0] for nodeid in file_order.read_durations()}
+    files = {p.relative_to(TESTS.parent).as_posix() for p in TESTS.rglob("test_*.py")}
+    missing = sorted(files - stored)
+    if missing:
+        pytest.fail(f"{len(missing)} test files have no stored durations ({', '.join(missing)}): "
+                    "regenerate tests/durations.json with `ros_ws/test.sh --store-durations` on a "
+                    "quiet machine", pytrace=False)
