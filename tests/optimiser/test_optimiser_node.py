@@ -160,6 +160,7 @@ def test_invalid_goal_rejected_with_reason_and_server_keeps_serving(action, fiel
     assert ok.success, ok.error_msg
 
 
+@pytest.mark.slow  # a pipeline of its own, killed mid-search: 7 s on a quiet machine
 def test_killed_pipeline_node_fails_the_optimisation_clearly(launch_pipeline, ros_client,
                                                             ros_env):
     process, namespace = launch_pipeline("--without", "optimiser")

@@ -166,6 +166,7 @@ def small_gate_config(tmp_path_factory):
     return config
 
 
+@pytest.mark.slow  # 1500 requests at a pipeline of its own: 8 s on a quiet machine
 def test_requests_beyond_the_queue_limit_are_refused_as_busy_one_answer_each(
         launch_pipeline, ros_client, small_gate_config):
     _, namespace = launch_pipeline("--no-record", "--without", "optimiser",

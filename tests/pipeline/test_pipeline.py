@@ -220,7 +220,10 @@ def test_killed_node_stops_the_pipeline(launch_pipeline):
     wait_until(lambda: not processes_in(namespace), 5, "every node to be gone")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+# SIGTERM takes launch.sh's same trap as SIGINT: the quick suite (-m "not slow") starts one
+# pipeline for it, the whole suite both.
+@pytest.mark.parametrize("sig", [signal.SIGINT,
+                                 pytest.param(signal.SIGTERM, marks=pytest.mark.slow)])
 def test_signal_stops_everything(launch_pipeline, sig):
     process, namespace = launch_pipeline()
     assert len(processes_in(namespace)) == _node_count(process) >= 4
