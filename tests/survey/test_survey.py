@@ -86,8 +86,9 @@ def test_100_hz_drive_finds_every_hump_and_no_pothole_as_one(drives):
     assert potholes == 0
     errors = [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
     assert all(c["speed_source"] == "gnss" for _, c in matched.values())
-    # GNSS speed (1 Hz, 0.05 m/s noise) at the crossing: measured within 4.5 %.
-    assert max(abs(e) for e in errors) <= 0.05
+    # GNSS speed (1 Hz, 0.05 m/s noise) fitted with the forward acceleration between the fixes:
+    # measured within 1.0 % on seeds 3-9 (a line between the fixes: 4.5 %).
+    assert max(abs(e) for e in errors) <= 0.03
     # The device's rotation, from gravity and the GNSS speed's derivative.
     roll, pitch, yaw = result.mounting.rotation_rpy_deg
     assert result.mounting.forward_source == "gnss"
@@ -163,6 +164,19 @@ def class_c_drives(class_c_drive):
         drive = ds.simulate_drive(route, VEHICLE, True)
         out.append((drive, sv.survey(recording_of(drive), VEHICLE)))
     return out
+
+
+def test_class_c_gnss_speed_within_5_percent(class_c_drives):
+    """The speed of every crossing found, from 1 Hz GNSS, within 5 % of the truth's (the mean
+    speed between the front and the rear axle's impacts), the driver braking before each hump
+    and speeding up after it."""
+    errors = []
+    for drive, result in class_c_drives:
+        _, _, matched, _ = score(result, drive.truth)
+        errors += [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
+    # Measured over seeds 3-5: median 0.2 %, largest 0.9 % (seeds 6-9: 2.2 %; a line between
+    # the fixes: 6.3 %, every error positive, the line cutting the speed's dip at the hump).
+    assert len(errors) >= 50 and max(abs(e) for e in errors) <= 0.05
 
 
 @pytest.mark.xfail(strict=True, reason="not met: recall 100/90/90 % and precision 100/95/90 % "

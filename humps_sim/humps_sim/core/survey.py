@@ -172,6 +172,12 @@ and more in 95 % of the real windows)."""
 WINDOW_MIN_BODY_MPS2 = 1.0
 """... and its body band peaks above this [m/s^2] (a raised crossing or a pothole)."""
 DEFAULT_WHEELBASE_M = 2.7
+SPEED_FIT_HALF_S = 3.0
+"""The GNSS speed at a crossing is fitted over the fixes this long either side of it [s]: the
+forward acceleration's integral through them, its offset and bias free (1 Hz fixes: about 6)."""
+PITCH_HIGHPASS_S = 10.0
+"""The body's pitch from the gyro, its slower part (the gyro's drift; a grade, which the fit's
+bias takes) removed by a moving average this long [s]."""
 KINDS = ("raised_crossing", "pothole", "other")
 
 
@@ -775,6 +781,55 @@ def _interp_or_none(t: float, times, values):
     return float(np.interp(t, np.asarray(times)[ok], values[ok]))
 
 
+def forward_speed_change(values: np.ndarray, gyro: np.ndarray | None, mounting: Mounting,
+                         rate_hz: float) -> np.ndarray | None:
+    """The integral [m/s] of the car's longitudinal acceleration from the first sample, on the
+    grid: the specific force along the forward axis plus gravity's part that the body's pitch
+    puts into it (g sin(pitch), the pitch from the gyro's rate about the lateral axis where a
+    gyro was recorded); None without a forward axis.  A hump pitches the body by a degree or
+    two for a second, 0.2-0.3 m/s^2 of gravity along the forward axis, as much as the driver's
+    braking: left in, it moves the speed by up to 5 % at 10 km/h."""
+    if mounting.forward is None or values.shape[1] != 3:
+        return None
+    along = values @ mounting.forward
+    if gyro is not None and gyro.shape == values.shape:
+        left = np.cross(mounting.up, mounting.forward)
+        rate = gyro @ left
+        rate = rate - float(np.median(rate))
+        # Nose down is positive about the left axis; the specific force along the pitched
+        # forward axis is a cos(pitch) - g sin(pitch).
+        pitch = np.cumsum(rate) / rate_hz
+        pitch = pitch - moving_average(pitch, int(round(PITCH_HIGHPASS_S * rate_hz)))
+        along = along + mounting.gravity_mps2 * np.sin(pitch)
+    return np.concatenate([[0.0], np.cumsum(0.5 * (along[1:] + along[:-1]))]) / rate_hz
+
+
+def gnss_speed_at(t: float, gnss_time_s, speed_mps, grid_time_s: np.ndarray,
+                  speed_change: np.ndarray | None):
+    """The car's speed [m/s] at ``t`` (the recording's time base), or None where the GNSS
+    gives none there.  With the IMU's forward acceleration (``speed_change``, its integral on
+    ``grid_time_s``), the fixes within ``SPEED_FIT_HALF_S`` fit the speed as that integral plus
+    an offset and a constant bias (least squares): between 1 Hz fixes the driver brakes for a
+    hump and speeds up after it, and a line between two fixes cuts the dip's corner (up to
+    4 % high at the hump).  Without it, or with fewer than 3 fixes, the line between fixes."""
+    if gnss_time_s is None or speed_mps is None or len(gnss_time_s) < 2:
+        return None
+    tg = np.asarray(gnss_time_s, dtype=float)
+    vg = np.asarray(speed_mps, dtype=float)
+    ok = np.isfinite(vg)
+    if ok.sum() < 2 or t < tg[ok][0] - 1.0 or t > tg[ok][-1] + 1.0:
+        return None
+    tg, vg = tg[ok], vg[ok]
+    near = np.abs(tg - t) <= SPEED_FIT_HALF_S
+    if speed_change is None or near.sum() < 3 or t < grid_time_s[0] or t > grid_time_s[-1]:
+        return float(np.interp(t, tg, vg))
+    change = np.interp(tg[near], grid_time_s, speed_change)
+    span = np.stack([np.ones(int(near.sum())), tg[near] - t], axis=1)
+    # The speed at t is the offset (the bias's term is zero there).
+    offset = float(np.linalg.lstsq(span, vg[near] - change, rcond=None)[0][0])
+    return float(offset + np.interp(t, grid_time_s, speed_change))
+
+
 def survey(recording: Recording, vehicle=None,
            threshold_factor: float = THRESHOLD_FACTOR, identify: bool = False,
            imu_behind_cg_m: float = 0.3, unilateral_tyre: bool = True) -> SurveyResult:
@@ -831,6 +886,8 @@ def survey(recording: Recording, vehicle=None,
     elif rate < WHEEL_BAND_MIN_RATE_HZ and wheelbase_m:
         notes.append(f"data at {rate:g} Hz do not carry the wheels' impacts: speeds from "
                      "GNSS only, no axle delay")
+    speed_change = forward_speed_change(values, gyro, mounting, rate) \
+        if recording.has_gnss and recording.speed_mps is not None else None
     crossings = []
     for event in events:
         kind = classify(sig, event)
@@ -841,12 +898,13 @@ def survey(recording: Recording, vehicle=None,
             # The speed between the front and the rear axle's impacts (what the axle delay
             # measures too): at the onset plus half the delay that speed gives.
             base = wheelbase_m or DEFAULT_WHEELBASE_M
-            gnss_speed = _interp_or_none(time0 + t_start, recording.gnss_time_s,
-                                         recording.speed_mps)
+            gnss_speed = gnss_speed_at(time0 + t_start, recording.gnss_time_s,
+                                       recording.speed_mps, grid, speed_change)
             for _ in range(2):
                 if gnss_speed and gnss_speed > 0.5:
-                    gnss_speed = _interp_or_none(time0 + t_start + 0.5 * base / gnss_speed,
-                                                 recording.gnss_time_s, recording.speed_mps)
+                    gnss_speed = gnss_speed_at(time0 + t_start + 0.5 * base / gnss_speed,
+                                               recording.gnss_time_s, recording.speed_mps,
+                                               grid, speed_change)
         # Look for the rear axle where the speed says it is; without a speed, anywhere.
         low, high = MIN_AXLE_DELAY_S, MAX_AXLE_DELAY_S
         base = wheelbase_m or DEFAULT_WHEELBASE_M
