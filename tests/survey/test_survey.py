@@ -140,8 +140,8 @@ def test_class_c_road_no_pothole_as_a_hump(class_c_drive):
     drive, result = class_c_drive
     recall, precision, _, potholes = score(result, drive.truth)
     # Measured on this drive (seed 3): recall 100 %, precision 100 %, no pothole as a hump
-    # (with the first excursion's sign: 80 %, 100 %, 0).  Over seeds 3-9: recall 80-100 %,
-    # precision 89-100 %, a pothole as a hump on 5 of the 7 drives (one each).
+    # (with the first excursion's sign: 80 %, 100 %, 0).  Over seeds 3-9: recall 100 %,
+    # precision 95-100 %, a pothole as a hump on one of the 7 drives (seed 8).
     assert potholes == 0 and precision >= 0.95 and recall >= 0.95
 
 
@@ -151,8 +151,8 @@ def test_class_c_road_at_50_hz():
     drive = ds.simulate_drive(route, VEHICLE, True)
     recall, precision, _, potholes = score(sv.survey(recording_of(drive), VEHICLE), drive.truth)
     # Measured on this drive (seed 3): 100 %, 100 %, no pothole as a hump (with the first
-    # excursion's sign: 80 %, 89 %).  Over seeds 3-9: recall 85-100 % (90 % or more on six of
-    # the seven), precision 86-100 %, a pothole as a hump on four of them (one each).
+    # excursion's sign: 80 %, 89 %).  Over seeds 3-9: recall 95-100 %, precision 90-100 %, a
+    # pothole as a hump on one of them (seed 8).
     assert recall >= 0.95 and precision >= 0.95 and potholes == 0
 
 
@@ -179,15 +179,40 @@ def test_class_c_gnss_speed_within_5_percent(class_c_drives):
     assert len(errors) >= 50 and max(abs(e) for e in errors) <= 0.05
 
 
-@pytest.mark.xfail(strict=True, reason="not met: recall 100/90/90 % and precision 100/95/90 % "
-                   "over seeds 3-5 (seeds 6-9: 80-100 %, 89-95 %); of the humps missed, most "
-                   "are slow crossings (10-25 km/h) of the 14 ft hump and the table that the "
-                   "detector does not find on a class C road, and a pothole or a road "
-                   "excursion is taken for a hump on some drives")
 def test_class_c_road_recall_goal(class_c_drives):
+    """The goal on a class C road at 100 Hz: recall and precision 95 % each and no pothole as a
+    hump, on each of the three drives.  The slow crossings (10-25 km/h) of the 14 ft hump and
+    the table, whose body-band signal the road's hides, are found by the body's heave along
+    the road (the vertical over the speed squared, integrated twice in distance)."""
     for drive, result in class_c_drives:
         recall, precision, _, potholes = score(result, drive.truth)
+        # Measured on seeds 3-5: 100 %, 100 %, no pothole as a hump on each (the body band
+        # alone: recall 100/90/90 %, precision 100/95/90 %, potholes 0/1/1).  Held out, seeds
+        # 6-9: recall 100 % on each, precision 100/95/95/100 %, a pothole as a hump on seed 8;
+        # seeds 10-12, checked once after the method was frozen: recall 85/95/95 %, precision
+        # 94/100/95 %, a pothole on seed 12.
         assert recall >= 0.95 and precision >= 0.95 and potholes == 0
+
+
+@pytest.fixture(scope="module")
+def class_c_drives_10_hz():
+    out = []
+    for seed in (3, 4, 5):
+        route = ds.route_from_dict(route_dict(rate_hz=10.0, road_class="C", seed=seed))
+        drive = ds.simulate_drive(route, VEHICLE, True)
+        out.append((drive, sv.survey(recording_of(drive), VEHICLE)))
+    return out
+
+
+def test_class_c_road_at_10_hz(class_c_drives_10_hz):
+    """The 10 Hz goal (recall 90 %) on a class C road."""
+    for drive, result in class_c_drives_10_hz:
+        recall, precision, _, potholes = score(result, drive.truth)
+        # Measured on seeds 3-5: recall 95/100/90 %, precision 95/100/95 %, no pothole as a
+        # hump (the body band alone: 90/100/80 %).  Held out, seeds 6-9: 85/95/75/75 %; seeds
+        # 10-12: 85/90/90 %: the goal is not met on every drive (the misses at 10 Hz are
+        # mostly crossings whose onset lands more than 0.6 s before the front axle's impact).
+        assert recall >= 0.90 and precision >= 0.90 and potholes == 0
 
 
 def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():

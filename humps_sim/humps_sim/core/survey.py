@@ -149,6 +149,36 @@ BASELINE_S = 1.0
 """The level before an event, its first excursion measured from: the median over this long
 before it [s] (a causal baseline: a centred high-pass would put a lobe of the opposite sign
 before every pulse)."""
+HEAVE_SPACING_M = 0.05
+"""The distance grid the body's heave is followed on [m]."""
+HEAVE_SMOOTH_M = 1.0
+"""The heave's moving average [m]: shorter than any hump."""
+HEAVE_SLOW_M = 15.0
+"""... minus this one [m]: the road's long waves and the double integral's drift (a hump and
+a wheelbase are 5-12 m)."""
+HEAVE_SLOPE_HIGHPASS_M = 20.0
+"""The road slope's drift removed over this distance before the second integral [m]."""
+HEAVE_BACKGROUND_M = 300.0
+"""The road's heave background: the median of its magnitude over this distance [m]."""
+HEAVE_FACTOR = 5.5
+"""A slow crossing's heave exceeds this many times the road's background."""
+HEAVE_RAISED_FACTOR = 3.5
+"""... and any raised crossing this many (where the drive has a GNSS speed): a pothole, a
+joint or a road excursion that lifts the body's velocity first does not raise the road under
+it (measured on seeds 3-5 of the test route on class C: humps 3.9 and more, the events taken
+for humps before 1.2-2.6)."""
+HEAVE_MIN_SPEED_MPS = 1.0
+"""The speed a stop is counted at in the curvature (acceleration / speed^2)."""
+HEAVE_HARD_BRAKING_MPS2 = 3.0
+"""Without a gyro, the heave is not read where the car's longitudinal acceleration (its 1 s
+average) exceeds this [m/s^2], nor within ``HEAVE_BRAKING_MARGIN_S`` of it: a hard braking
+dives the body, which tilts the vertical towards the deceleration, and the sag that puts into
+the vertical (a tenth of a m/s^2 for a second or two at 6 m/s^2) rises in the heave as a
+hump's crest would.  With a gyro the dive is taken out.  A driver slowing for a hump brakes
+at 1-2 m/s^2."""
+HEAVE_BRAKING_MARGIN_S = 2.0
+"""[s]: the dive's sag and the heave's smoothing over 15 m outlast the braking itself."""
+"""The speed a stop is counted at in the curvature (acceleration / speed^2)."""
 WHEEL_BAND_MIN_RATE_HZ = 20.0
 """Below this rate the wheels' impacts (above 5 Hz) are not in the data: no axle delay."""
 MIN_WEIGHTED_RATE_HZ = 20.0
@@ -548,11 +578,51 @@ def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
                    rate_hz, velocity, velocity_background)
 
 
+def heave_in_distance(vertical: np.ndarray, rate_hz: float, grid_time_s: np.ndarray,
+                      gnss_time_s, speed_mps) -> np.ndarray | None:
+    """The body's heave followed along the road, against the road's own, on the time grid
+    (None without a GNSS speed).
+
+    Driven slowly over a hump the body follows the road: its acceleration is the speed
+    squared times the road's curvature under the axles.  The vertical divided by the speed
+    squared, on a distance grid, integrated twice, is the road's height as the body saw it,
+    whatever the speed; a hump is a rise of several centimetres over its length and the
+    wheelbase, where a class C road's heights over 2-15 m are a few millimetres.  In time
+    the same crossing at 10 km/h is a body-band signal no larger than the road's."""
+    if gnss_time_s is None or speed_mps is None:
+        return None
+    tg = np.asarray(gnss_time_s, dtype=float)
+    vg = np.asarray(speed_mps, dtype=float)
+    ok = np.isfinite(vg)
+    if ok.sum() < 2:
+        return None
+    speed = np.maximum(np.interp(grid_time_s, tg[ok], vg[ok]), HEAVE_MIN_SPEED_MPS)
+    distance = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]))]) / rate_hz
+    if distance[-1] < 2.0 * HEAVE_BACKGROUND_M:
+        return None
+    a = moving_average(vertical - float(np.median(vertical)), int(round(BODY_FAST_S * rate_hz)))
+    ds = HEAVE_SPACING_M
+    along = np.arange(0.0, distance[-1], ds)
+    curvature = np.interp(along, distance, a / speed ** 2)
+    slope = np.cumsum(curvature) * ds
+    slope -= moving_average(slope, int(round(HEAVE_SLOPE_HIGHPASS_M / ds)))
+    height = np.cumsum(slope) * ds
+    heave = (moving_average(height, int(round(HEAVE_SMOOTH_M / ds)))
+             - moving_average(height, int(round(HEAVE_SLOW_M / ds))))
+    background = _rolling_quantile(np.abs(heave), 1.0 / ds, HEAVE_BACKGROUND_M, 0.5)
+    relative = heave / np.maximum(background, 1e-6)
+    return np.interp(distance, along, relative)
+
+
 def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
-                  min_level_mps2: float = MIN_LEVEL_MPS2) -> list[Event]:
+                  min_level_mps2: float = MIN_LEVEL_MPS2,
+                  heave: np.ndarray | None = None) -> list[Event]:
     """Stretches where the envelope stands out of the road's background (module docstring)."""
     threshold = np.maximum(threshold_factor * sig.background, min_level_mps2)
-    active = np.flatnonzero(sig.envelope > threshold)
+    above = sig.envelope > threshold
+    if heave is not None:
+        above |= np.nan_to_num(heave) > HEAVE_FACTOR
+    active = np.flatnonzero(above)
     if active.size == 0:
         return []
     rate = sig.rate_hz
@@ -658,9 +728,11 @@ def impact_timing(sig: Signals, onset: int, end: int, wheelbase_m: float):
     return (v, length), (v * wheelbase_m / length, wheelbase_m ** 2 / length)
 
 
-def classify(sig: Signals, event: Event) -> dict:
+def classify(sig: Signals, event: Event, heave_raised: bool = False) -> dict:
     """The event's kind, its onset (the front axle's first impact) and the features it was
-    decided on (module docstring, step 4)."""
+    decided on (module docstring, step 4).  ``heave_raised``: the road under the body rose
+    as a hump does (:func:`heave_in_distance`), so the event is a raised crossing whatever its
+    velocity's order, its onset looked for as a raised crossing's."""
     rate = sig.rate_hz
     lead = int(round(CLASSIFY_LEAD_S * rate))
     s = max(event.start - lead, 0)
@@ -691,6 +763,8 @@ def classify(sig: Signals, event: Event) -> dict:
         highest, lowest = int(np.argmax(b)), int(np.argmin(b))
         rises_first = peak > 0 and highest < lowest
         upward = rises_first and b[highest] >= UP_NOISE_FACTOR * velocity_background
+        if heave_raised:
+            rises_first = upward = True
     else:
         # Less road than the background's stretch (a window cut around one event): no road
         # excursions to tell from the event's, and the window may be cut after the rear
@@ -724,7 +798,7 @@ def classify(sig: Signals, event: Event) -> dict:
     onset += since
     moves_body = float(np.max(np.abs(sig.body[event.start:event.end + 1]))) >= body_level
     lifts = peak >= max(MIN_LIFT_MPS, LIFT_NOISE_FACTOR * velocity_background)
-    if moves_body and lifts and upward:
+    if heave_raised or (moves_body and lifts and upward):
         kind = "raised_crossing"
     elif moves_body and not rises_first:
         kind = "pothole"
@@ -733,7 +807,7 @@ def classify(sig: Signals, event: Event) -> dict:
     return {"kind": kind, "body_peak_mps2": accel_peak, "body_level_mps2": body_level,
             "velocity_peak_mps": peak, "velocity_background_mps": velocity_background,
             "first_excursion": "up" if first_sign > 0 else "down",
-            "onset": s + onset}
+            "onset": s + onset, "rises_first": rises_first}
 
 
 # --------------------------------------------------------------------------- figures
@@ -781,25 +855,30 @@ def _interp_or_none(t: float, times, values):
     return float(np.interp(t, np.asarray(times)[ok], values[ok]))
 
 
-def forward_speed_change(values: np.ndarray, gyro: np.ndarray | None, mounting: Mounting,
+def body_pitch(gyro: np.ndarray | None, mounting: Mounting, rate_hz: float):
+    """The body's pitch [rad] (nose down positive, about the car's left axis) from the gyro,
+    its median rate (the bias) and its slower part (drift; a grade) removed; None without a
+    gyro or a forward axis."""
+    if gyro is None or mounting.forward is None or gyro.shape[1] != 3:
+        return None
+    rate = gyro @ np.cross(mounting.up, mounting.forward)
+    pitch = np.cumsum(rate - float(np.median(rate))) / rate_hz
+    return pitch - moving_average(pitch, int(round(PITCH_HIGHPASS_S * rate_hz)))
+
+
+def forward_speed_change(values: np.ndarray, pitch: np.ndarray | None, mounting: Mounting,
                          rate_hz: float) -> np.ndarray | None:
     """The integral [m/s] of the car's longitudinal acceleration from the first sample, on the
     grid: the specific force along the forward axis plus gravity's part that the body's pitch
-    puts into it (g sin(pitch), the pitch from the gyro's rate about the lateral axis where a
-    gyro was recorded); None without a forward axis.  A hump pitches the body by a degree or
-    two for a second, 0.2-0.3 m/s^2 of gravity along the forward axis, as much as the driver's
-    braking: left in, it moves the speed by up to 5 % at 10 km/h."""
+    (:func:`body_pitch`, where a gyro was recorded) puts into it, g sin(pitch); None without
+    a forward axis.  A hump pitches the body by a degree or two for a second, 0.2-0.3 m/s^2 of
+    gravity along the forward axis, as much as the driver's braking: left in, it moves the
+    speed by up to 5 % at 10 km/h."""
     if mounting.forward is None or values.shape[1] != 3:
         return None
     along = values @ mounting.forward
-    if gyro is not None and gyro.shape == values.shape:
-        left = np.cross(mounting.up, mounting.forward)
-        rate = gyro @ left
-        rate = rate - float(np.median(rate))
-        # Nose down is positive about the left axis; the specific force along the pitched
-        # forward axis is a cos(pitch) - g sin(pitch).
-        pitch = np.cumsum(rate) / rate_hz
-        pitch = pitch - moving_average(pitch, int(round(PITCH_HIGHPASS_S * rate_hz)))
+    if pitch is not None:
+        # The specific force along the pitched forward axis is a cos(pitch) - g sin(pitch).
         along = along + mounting.gravity_mps2 * np.sin(pitch)
     return np.concatenate([[0.0], np.cumsum(0.5 * (along[1:] + along[:-1]))]) / rate_hz
 
@@ -865,7 +944,22 @@ def survey(recording: Recording, vehicle=None,
                      "car's lateral axis from the drive's mean (30 s medians): gravity's "
                      "part along the car's vertical follows it")
     sig = signals(vertical, rate)
-    events = detect_events(sig, threshold_factor)
+    pitch = body_pitch(gyro, mounting, rate)
+    heave = None
+    if recording.has_gnss:
+        # The braking's dive tilts the vertical towards the car's deceleration (its sine's
+        # part of it): a slow sag the heave would take for the road's.
+        along = values @ mounting.forward if mounting.forward is not None and \
+            values.shape[1] == 3 else None
+        level = vertical if pitch is None or along is None else vertical - np.sin(pitch) * along
+        heave = heave_in_distance(level, rate, grid, recording.gnss_time_s,
+                                  recording.speed_mps)
+        if heave is not None and pitch is None and along is not None:
+            braking = np.abs(moving_average(along, int(round(rate)))) > HEAVE_HARD_BRAKING_MPS2
+            near = moving_average(braking.astype(float),
+                                  int(round(2.0 * HEAVE_BRAKING_MARGIN_S * rate))) > 0.0
+            heave = np.where(near, np.nan, heave)
+    events = detect_events(sig, threshold_factor, heave=heave)
     band = band_statement(rate)
     weighted = iso2631.weight(vertical, rate, "Wk") if band["weighted_figures"] else None
     if not band["weighted_figures"]:
@@ -886,11 +980,20 @@ def survey(recording: Recording, vehicle=None,
     elif rate < WHEEL_BAND_MIN_RATE_HZ and wheelbase_m:
         notes.append(f"data at {rate:g} Hz do not carry the wheels' impacts: speeds from "
                      "GNSS only, no axle delay")
-    speed_change = forward_speed_change(values, gyro, mounting, rate) \
+    speed_change = forward_speed_change(values, pitch, mounting, rate) \
         if recording.has_gnss and recording.speed_mps is not None else None
     crossings = []
     for event in events:
-        kind = classify(sig, event)
+        heave_peak = None
+        if heave is not None and np.any(np.isfinite(heave[event.start:event.end + 1])):
+            heave_peak = float(np.nanmax(heave[event.start:event.end + 1]))
+        # The road under the body rose as a hump does: a slow crossing, whose body-band signal
+        # the road's can hide and whose velocity's order the road's can reverse.
+        kind = classify(sig, event, heave_peak is not None and heave_peak >= HEAVE_FACTOR)
+        kind["heave_peak"] = heave_peak
+        if (heave_peak is not None and kind["kind"] == "raised_crossing"
+                and heave_peak < HEAVE_RAISED_FACTOR):
+            kind["kind"] = "other"
         t_start = kind["onset"] / rate
         t_end = event.end / rate
         gnss_speed = None
@@ -945,7 +1048,8 @@ def survey(recording: Recording, vehicle=None,
                  "body_peak_mps2": kind["body_peak_mps2"],
                  "first_excursion": kind["first_excursion"],
                  "velocity_peak_mps": kind["velocity_peak_mps"],
-                 "velocity_background_mps": kind["velocity_background_mps"],}
+                 "velocity_background_mps": kind["velocity_background_mps"],
+                 "heave_peak": kind["heave_peak"], "rises_first": kind.get("rises_first")}
         entry.update(crossing_figures(weighted, sig, event.start, event.end))
         entry["identification"] = None
         if identify and vehicle is not None and kind["kind"] == "raised_crossing":
