@@ -26,7 +26,11 @@ method and its measured accuracy.  The steps:
    not raise its own floor).  An event is where the envelope exceeds
    ``THRESHOLD_FACTOR`` times the background (and ``MIN_LEVEL_MPS2``);
    stretches less than the longest axle delay apart are one event (front
-   and rear axle).
+   and rear axle).  With a GNSS speed, the body's heave along the road
+   (:func:`heave_in_distance`: the vertical over the speed squared on a
+   distance grid, integrated twice) finds the slow crossings whose body-band
+   signal the road's hides: there the body follows the road, and a hump's
+   rise of centimetres stands far out of a rough road's millimetres.
 4. **Classification** (:func:`classify`): a raised crossing (hump, table,
    bump) moves the body: its body-band peak stands out of the body band's
    own background, and the body's largest upward velocity comes before its
@@ -42,8 +46,9 @@ method and its measured accuracy.  The steps:
    axle is the lag of the impacts' envelope autocorrelation within the event.
    A hand-cut window around one event (the phone data sets) is decided as a
    whole instead (:func:`classify_window`).
-5. **Speed**: the GNSS speed interpolated over the crossing, or the
-   vehicle's wheelbase over the axle delay.
+5. **Speed**: the GNSS speed at the crossing, fitted through the fixes
+   around it with the IMU's forward acceleration (:func:`gnss_speed_at`), or
+   the vehicle's wheelbase over the axle delay.
 6. **Figures** (:func:`crossing_figures`): ISO 2631-1 on the vertical axis
    over the crossing (from 0.5 s before the event to 1 s after it): the Wk
    weighted r.m.s., VDV, MTVV (1 s running r.m.s.), the unweighted peak,
