@@ -272,6 +272,7 @@ class Event:
     peak_envelope_mps2: float
     threshold_mps2: float
     background_mps2: float
+    starts_by_heave: bool = False   # its first active sample is the heave's, not the envelope's
 
 
 @dataclass
@@ -624,9 +625,10 @@ def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
                   heave: np.ndarray | None = None) -> list[Event]:
     """Stretches where the envelope stands out of the road's background (module docstring)."""
     threshold = np.maximum(threshold_factor * sig.background, min_level_mps2)
-    above = sig.envelope > threshold
+    by_envelope = sig.envelope > threshold
+    above = by_envelope
     if heave is not None:
-        above |= np.nan_to_num(heave) > HEAVE_FACTOR
+        above = by_envelope | (np.nan_to_num(heave) > HEAVE_FACTOR)
     active = np.flatnonzero(above)
     if active.size == 0:
         return []
@@ -642,7 +644,7 @@ def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
         e0 = min(int(e) + lead, sig.envelope.size - 1)
         peak = float(sig.envelope[s:e + 1].max())
         events.append(Event(s0, e0, peak, float(threshold[s:e + 1].min()),
-                            float(sig.background[s:e + 1].mean())))
+                            float(sig.background[s:e + 1].mean()), not bool(by_envelope[s])))
     return events
 
 
@@ -733,13 +735,17 @@ def impact_timing(sig: Signals, onset: int, end: int, wheelbase_m: float):
     return (v, length), (v * wheelbase_m / length, wheelbase_m ** 2 / length)
 
 
-def classify(sig: Signals, event: Event, heave_raised: bool = False) -> dict:
+def classify(sig: Signals, event: Event, heave_raised: bool = False,
+             heave_lead_s: float = 0.0) -> dict:
     """The event's kind, its onset (the front axle's first impact) and the features it was
     decided on (module docstring, step 4).  ``heave_raised``: the road under the body rose
     as a hump does (:func:`heave_in_distance`), so the event is a raised crossing whatever its
-    velocity's order, its onset looked for as a raised crossing's."""
+    velocity's order, its onset looked for as a raised crossing's, from ``heave_lead_s``
+    further back (for an event the heave started: the axle delay at the car's speed, since
+    the heave crosses its threshold late in a slow crossing, up to a wheelbase's time after
+    the front axle's climb)."""
     rate = sig.rate_hz
-    lead = int(round(CLASSIFY_LEAD_S * rate))
+    lead = int(round((CLASSIFY_LEAD_S + (heave_lead_s if heave_raised else 0.0)) * rate))
     s = max(event.start - lead, 0)
     a = sig.smooth[s:event.end + 1]
     # The body's vertical velocity over the event: at rest (vertically) before and after
@@ -994,7 +1000,14 @@ def survey(recording: Recording, vehicle=None,
             heave_peak = float(np.nanmax(heave[event.start:event.end + 1]))
         # The road under the body rose as a hump does: a slow crossing, whose body-band signal
         # the road's can hide and whose velocity's order the road's can reverse.
-        kind = classify(sig, event, heave_peak is not None and heave_peak >= HEAVE_FACTOR)
+        heave_raised = heave_peak is not None and heave_peak >= HEAVE_FACTOR
+        heave_lead = 0.0
+        if heave_raised and event.starts_by_heave:
+            v = gnss_speed_at(time0 + event.start / rate, recording.gnss_time_s,
+                              recording.speed_mps, grid, speed_change)
+            if v and v > 0.5:
+                heave_lead = min((wheelbase_m or DEFAULT_WHEELBASE_M) / v, MAX_AXLE_DELAY_S)
+        kind = classify(sig, event, heave_raised, heave_lead)
         kind["heave_peak"] = heave_peak
         if (heave_peak is not None and kind["kind"] == "raised_crossing"
                 and heave_peak < HEAVE_RAISED_FACTOR):
@@ -1036,6 +1049,8 @@ def survey(recording: Recording, vehicle=None,
         else:
             speed, source = None, None
         margin = 1.0 - event.threshold_mps2 / event.peak_envelope_mps2
+        if heave_raised:
+            margin = max(margin, 1.0 - HEAVE_FACTOR / heave_peak)
         body_margin = min(kind["body_peak_mps2"] / kind["body_level_mps2"], 2.0) / 2.0
         confidence = margin * (0.5 + 0.25 * body_margin + 0.25 * min(pair_score, 1.0))
         entry = {"index": len(crossings) + 1, "kind": kind["kind"],
