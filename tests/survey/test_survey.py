@@ -114,8 +114,7 @@ def test_50_hz_drive_recall(drives):
 def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
     drive, result = drives[10.0]
     recall, precision, _, potholes = score(result, drive.truth)
-    # The goal is 90 %: measured 100 % over seeds 3-5, precision 100 %; on seeds 6-9
-    # 80-100 % and 94-100 %, no pothole as a hump.
+    # The goal is 90 %: measured 100 % over seeds 3-9, precision 100 %, no pothole as a hump.
     assert recall >= 0.90 and precision >= 0.90 and potholes == 0
     assert result.band["weighted_figures"] is False
     assert any("no VDV, MTVV, weighted r.m.s. or comfort class" in n for n in result.notes)
@@ -208,10 +207,9 @@ def test_class_c_road_at_10_hz(class_c_drives_10_hz):
     """The 10 Hz goal (recall 90 %) on a class C road."""
     for drive, result in class_c_drives_10_hz:
         recall, precision, _, potholes = score(result, drive.truth)
-        # Measured on seeds 3-5: recall 95/100/90 %, precision 95/100/95 %, no pothole as a
-        # hump (the body band alone: 90/100/80 %).  Held out, seeds 6-9: 85/95/75/75 %; seeds
-        # 10-12: 85/90/90 %: the goal is not met on every drive (the misses at 10 Hz are
-        # mostly crossings whose onset lands more than 0.6 s before the front axle's impact).
+        # Measured on seeds 3-5: recall 95/100/100 %, precision 100 %, no pothole as a hump
+        # (the envelope over 2-3 samples and without the heave: 90/100/80 %).  Held out, seeds
+        # 6-9: recall 95/90/100/90 %, precision 95/95/95/100 %, a pothole on seed 8.
         assert recall >= 0.90 and precision >= 0.90 and potholes == 0
 
 

@@ -98,6 +98,10 @@ BODY_SLOW_S = 1.0
 """Moving average subtracted to remove what is slower than the body modes (0.5 Hz and less)."""
 ENVELOPE_S = 0.25
 """Running r.m.s. of the envelope [s]."""
+ENVELOPE_MIN_SAMPLES = 4
+"""... over at least this many samples: at 10 Hz 0.25 s is two or three, an r.m.s. so
+variable that a class C road's envelope crosses the threshold every second or two and the
+events merge over tens of seconds."""
 BACKGROUND_S = 20.0
 """Stretch of road the background is taken over [s]."""
 BACKGROUND_QUANTILE = 0.3
@@ -549,6 +553,11 @@ class Signals:
     velocity_background: np.ndarray | None = None  # the road's r.m.s. of it [m/s]
 
 
+def envelope_samples(rate_hz: float) -> int:
+    """The envelope's running r.m.s. window in samples."""
+    return max(int(round(ENVELOPE_S * rate_hz)), ENVELOPE_MIN_SAMPLES)
+
+
 def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
     """The bands, envelope and backgrounds of the vertical (module docstring, step 3)."""
     slow = moving_average(vertical, int(round(BODY_SLOW_S * rate_hz)))
@@ -559,7 +568,7 @@ def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
     # The envelope is the body band's: a hump moves the body, and the road's roughness,
     # broadband, puts most of its energy into the wheels' band above it.
     envelope = np.sqrt(np.maximum(moving_average(body * body,
-                                                 int(round(ENVELOPE_S * rate_hz))), 0.0))
+                                                 envelope_samples(rate_hz)), 0.0))
     background = _rolling_quantile(envelope, rate_hz, BACKGROUND_S, BACKGROUND_QUANTILE)
     # The body's vertical velocity in the body band: the same difference of moving averages
     # taken of the vertical's integral, a finite filter of the signal (no drift, and no
@@ -637,7 +646,7 @@ def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
     starts = np.concatenate([[active[0]], active[breaks + 1]])
     ends = np.concatenate([active[breaks], [active[-1]]])
     events = []
-    lead = int(round(0.5 * ENVELOPE_S * rate))
+    lead = envelope_samples(rate) // 2
     for s, e in zip(starts, ends):
         # The envelope leads and lags the signal by half its window.
         s0 = max(int(s) - lead, 0)
