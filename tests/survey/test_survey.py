@@ -173,7 +173,7 @@ def test_class_c_gnss_speed_within_5_percent(class_c_drives):
     for drive, result in class_c_drives:
         _, _, matched, _ = score(result, drive.truth)
         errors += [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
-    # Measured over seeds 3-5: median 0.2 %, largest 0.9 % (seeds 6-9: 2.2 %; a line between
+    # Measured over seeds 3-5: median 0.2 %, largest 1.0 % (seeds 6-15: 4.4 %; a line between
     # the fixes: 6.3 %, every error positive, the line cutting the speed's dip at the hump).
     assert len(errors) >= 50 and max(abs(e) for e in errors) <= 0.05
 
@@ -188,8 +188,8 @@ def test_class_c_road_recall_goal(class_c_drives):
         # Measured on seeds 3-5: 100 %, 100 %, no pothole as a hump on each (the body band
         # alone: recall 100/90/90 %, precision 100/95/90 %, potholes 0/1/1).  Held out, seeds
         # 6-9: recall 100 % on each, precision 100/95/95/100 %, a pothole as a hump on seed 8;
-        # seeds 10-12, checked once after the method was frozen: recall 85/95/95 %, precision
-        # 94/100/95 %, a pothole on seed 12.
+        # seeds 10-12: 85/95/95 %, 94/100/95 %, a pothole on seed 12; seeds 13-15, surveyed
+        # once after the method was frozen: 90/100/90 %, precision 100 %, no pothole.
         assert recall >= 0.95 and precision >= 0.95 and potholes == 0
 
 
