@@ -232,10 +232,15 @@ def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():
                for c in result.crossings)
 
 
-def test_no_gnss_speed_from_the_axle_delay():
+@pytest.fixture(scope="module")
+def no_gnss_drive():
     route = ds.route_from_dict(route_dict(humps=6, gnss=False, seed=4))
     drive = ds.simulate_drive(route, VEHICLE, True)
-    result = sv.survey(recording_of(drive), VEHICLE)
+    return drive, sv.survey(recording_of(drive), VEHICLE)
+
+
+def test_no_gnss_speed_from_the_axle_delay(no_gnss_drive):
+    drive, result = no_gnss_drive
     assert any(n.startswith("no GNSS in the drive: speeds from the axle delay")
                for n in result.notes)
     raised = result.by_kind("raised_crossing")
@@ -252,6 +257,18 @@ def test_no_gnss_speed_from_the_axle_delay():
     bare = sv.survey(recording_of(drive), None)
     assert all(c["speed_mps"] is None for c in bare.crossings)
     assert any("give --vehicle for the axle delay" in n for n in bare.notes)
+
+
+@pytest.mark.xfail(strict=True, reason="not met: from the four impacts' timing alone median 3.3 %, "
+                   "48 % of the crossings within 3 %, 83 % within 10 % over seeds 3-5 (60 "
+                   "crossings, class B, 100 Hz; largest 36 %, every large error low: a table's "
+                   "four ramp edges give more impacts than the four the timing looks for)")
+def test_no_gnss_speed_goal(no_gnss_drive):
+    """The goal: the speed from the axle delay within 3 % on every crossing."""
+    drive, result = no_gnss_drive
+    _, _, matched, _ = score(result, drive.truth)
+    assert matched
+    assert all(abs(c["speed_mps"] / h["speed_mps"] - 1.0) <= 0.03 for h, c in matched.values())
 
 
 def test_a_device_that_moved_is_refused():
