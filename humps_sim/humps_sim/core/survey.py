@@ -629,6 +629,16 @@ def heave_in_distance(vertical: np.ndarray, rate_hz: float, grid_time_s: np.ndar
     return np.interp(distance, along, relative)
 
 
+def _heave_rise(heave: np.ndarray, event: Event, rate_hz: float) -> int:
+    """Where the heave last rose above half its factor before its peak within ``event``
+    (looked for from ``MAX_AXLE_DELAY_S`` before the event)."""
+    s = max(event.start - int(round(MAX_AXLE_DELAY_S * rate_hz)), 0)
+    segment = np.nan_to_num(heave[s:event.end + 1])
+    peak = int(np.argmax(segment))
+    below = np.flatnonzero(segment[:peak + 1] <= 0.5 * HEAVE_FACTOR)
+    return s + (int(below[-1]) + 1 if below.size else 0)
+
+
 def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
                   min_level_mps2: float = MIN_LEVEL_MPS2,
                   heave: np.ndarray | None = None) -> list[Event]:
@@ -1011,12 +1021,19 @@ def survey(recording: Recording, vehicle=None,
         # the road's can hide and whose velocity's order the road's can reverse.
         heave_raised = heave_peak is not None and heave_peak >= HEAVE_FACTOR
         heave_lead = 0.0
-        if heave_raised and event.starts_by_heave:
+        if heave_raised:
             v = gnss_speed_at(time0 + event.start / rate, recording.gnss_time_s,
                               recording.speed_mps, grid, speed_change)
             if v and v > 0.5:
                 heave_lead = min((wheelbase_m or DEFAULT_WHEELBASE_M) / v, MAX_AXLE_DELAY_S)
-        kind = classify(sig, event, heave_raised, heave_lead)
+        kind = classify(sig, event, heave_raised, heave_lead if event.starts_by_heave else 0.0)
+        if heave_raised and not event.starts_by_heave and heave_lead > 0.0:
+            # The front axle climbs before the road under the body began to rise (the heave
+            # lags it by up to a wheelbase's time): an onset after that rise is the rear
+            # axle's, or later; looked for again from one axle delay further back.
+            rise = _heave_rise(heave, event, rate)
+            if kind["onset"] > rise:
+                kind = classify(sig, event, True, heave_lead)
         kind["heave_peak"] = heave_peak
         if (heave_peak is not None and kind["kind"] == "raised_crossing"
                 and heave_peak < HEAVE_RAISED_FACTOR):
