@@ -86,8 +86,9 @@ def test_100_hz_drive_finds_every_hump_and_no_pothole_as_one(drives):
     assert potholes == 0
     errors = [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
     assert all(c["speed_source"] == "gnss" for _, c in matched.values())
-    # GNSS speed (1 Hz, 0.05 m/s noise) at the crossing: measured within 4.5 %.
-    assert max(abs(e) for e in errors) <= 0.05
+    # GNSS speed (1 Hz, 0.05 m/s noise) fitted with the forward acceleration between the fixes:
+    # measured within 1.0 % on seeds 3-9 (a line between the fixes: 4.5 %).
+    assert max(abs(e) for e in errors) <= 0.03
     # The device's rotation, from gravity and the GNSS speed's derivative.
     roll, pitch, yaw = result.mounting.rotation_rpy_deg
     assert result.mounting.forward_source == "gnss"
@@ -113,8 +114,7 @@ def test_50_hz_drive_recall(drives):
 def test_10_hz_gives_no_figure_the_rate_cannot_support(drives):
     drive, result = drives[10.0]
     recall, precision, _, potholes = score(result, drive.truth)
-    # The goal is 90 %: measured 100 % over seeds 3-5, precision 100 %; on seeds 6-9
-    # 80-100 % and 94-100 %, no pothole as a hump.
+    # The goal is 90 %: measured 100 % over seeds 3-9, precision 100 %, no pothole as a hump.
     assert recall >= 0.90 and precision >= 0.90 and potholes == 0
     assert result.band["weighted_figures"] is False
     assert any("no VDV, MTVV, weighted r.m.s. or comfort class" in n for n in result.notes)
@@ -139,8 +139,8 @@ def test_class_c_road_no_pothole_as_a_hump(class_c_drive):
     drive, result = class_c_drive
     recall, precision, _, potholes = score(result, drive.truth)
     # Measured on this drive (seed 3): recall 100 %, precision 100 %, no pothole as a hump
-    # (with the first excursion's sign: 80 %, 100 %, 0).  Over seeds 3-9: recall 80-100 %,
-    # precision 89-100 %, a pothole as a hump on 5 of the 7 drives (one each).
+    # (with the first excursion's sign: 80 %, 100 %, 0).  Over seeds 3-9: recall 100 %,
+    # precision 95-100 %, a pothole as a hump on one of the 7 drives (seed 8).
     assert potholes == 0 and precision >= 0.95 and recall >= 0.95
 
 
@@ -150,8 +150,8 @@ def test_class_c_road_at_50_hz():
     drive = ds.simulate_drive(route, VEHICLE, True)
     recall, precision, _, potholes = score(sv.survey(recording_of(drive), VEHICLE), drive.truth)
     # Measured on this drive (seed 3): 100 %, 100 %, no pothole as a hump (with the first
-    # excursion's sign: 80 %, 89 %).  Over seeds 3-9: recall 85-100 % (90 % or more on six of
-    # the seven), precision 86-100 %, a pothole as a hump on four of them (one each).
+    # excursion's sign: 80 %, 89 %).  Over seeds 3-9: recall 95-100 %, precision 90-100 %, a
+    # pothole as a hump on one of them (seed 8).
     assert recall >= 0.95 and precision >= 0.95 and potholes == 0
 
 
@@ -165,15 +165,53 @@ def class_c_drives(class_c_drive):
     return out
 
 
-@pytest.mark.xfail(strict=True, reason="not met: recall 100/90/90 % and precision 100/95/90 % "
-                   "over seeds 3-5 (seeds 6-9: 80-100 %, 89-95 %); of the humps missed, most "
-                   "are slow crossings (10-25 km/h) of the 14 ft hump and the table that the "
-                   "detector does not find on a class C road, and a pothole or a road "
-                   "excursion is taken for a hump on some drives")
+def test_class_c_gnss_speed_within_5_percent(class_c_drives):
+    """The speed of every crossing found, from 1 Hz GNSS, within 5 % of the truth's (the mean
+    speed between the front and the rear axle's impacts), the driver braking before each hump
+    and speeding up after it."""
+    errors = []
+    for drive, result in class_c_drives:
+        _, _, matched, _ = score(result, drive.truth)
+        errors += [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
+    # Measured over seeds 3-5: median 0.2 %, largest 1.0 % (seeds 6-18: 4.4 %; a line between
+    # the fixes: 6.3 %, every error positive, the line cutting the speed's dip at the hump).
+    assert len(errors) >= 50 and max(abs(e) for e in errors) <= 0.05
+
+
 def test_class_c_road_recall_goal(class_c_drives):
+    """The goal on a class C road at 100 Hz: recall and precision 95 % each and no pothole as a
+    hump, on each of the three drives.  The slow crossings (10-25 km/h) of the 14 ft hump and
+    the table, whose body-band signal the road's hides, are found by the body's heave along
+    the road (the vertical over the speed squared, integrated twice in distance)."""
     for drive, result in class_c_drives:
         recall, precision, _, potholes = score(result, drive.truth)
+        # Measured on seeds 3-5: 100 %, 100 %, no pothole as a hump on each (the body band
+        # alone: recall 100/90/90 %, precision 100/95/90 %, potholes 0/1/1).  Held out, seeds
+        # 6-9: recall 100 % on each, precision 100/95/95/100 %, a pothole as a hump on seed 8;
+        # seeds 10-15: 85-100 %, 94-100 %, a pothole on seed 12; seeds 16-18, surveyed once
+        # after the method was frozen: 95/95/100 %, precision 100 %, no pothole.
         assert recall >= 0.95 and precision >= 0.95 and potholes == 0
+
+
+@pytest.fixture(scope="module")
+def class_c_drives_10_hz():
+    out = []
+    for seed in (3, 4, 5):
+        route = ds.route_from_dict(route_dict(rate_hz=10.0, road_class="C", seed=seed))
+        drive = ds.simulate_drive(route, VEHICLE, True)
+        out.append((drive, sv.survey(recording_of(drive), VEHICLE)))
+    return out
+
+
+def test_class_c_road_at_10_hz(class_c_drives_10_hz):
+    """The 10 Hz goal (recall 90 %) on a class C road."""
+    for drive, result in class_c_drives_10_hz:
+        recall, precision, _, potholes = score(result, drive.truth)
+        # Measured on seeds 3-5: recall 95/100/100 %, precision 100 %, no pothole as a hump
+        # (the envelope over 2-3 samples and without the heave: 90/100/80 %).  Held out, seeds
+        # 6-9: recall 95/90/95/90 %, precision 95/95/90/100 %, a pothole on seed 8; seeds 16-18
+        # (blind): 100/95/95 %, precision 100 %.
+        assert recall >= 0.90 and precision >= 0.90 and potholes == 0
 
 
 def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():
@@ -195,10 +233,15 @@ def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():
                for c in result.crossings)
 
 
-def test_no_gnss_speed_from_the_axle_delay():
+@pytest.fixture(scope="module")
+def no_gnss_drive():
     route = ds.route_from_dict(route_dict(humps=6, gnss=False, seed=4))
     drive = ds.simulate_drive(route, VEHICLE, True)
-    result = sv.survey(recording_of(drive), VEHICLE)
+    return drive, sv.survey(recording_of(drive), VEHICLE)
+
+
+def test_no_gnss_speed_from_the_axle_delay(no_gnss_drive):
+    drive, result = no_gnss_drive
     assert any(n.startswith("no GNSS in the drive: speeds from the axle delay")
                for n in result.notes)
     raised = result.by_kind("raised_crossing")
@@ -215,6 +258,18 @@ def test_no_gnss_speed_from_the_axle_delay():
     bare = sv.survey(recording_of(drive), None)
     assert all(c["speed_mps"] is None for c in bare.crossings)
     assert any("give --vehicle for the axle delay" in n for n in bare.notes)
+
+
+@pytest.mark.xfail(strict=True, reason="not met: from the four impacts' timing alone median 3.3 %, "
+                   "48 % of the crossings within 3 %, 83 % within 10 % over seeds 3-5 (60 "
+                   "crossings, class B, 100 Hz; largest 36 %, every large error low: a table's "
+                   "four ramp edges give more impacts than the four the timing looks for)")
+def test_no_gnss_speed_goal(no_gnss_drive):
+    """The goal: the speed from the axle delay within 3 % on every crossing."""
+    drive, result = no_gnss_drive
+    _, _, matched, _ = score(result, drive.truth)
+    assert matched
+    assert all(abs(c["speed_mps"] / h["speed_mps"] - 1.0) <= 0.03 for h, c in matched.values())
 
 
 def test_a_device_that_moved_is_refused():

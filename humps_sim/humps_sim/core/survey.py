@@ -26,7 +26,11 @@ method and its measured accuracy.  The steps:
    not raise its own floor).  An event is where the envelope exceeds
    ``THRESHOLD_FACTOR`` times the background (and ``MIN_LEVEL_MPS2``);
    stretches less than the longest axle delay apart are one event (front
-   and rear axle).
+   and rear axle).  With a GNSS speed, the body's heave along the road
+   (:func:`heave_in_distance`: the vertical over the speed squared on a
+   distance grid, integrated twice) finds the slow crossings whose body-band
+   signal the road's hides: there the body follows the road, and a hump's
+   rise of centimetres stands far out of a rough road's millimetres.
 4. **Classification** (:func:`classify`): a raised crossing (hump, table,
    bump) moves the body: its body-band peak stands out of the body band's
    own background, and the body's largest upward velocity comes before its
@@ -42,8 +46,9 @@ method and its measured accuracy.  The steps:
    axle is the lag of the impacts' envelope autocorrelation within the event.
    A hand-cut window around one event (the phone data sets) is decided as a
    whole instead (:func:`classify_window`).
-5. **Speed**: the GNSS speed interpolated over the crossing, or the
-   vehicle's wheelbase over the axle delay.
+5. **Speed**: the GNSS speed at the crossing, fitted through the fixes
+   around it with the IMU's forward acceleration (:func:`gnss_speed_at`), or
+   the vehicle's wheelbase over the axle delay.
 6. **Figures** (:func:`crossing_figures`): ISO 2631-1 on the vertical axis
    over the crossing (from 0.5 s before the event to 1 s after it): the Wk
    weighted r.m.s., VDV, MTVV (1 s running r.m.s.), the unweighted peak,
@@ -93,6 +98,10 @@ BODY_SLOW_S = 1.0
 """Moving average subtracted to remove what is slower than the body modes (0.5 Hz and less)."""
 ENVELOPE_S = 0.25
 """Running r.m.s. of the envelope [s]."""
+ENVELOPE_MIN_SAMPLES = 4
+"""... over at least this many samples: at 10 Hz 0.25 s is two or three, an r.m.s. so
+variable that a class C road's envelope crosses the threshold every second or two and the
+events merge over tens of seconds."""
 BACKGROUND_S = 20.0
 """Stretch of road the background is taken over [s]."""
 BACKGROUND_QUANTILE = 0.3
@@ -149,6 +158,36 @@ BASELINE_S = 1.0
 """The level before an event, its first excursion measured from: the median over this long
 before it [s] (a causal baseline: a centred high-pass would put a lobe of the opposite sign
 before every pulse)."""
+HEAVE_SPACING_M = 0.05
+"""The distance grid the body's heave is followed on [m]."""
+HEAVE_SMOOTH_M = 1.0
+"""The heave's moving average [m]: shorter than any hump."""
+HEAVE_SLOW_M = 15.0
+"""... minus this one [m]: the road's long waves and the double integral's drift (a hump and
+a wheelbase are 5-12 m)."""
+HEAVE_SLOPE_HIGHPASS_M = 20.0
+"""The road slope's drift removed over this distance before the second integral [m]."""
+HEAVE_BACKGROUND_M = 300.0
+"""The road's heave background: the median of its magnitude over this distance [m]."""
+HEAVE_FACTOR = 5.5
+"""A slow crossing's heave exceeds this many times the road's background."""
+HEAVE_RAISED_FACTOR = 3.5
+"""... and any raised crossing this many (where the drive has a GNSS speed): a pothole, a
+joint or a road excursion that lifts the body's velocity first does not raise the road under
+it (measured on seeds 3-5 of the test route on class C: humps 3.9 and more, the events taken
+for humps before 1.2-2.6)."""
+HEAVE_MIN_SPEED_MPS = 1.0
+"""The speed a stop is counted at in the curvature (acceleration / speed^2)."""
+HEAVE_HARD_BRAKING_MPS2 = 3.0
+"""Without a gyro, the heave is not read where the car's longitudinal acceleration (its 1 s
+average) exceeds this [m/s^2], nor within ``HEAVE_BRAKING_MARGIN_S`` of it: a hard braking
+dives the body, which tilts the vertical towards the deceleration, and the sag that puts into
+the vertical (a tenth of a m/s^2 for a second or two at 6 m/s^2) rises in the heave as a
+hump's crest would.  With a gyro the dive is taken out.  A driver slowing for a hump brakes
+at 1-2 m/s^2."""
+HEAVE_BRAKING_MARGIN_S = 2.0
+"""[s]: the dive's sag and the heave's smoothing over 15 m outlast the braking itself."""
+"""The speed a stop is counted at in the curvature (acceleration / speed^2)."""
 WHEEL_BAND_MIN_RATE_HZ = 20.0
 """Below this rate the wheels' impacts (above 5 Hz) are not in the data: no axle delay."""
 MIN_WEIGHTED_RATE_HZ = 20.0
@@ -189,6 +228,12 @@ the second, hold this share of the window's body-band energy (measured on the re
 all the bump windows above 0.9, their median 0.99; the regular road's median 0.58, one window
 in 100 above 0.9)."""
 DEFAULT_WHEELBASE_M = 2.7
+SPEED_FIT_HALF_S = 3.0
+"""The GNSS speed at a crossing is fitted over the fixes this long either side of it [s]: the
+forward acceleration's integral through them, its offset and bias free (1 Hz fixes: about 6)."""
+PITCH_HIGHPASS_S = 10.0
+"""The body's pitch from the gyro, its slower part (the gyro's drift; a grade, which the fit's
+bias takes) removed by a moving average this long [s]."""
 KINDS = ("raised_crossing", "pothole", "other")
 
 
@@ -248,6 +293,7 @@ class Event:
     peak_envelope_mps2: float
     threshold_mps2: float
     background_mps2: float
+    starts_by_heave: bool = False   # its first active sample is the heave's, not the envelope's
 
 
 @dataclass
@@ -524,6 +570,11 @@ class Signals:
     velocity_background: np.ndarray | None = None  # the road's r.m.s. of it [m/s]
 
 
+def envelope_samples(rate_hz: float) -> int:
+    """The envelope's running r.m.s. window in samples."""
+    return max(int(round(ENVELOPE_S * rate_hz)), ENVELOPE_MIN_SAMPLES)
+
+
 def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
     """The bands, envelope and backgrounds of the vertical (module docstring, step 3)."""
     slow = moving_average(vertical, int(round(BODY_SLOW_S * rate_hz)))
@@ -534,7 +585,7 @@ def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
     # The envelope is the body band's: a hump moves the body, and the road's roughness,
     # broadband, puts most of its energy into the wheels' band above it.
     envelope = np.sqrt(np.maximum(moving_average(body * body,
-                                                 int(round(ENVELOPE_S * rate_hz))), 0.0))
+                                                 envelope_samples(rate_hz)), 0.0))
     background = _rolling_quantile(envelope, rate_hz, BACKGROUND_S, BACKGROUND_QUANTILE)
     # The body's vertical velocity in the body band: the same difference of moving averages
     # taken of the vertical's integral, a finite filter of the signal (no drift, and no
@@ -559,11 +610,62 @@ def signals(vertical: np.ndarray, rate_hz: float) -> Signals:
                    rate_hz, velocity, velocity_background)
 
 
+def heave_in_distance(vertical: np.ndarray, rate_hz: float, grid_time_s: np.ndarray,
+                      gnss_time_s, speed_mps) -> np.ndarray | None:
+    """The body's heave followed along the road, against the road's own, on the time grid
+    (None without a GNSS speed).
+
+    Driven slowly over a hump the body follows the road: its acceleration is the speed
+    squared times the road's curvature under the axles.  The vertical divided by the speed
+    squared, on a distance grid, integrated twice, is the road's height as the body saw it,
+    whatever the speed; a hump is a rise of several centimetres over its length and the
+    wheelbase, where a class C road's heights over 2-15 m are a few millimetres.  In time
+    the same crossing at 10 km/h is a body-band signal no larger than the road's."""
+    if gnss_time_s is None or speed_mps is None:
+        return None
+    tg = np.asarray(gnss_time_s, dtype=float)
+    vg = np.asarray(speed_mps, dtype=float)
+    ok = np.isfinite(vg)
+    if ok.sum() < 2:
+        return None
+    speed = np.maximum(np.interp(grid_time_s, tg[ok], vg[ok]), HEAVE_MIN_SPEED_MPS)
+    distance = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]))]) / rate_hz
+    if distance[-1] < 2.0 * HEAVE_BACKGROUND_M:
+        return None
+    a = moving_average(vertical - float(np.median(vertical)), int(round(BODY_FAST_S * rate_hz)))
+    ds = HEAVE_SPACING_M
+    along = np.arange(0.0, distance[-1], ds)
+    curvature = np.interp(along, distance, a / speed ** 2)
+    slope = np.cumsum(curvature) * ds
+    slope -= moving_average(slope, int(round(HEAVE_SLOPE_HIGHPASS_M / ds)))
+    height = np.cumsum(slope) * ds
+    heave = (moving_average(height, int(round(HEAVE_SMOOTH_M / ds)))
+             - moving_average(height, int(round(HEAVE_SLOW_M / ds))))
+    background = _rolling_quantile(np.abs(heave), 1.0 / ds, HEAVE_BACKGROUND_M, 0.5)
+    relative = heave / np.maximum(background, 1e-6)
+    return np.interp(distance, along, relative)
+
+
+def _heave_rise(heave: np.ndarray, event: Event, rate_hz: float) -> int:
+    """Where the heave last rose above half its factor before its peak within ``event``
+    (looked for from ``MAX_AXLE_DELAY_S`` before the event)."""
+    s = max(event.start - int(round(MAX_AXLE_DELAY_S * rate_hz)), 0)
+    segment = np.nan_to_num(heave[s:event.end + 1])
+    peak = int(np.argmax(segment))
+    below = np.flatnonzero(segment[:peak + 1] <= 0.5 * HEAVE_FACTOR)
+    return s + (int(below[-1]) + 1 if below.size else 0)
+
+
 def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
-                  min_level_mps2: float = MIN_LEVEL_MPS2) -> list[Event]:
+                  min_level_mps2: float = MIN_LEVEL_MPS2,
+                  heave: np.ndarray | None = None) -> list[Event]:
     """Stretches where the envelope stands out of the road's background (module docstring)."""
     threshold = np.maximum(threshold_factor * sig.background, min_level_mps2)
-    active = np.flatnonzero(sig.envelope > threshold)
+    by_envelope = sig.envelope > threshold
+    above = by_envelope
+    if heave is not None:
+        above = by_envelope | (np.nan_to_num(heave) > HEAVE_FACTOR)
+    active = np.flatnonzero(above)
     if active.size == 0:
         return []
     rate = sig.rate_hz
@@ -571,14 +673,14 @@ def detect_events(sig: Signals, threshold_factor: float = THRESHOLD_FACTOR,
     starts = np.concatenate([[active[0]], active[breaks + 1]])
     ends = np.concatenate([active[breaks], [active[-1]]])
     events = []
-    lead = int(round(0.5 * ENVELOPE_S * rate))
+    lead = envelope_samples(rate) // 2
     for s, e in zip(starts, ends):
         # The envelope leads and lags the signal by half its window.
         s0 = max(int(s) - lead, 0)
         e0 = min(int(e) + lead, sig.envelope.size - 1)
         peak = float(sig.envelope[s:e + 1].max())
         events.append(Event(s0, e0, peak, float(threshold[s:e + 1].min()),
-                            float(sig.background[s:e + 1].mean())))
+                            float(sig.background[s:e + 1].mean()), not bool(by_envelope[s])))
     return events
 
 
@@ -669,11 +771,17 @@ def impact_timing(sig: Signals, onset: int, end: int, wheelbase_m: float):
     return (v, length), (v * wheelbase_m / length, wheelbase_m ** 2 / length)
 
 
-def classify(sig: Signals, event: Event) -> dict:
+def classify(sig: Signals, event: Event, heave_raised: bool = False,
+             heave_lead_s: float = 0.0) -> dict:
     """The event's kind, its onset (the front axle's first impact) and the features it was
-    decided on (module docstring, step 4)."""
+    decided on (module docstring, step 4).  ``heave_raised``: the road under the body rose
+    as a hump does (:func:`heave_in_distance`), so the event is a raised crossing whatever its
+    velocity's order, its onset looked for as a raised crossing's, from ``heave_lead_s``
+    further back (for an event the heave started: the axle delay at the car's speed, since
+    the heave crosses its threshold late in a slow crossing, up to a wheelbase's time after
+    the front axle's climb)."""
     rate = sig.rate_hz
-    lead = int(round(CLASSIFY_LEAD_S * rate))
+    lead = int(round((CLASSIFY_LEAD_S + (heave_lead_s if heave_raised else 0.0)) * rate))
     s = max(event.start - lead, 0)
     a = sig.smooth[s:event.end + 1]
     # The body's vertical velocity over the event: at rest (vertically) before and after
@@ -702,6 +810,8 @@ def classify(sig: Signals, event: Event) -> dict:
         highest, lowest = int(np.argmax(b)), int(np.argmin(b))
         rises_first = peak > 0 and highest < lowest
         upward = rises_first and b[highest] >= UP_NOISE_FACTOR * velocity_background
+        if heave_raised:
+            rises_first = upward = True
     else:
         # Less road than the background's stretch (a window cut around one event): no road
         # excursions to tell from the event's, and the window may be cut after the rear
@@ -735,7 +845,7 @@ def classify(sig: Signals, event: Event) -> dict:
     onset += since
     moves_body = float(np.max(np.abs(sig.body[event.start:event.end + 1]))) >= body_level
     lifts = peak >= max(MIN_LIFT_MPS, LIFT_NOISE_FACTOR * velocity_background)
-    if moves_body and lifts and upward:
+    if heave_raised or (moves_body and lifts and upward):
         kind = "raised_crossing"
     elif moves_body and not rises_first:
         kind = "pothole"
@@ -744,7 +854,7 @@ def classify(sig: Signals, event: Event) -> dict:
     return {"kind": kind, "body_peak_mps2": accel_peak, "body_level_mps2": body_level,
             "velocity_peak_mps": peak, "velocity_background_mps": velocity_background,
             "first_excursion": "up" if first_sign > 0 else "down",
-            "onset": s + onset}
+            "onset": s + onset, "rises_first": rises_first}
 
 
 # --------------------------------------------------------------------------- figures
@@ -792,6 +902,60 @@ def _interp_or_none(t: float, times, values):
     return float(np.interp(t, np.asarray(times)[ok], values[ok]))
 
 
+def body_pitch(gyro: np.ndarray | None, mounting: Mounting, rate_hz: float):
+    """The body's pitch [rad] (nose down positive, about the car's left axis) from the gyro,
+    its median rate (the bias) and its slower part (drift; a grade) removed; None without a
+    gyro or a forward axis."""
+    if gyro is None or mounting.forward is None or gyro.shape[1] != 3:
+        return None
+    rate = gyro @ np.cross(mounting.up, mounting.forward)
+    pitch = np.cumsum(rate - float(np.median(rate))) / rate_hz
+    return pitch - moving_average(pitch, int(round(PITCH_HIGHPASS_S * rate_hz)))
+
+
+def forward_speed_change(values: np.ndarray, pitch: np.ndarray | None, mounting: Mounting,
+                         rate_hz: float) -> np.ndarray | None:
+    """The integral [m/s] of the car's longitudinal acceleration from the first sample, on the
+    grid: the specific force along the forward axis plus gravity's part that the body's pitch
+    (:func:`body_pitch`, where a gyro was recorded) puts into it, g sin(pitch); None without
+    a forward axis.  A hump pitches the body by a degree or two for a second, 0.2-0.3 m/s^2 of
+    gravity along the forward axis, as much as the driver's braking: left in, it moves the
+    speed by up to 5 % at 10 km/h."""
+    if mounting.forward is None or values.shape[1] != 3:
+        return None
+    along = values @ mounting.forward
+    if pitch is not None:
+        # The specific force along the pitched forward axis is a cos(pitch) - g sin(pitch).
+        along = along + mounting.gravity_mps2 * np.sin(pitch)
+    return np.concatenate([[0.0], np.cumsum(0.5 * (along[1:] + along[:-1]))]) / rate_hz
+
+
+def gnss_speed_at(t: float, gnss_time_s, speed_mps, grid_time_s: np.ndarray,
+                  speed_change: np.ndarray | None):
+    """The car's speed [m/s] at ``t`` (the recording's time base), or None where the GNSS
+    gives none there.  With the IMU's forward acceleration (``speed_change``, its integral on
+    ``grid_time_s``), the fixes within ``SPEED_FIT_HALF_S`` fit the speed as that integral plus
+    an offset and a constant bias (least squares): between 1 Hz fixes the driver brakes for a
+    hump and speeds up after it, and a line between two fixes cuts the dip's corner (up to
+    4 % high at the hump).  Without it, or with fewer than 3 fixes, the line between fixes."""
+    if gnss_time_s is None or speed_mps is None or len(gnss_time_s) < 2:
+        return None
+    tg = np.asarray(gnss_time_s, dtype=float)
+    vg = np.asarray(speed_mps, dtype=float)
+    ok = np.isfinite(vg)
+    if ok.sum() < 2 or t < tg[ok][0] - 1.0 or t > tg[ok][-1] + 1.0:
+        return None
+    tg, vg = tg[ok], vg[ok]
+    near = np.abs(tg - t) <= SPEED_FIT_HALF_S
+    if speed_change is None or near.sum() < 3 or t < grid_time_s[0] or t > grid_time_s[-1]:
+        return float(np.interp(t, tg, vg))
+    change = np.interp(tg[near], grid_time_s, speed_change)
+    span = np.stack([np.ones(int(near.sum())), tg[near] - t], axis=1)
+    # The speed at t is the offset (the bias's term is zero there).
+    offset = float(np.linalg.lstsq(span, vg[near] - change, rcond=None)[0][0])
+    return float(offset + np.interp(t, grid_time_s, speed_change))
+
+
 def survey(recording: Recording, vehicle=None,
            threshold_factor: float = THRESHOLD_FACTOR, identify: bool = False,
            imu_behind_cg_m: float = 0.3, unilateral_tyre: bool = True) -> SurveyResult:
@@ -827,7 +991,22 @@ def survey(recording: Recording, vehicle=None,
                      "car's lateral axis from the drive's mean (30 s medians): gravity's "
                      "part along the car's vertical follows it")
     sig = signals(vertical, rate)
-    events = detect_events(sig, threshold_factor)
+    pitch = body_pitch(gyro, mounting, rate)
+    heave = None
+    if recording.has_gnss:
+        # The braking's dive tilts the vertical towards the car's deceleration (its sine's
+        # part of it): a slow sag the heave would take for the road's.
+        along = values @ mounting.forward if mounting.forward is not None and \
+            values.shape[1] == 3 else None
+        level = vertical if pitch is None or along is None else vertical - np.sin(pitch) * along
+        heave = heave_in_distance(level, rate, grid, recording.gnss_time_s,
+                                  recording.speed_mps)
+        if heave is not None and pitch is None and along is not None:
+            braking = np.abs(moving_average(along, int(round(rate)))) > HEAVE_HARD_BRAKING_MPS2
+            near = moving_average(braking.astype(float),
+                                  int(round(2.0 * HEAVE_BRAKING_MARGIN_S * rate))) > 0.0
+            heave = np.where(near, np.nan, heave)
+    events = detect_events(sig, threshold_factor, heave=heave)
     band = band_statement(rate)
     weighted = iso2631.weight(vertical, rate, "Wk") if band["weighted_figures"] else None
     if not band["weighted_figures"]:
@@ -848,9 +1027,34 @@ def survey(recording: Recording, vehicle=None,
     elif rate < WHEEL_BAND_MIN_RATE_HZ and wheelbase_m:
         notes.append(f"data at {rate:g} Hz do not carry the wheels' impacts: speeds from "
                      "GNSS only, no axle delay")
+    speed_change = forward_speed_change(values, pitch, mounting, rate) \
+        if recording.has_gnss and recording.speed_mps is not None else None
     crossings = []
     for event in events:
-        kind = classify(sig, event)
+        heave_peak = None
+        if heave is not None and np.any(np.isfinite(heave[event.start:event.end + 1])):
+            heave_peak = float(np.nanmax(heave[event.start:event.end + 1]))
+        # The road under the body rose as a hump does: a slow crossing, whose body-band signal
+        # the road's can hide and whose velocity's order the road's can reverse.
+        heave_raised = heave_peak is not None and heave_peak >= HEAVE_FACTOR
+        heave_lead = 0.0
+        if heave_raised:
+            v = gnss_speed_at(time0 + event.start / rate, recording.gnss_time_s,
+                              recording.speed_mps, grid, speed_change)
+            if v and v > 0.5:
+                heave_lead = min((wheelbase_m or DEFAULT_WHEELBASE_M) / v, MAX_AXLE_DELAY_S)
+        kind = classify(sig, event, heave_raised, heave_lead if event.starts_by_heave else 0.0)
+        if heave_raised and not event.starts_by_heave and heave_lead > 0.0:
+            # The front axle climbs before the road under the body began to rise (the heave
+            # lags it by up to a wheelbase's time): an onset after that rise is the rear
+            # axle's, or later; looked for again from one axle delay further back.
+            rise = _heave_rise(heave, event, rate)
+            if kind["onset"] > rise:
+                kind = classify(sig, event, True, heave_lead)
+        kind["heave_peak"] = heave_peak
+        if (heave_peak is not None and kind["kind"] == "raised_crossing"
+                and heave_peak < HEAVE_RAISED_FACTOR):
+            kind["kind"] = "other"
         t_start = kind["onset"] / rate
         t_end = event.end / rate
         gnss_speed = None
@@ -858,12 +1062,13 @@ def survey(recording: Recording, vehicle=None,
             # The speed between the front and the rear axle's impacts (what the axle delay
             # measures too): at the onset plus half the delay that speed gives.
             base = wheelbase_m or DEFAULT_WHEELBASE_M
-            gnss_speed = _interp_or_none(time0 + t_start, recording.gnss_time_s,
-                                         recording.speed_mps)
+            gnss_speed = gnss_speed_at(time0 + t_start, recording.gnss_time_s,
+                                       recording.speed_mps, grid, speed_change)
             for _ in range(2):
                 if gnss_speed and gnss_speed > 0.5:
-                    gnss_speed = _interp_or_none(time0 + t_start + 0.5 * base / gnss_speed,
-                                                 recording.gnss_time_s, recording.speed_mps)
+                    gnss_speed = gnss_speed_at(time0 + t_start + 0.5 * base / gnss_speed,
+                                               recording.gnss_time_s, recording.speed_mps,
+                                               grid, speed_change)
         # Look for the rear axle where the speed says it is; without a speed, anywhere.
         low, high = MIN_AXLE_DELAY_S, MAX_AXLE_DELAY_S
         base = wheelbase_m or DEFAULT_WHEELBASE_M
@@ -887,6 +1092,8 @@ def survey(recording: Recording, vehicle=None,
         else:
             speed, source = None, None
         margin = 1.0 - event.threshold_mps2 / event.peak_envelope_mps2
+        if heave_raised:
+            margin = max(margin, 1.0 - HEAVE_FACTOR / heave_peak)
         body_margin = min(kind["body_peak_mps2"] / kind["body_level_mps2"], 2.0) / 2.0
         confidence = margin * (0.5 + 0.25 * body_margin + 0.25 * min(pair_score, 1.0))
         entry = {"index": len(crossings) + 1, "kind": kind["kind"],
@@ -904,7 +1111,8 @@ def survey(recording: Recording, vehicle=None,
                  "body_peak_mps2": kind["body_peak_mps2"],
                  "first_excursion": kind["first_excursion"],
                  "velocity_peak_mps": kind["velocity_peak_mps"],
-                 "velocity_background_mps": kind["velocity_background_mps"],}
+                 "velocity_background_mps": kind["velocity_background_mps"],
+                 "heave_peak": kind["heave_peak"], "rises_first": kind.get("rises_first")}
         entry.update(crossing_figures(weighted, sig, event.start, event.end))
         entry["identification"] = None
         if identify and vehicle is not None and kind["kind"] == "raised_crossing":
