@@ -1112,7 +1112,11 @@ def survey(recording: Recording, vehicle=None,
                  "first_excursion": kind["first_excursion"],
                  "velocity_peak_mps": kind["velocity_peak_mps"],
                  "velocity_background_mps": kind["velocity_background_mps"],
-                 "heave_peak": kind["heave_peak"], "rises_first": kind.get("rises_first")}
+                 # The road height under the body against its background (None: no GNSS
+                 # speed or too short a drive), and whether the body's velocity peaks up
+                 # before down.
+                 "heave_to_background": kind["heave_peak"],
+                 "body_rises_first": kind.get("rises_first")}
         entry.update(crossing_figures(weighted, sig, event.start, event.end))
         entry["identification"] = None
         if identify and vehicle is not None and kind["kind"] == "raised_crossing":
