@@ -310,7 +310,10 @@ def test_simulate_drive_then_survey_each_format(route_file, name, fmt):
     assert len(truth["humps"]) == 6
     table = route_file.with_name(f"crossings{suffix}.csv")
     geo = route_file.with_name(f"crossings{suffix}.geojson")
-    code, text, err = run_humps(["survey", out, "--vehicle", "bmw_e90", "--json", "--out",
+    # The vehicle's identification does not depend on the format: one format is enough for
+    # it (each crossing's fit costs about half a second).
+    vehicle_args = ["--vehicle", "bmw_e90"] if name == "drive.mcap" else []
+    code, text, err = run_humps(["survey", out, *vehicle_args, "--json", "--out",
                                  table, "--geojson", geo, *fmt_args])
     assert code == 0, err
     report = json.loads(text)
@@ -329,6 +332,9 @@ def test_simulate_drive_then_survey_each_format(route_file, name, fmt):
                 assert abs(c["latitude_deg"] - h["latitude_deg"]) < 3e-5   # ~3 m
     lines = table.read_text().splitlines()
     assert lines[0].startswith("drive,index,kind,start_s") and len(lines) == len(crossings) + 1
+    if vehicle_args:
+        assert "hump_length_m" in lines[0].split(",")
+        assert all(c["identification"] for c in raised)
     features = json.loads(geo.read_text())["features"]
     assert len(features) == len(crossings)
     assert features[0]["geometry"]["type"] == "Point"
