@@ -25,7 +25,11 @@ STAGE_PARAMS = ["--params-file", f"{CONFIG}/vehicle.yaml", "--params-file",
                 f"{CONFIG}/driver.yaml", "--params-file", f"{CONFIG}/run.yaml"]
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+# The SIGTERM twins run in the whole suite; the quick one (-m "not slow") keeps SIGINT's,
+# the signal bash's background jobs ignore (the harder case).
+@pytest.mark.parametrize("sig", [signal.SIGINT,
+                                 pytest.param(signal.SIGTERM, marks=pytest.mark.slow)],
+                         ids=["SIGINT", "SIGTERM"])
 def test_a_pipeline_stopped_while_its_nodes_import_stops_at_once(ros_env, tmp_path, sig):
     """Every node takes 6 s longer to import (a sitecustomize that sleeps in *_node
     processes); launch.sh is signalled once all four have started, while they import.
@@ -91,7 +95,7 @@ NODES = [
 @pytest.mark.parametrize("module_name, class_name, params", NODES,
                          ids=[node[1] for node in NODES])
 @pytest.mark.parametrize("moment", ["before", "after"])
-@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", ["SIGINT", pytest.param("SIGTERM", marks=pytest.mark.slow)])
 def test_a_signal_while_the_node_is_built_stops_it_cleanly(ros_env, tmp_path, module_name,
                                                           class_name, params, moment, sig):
     """The signal is held until the node exists, then stops it: exit 0, no traceback,

@@ -53,8 +53,10 @@ def assert_clean(err):
     assert last.startswith("humps "), err
 
 
-@pytest.mark.parametrize("sig, code, word", [(signal.SIGINT, 130, "interrupted"),
-                                             (signal.SIGTERM, 143, "terminated")])
+# The SIGTERM twins run in the whole suite; the quick one (-m "not slow") keeps SIGINT's.
+@pytest.mark.parametrize("sig, code, word", [
+    (signal.SIGINT, 130, "interrupted"),
+    pytest.param(signal.SIGTERM, 143, "terminated", marks=pytest.mark.slow)])
 def test_request_waiting_for_a_pipeline(ros_env, sig, code, word):
     process = start(ros_env, "request", "--shape", "half_sine", "--length", "3.5",
                     "--speed-kmh", "20", "--namespace", f"/nobody_{os.getpid()}",
@@ -65,7 +67,8 @@ def test_request_waiting_for_a_pipeline(ros_env, sig, code, word):
     assert word in err
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130),
+                                       pytest.param(signal.SIGTERM, 143, marks=pytest.mark.slow)])
 def test_imu_play(ros_env, sig, code, tmp_path):
     csv_path = tmp_path / "imu.csv"
     with csv_path.open("w") as handle:
