@@ -163,6 +163,7 @@ def test_worker_task_is_ros_free():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
+@pytest.mark.slow  # multi-host: the quick suite keeps test_local_cluster.py's cluster run
 def test_workers_keep_the_environments_malloc_settings(hosts):
     """env.sh's DASK_CONFIG keeps the nanny's MALLOC_TRIM_THRESHOLD_=65536 (1.5x slower runs)
     out: a worker has the environment's own value (env.sh's, or none)."""
@@ -178,6 +179,7 @@ def test_workers_keep_the_environments_malloc_settings(hosts):
     assert "65536" not in seen.values()
 
 
+@pytest.mark.slow  # multi-host: the quick suite keeps test_local_cluster.py's cluster run
 def test_cluster_equals_pipeline(optimiser, reference, hosts):
     assert optimiser.set_cluster(hosts.address).successful
     optimiser.clear()
@@ -335,6 +337,7 @@ def test_scheduler_host_killed_fails_clearly(optimiser, hosts):
     assert ok.success, ok.error_msg
 
 
+@pytest.mark.slow  # multi-host: the quick suite keeps test_local_cluster.py's cluster run
 def test_humps_optimise_cli_cluster(optimiser, hosts, ros_env):
     hosts.ensure_running()
     base = ["humps", "optimise", "--shape", "trapezoidal", "--algorithm", "sweep",

@@ -43,11 +43,13 @@ def test_run_sh_checks_options_and_leaves_no_results_folder(ros_env, tmp_path, a
     assert "starting the pipeline" not in proc.stdout
 
 
+# Each case starts the nodes until one refuses: the quick suite (-m "not slow") keeps one
+# value out of range and one of the wrong type, the whole suite all four.
 @pytest.mark.parametrize("name, value, allowed", [
     ("max_run_memory_mb", 0, "an integer in [1, 1000000]"),
-    ("max_run_memory_mb", 2.5, "an integer in [1, 1000000]"),
+    pytest.param("max_run_memory_mb", 2.5, "an integer in [1, 1000000]", marks=pytest.mark.slow),
     ("max_queued_runs", "many", "an integer in [1, 10000000]"),
-    ("max_runs_in_flight", 501, "an integer in [1, 500]"),
+    pytest.param("max_runs_in_flight", 501, "an integer in [1, 500]", marks=pytest.mark.slow),
 ])
 def test_a_bad_gate_or_budget_value_in_the_config_is_one_line(ros_env, tmp_path, name, value,
                                                               allowed):

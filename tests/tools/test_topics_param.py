@@ -140,35 +140,34 @@ def test_hz_measures_a_known_rate(ros_process, ros_env):
 
 
 def test_param_set_get_and_a_refused_value(pipeline, ros_env):
-    listed = humps(ros_env, "param", "list", "driver", "--namespace", pipeline)
+    def param(*args):
+        return ["humps", "param", *args, "--namespace", pipeline]
+
+    # Calls that cannot change the value run at the same time (each waits its discovery).
+    listed, before = run_together([param("list", "driver"),
+                                   param("get", "driver", "vehicle.body_mass_kg")], ros_env)
     assert listed.returncode == 0, listed.stderr
     assert "  vehicle.body_mass_kg" in listed.stdout.splitlines()
-    before = humps(ros_env, "param", "get", "driver", "vehicle.body_mass_kg", "--namespace",
-                   pipeline)
     assert before.returncode == 0, before.stderr
     assert re.fullmatch(r"Double value is: [0-9.]+\n", before.stdout)
     # An integer text to a double parameter: converted, accepted.
-    ok = humps(ros_env, "param", "set", "driver", "vehicle.body_mass_kg", "1200",
-               "--namespace", pipeline)
+    ok = humps(ros_env, *param("set", "driver", "vehicle.body_mass_kg", "1200")[1:])
     assert (ok.returncode, ok.stdout) == (0, "Set parameter successful\n"), ok.stderr
-    assert humps(ros_env, "param", "get", "driver", "vehicle.body_mass_kg", "--namespace",
-                 pipeline).stdout == "Double value is: 1200.0\n"
+    after, refused, zero, wrong = run_together(
+        [param("get", "driver", "vehicle.body_mass_kg")]
+        + [param("set", "driver", "vehicle.body_mass_kg", value) for value in ("-5", "0", "heavy")],
+        ros_env)
+    assert after.stdout == "Double value is: 1200.0\n"
     # Out of range: -5 reaches the node as -5.0 and the node refuses it with its reason.
-    refused = humps(ros_env, "param", "set", "driver", "vehicle.body_mass_kg", "-5",
-                    "--namespace", pipeline)
     assert refused.returncode == 1
     assert refused.stderr.startswith("humps param: error: Setting parameter failed: ")
     assert "out of range" in refused.stderr and "-5.0" in refused.stderr
     # In the descriptor's range but refused by the core's validation: its reason too.
-    zero = humps(ros_env, "param", "set", "driver", "vehicle.body_mass_kg", "0",
-                 "--namespace", pipeline)
     assert zero.returncode == 1
     assert "body_mass_kg = 0.0 is invalid: allowed > 0" in zero.stderr
-    assert humps(ros_env, "param", "get", "driver", "vehicle.body_mass_kg", "--namespace",
-                 pipeline).stdout == "Double value is: 1200.0\n", "the value is unchanged"
-    wrong = humps(ros_env, "param", "set", "driver", "vehicle.body_mass_kg", "heavy",
-                  "--namespace", pipeline)
     assert wrong.returncode == 2 and "is not a number" in wrong.stderr
+    assert humps(ros_env, *param("get", "driver", "vehicle.body_mass_kg")[1:]).stdout == \
+        "Double value is: 1200.0\n", "the value is unchanged"
 
 
 def test_param_no_such_node(ros_env):
