@@ -228,6 +228,16 @@ the second, hold this share of the window's body-band energy (measured on the re
 all the bump windows above 0.9, their median 0.99; the regular road's median 0.58, one window
 in 100 above 0.9)."""
 DEFAULT_WHEELBASE_M = 2.7
+AXLE_WINDOW_LEAD_S = 0.1
+AXLE_WINDOW_S = 0.6
+"""The stretch matched between the two axles' channels: from ``AXLE_WINDOW_LEAD_S`` before
+the onset to ``AXLE_WINDOW_S`` after it [s] (the front axle's climb and, but for the slowest
+crossings, its descent; the car keeps its speed while the front axle is on the hump, and
+speeds up after it, where a longer stretch would shorten the delay)."""
+AXLE_MIN_SCORE = 0.3
+"""The two axles' channels must correlate at least this much at the delay for a speed."""
+AXLE_SMOOTH_S = 0.05
+"""The two axles' channels must correlate at least this much at the delay for a speed."""
 SPEED_FIT_HALF_S = 3.0
 """The GNSS speed at a crossing is fitted over the fixes this long either side of it [s]: the
 forward acceleration's integral through them, its offset and bias free (1 Hz fixes: about 6)."""
@@ -771,6 +781,95 @@ def impact_timing(sig: Signals, onset: int, end: int, wheelbase_m: float):
     return (v, length), (v * wheelbase_m / length, wheelbase_m ** 2 / length)
 
 
+def axle_channels(vertical: np.ndarray, pitch_rate: np.ndarray, rate_hz: float, vehicle,
+                  imu_behind_cg_m: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """The front and the rear suspension's force on the body per unit of its mass [m/s^2],
+    in the wheels' band, from the vertical at the device and the body's pitch rate (nose
+    down positive, :func:`body_pitch`'s axis).
+
+    The body's heave and pitch obey m z'' = F_f + F_r and I theta'' = l_r F_r - l_f F_f:
+    two equations that give the two forces, the vehicle's mass, inertia and axle positions
+    known, and the heave at the CG from the device's (``imu_behind_cg_m`` behind it:
+    z'' = z_device'' - x theta'').  A wheel impact then stands in its own axle's channel
+    only, and the rear channel is the front one a wheelbase later: the rear wheels meet the
+    same road, hump and roughness alike."""
+    pitch_acc = np.gradient(np.asarray(pitch_rate, dtype=float)) * rate_hz
+    heave = vertical - imu_behind_cg_m * pitch_acc
+    lf, lr = vehicle.cg_to_front_axle_m, vehicle.cg_to_rear_axle_m
+    radius2 = vehicle.body_pitch_inertia_kgm2 / vehicle.body_mass_kg
+    front = (lr * heave - radius2 * pitch_acc) / (lf + lr)
+    rear = (lf * heave + radius2 * pitch_acc) / (lf + lr)
+    n = int(round(BODY_FAST_S * rate_hz))
+    m = int(round(AXLE_SMOOTH_S * rate_hz))
+    return (moving_average(front - moving_average(front, n), m),
+            moving_average(rear - moving_average(rear, n), m))
+
+
+def _lag_correlation(anchor: np.ndarray, other: np.ndarray, start: int, lags: np.ndarray,
+                     direction: int) -> np.ndarray:
+    """The normalised correlation of ``anchor`` with ``other`` from ``start`` + ``direction``
+    x each lag (-1 where the stretch runs off the recording)."""
+    n = anchor.size
+    a = anchor - anchor.mean()
+    out = np.full(lags.size, -1.0)
+    first = start + direction * lags
+    ok = (first >= 0) & (first + n <= other.size)
+    if not ok.any() or not (a @ a) > 0.0:
+        return out
+    windows = np.lib.stride_tricks.sliding_window_view(other, n)[first[ok]]
+    windows = windows - windows.mean(axis=1, keepdims=True)
+    norms = np.sqrt(np.einsum("ij,ij->i", windows, windows) * (a @ a))
+    out[ok] = np.where(norms > 0.0, windows @ a / np.where(norms > 0.0, norms, 1.0), 0.0)
+    return out
+
+
+def axle_delay_between_channels(front: np.ndarray, rear: np.ndarray, onset: int,
+                                rate_hz: float, low_s: float = MIN_AXLE_DELAY_S,
+                                high_s: float = MAX_AXLE_DELAY_S):
+    """Delay [s] of the rear axle's channel behind the front one's at a crossing, and the
+    correlation there (:func:`axle_channels`); (None, score) where it is not above
+    ``AXLE_MIN_SCORE``.
+
+    The stretch from the onset is matched both ways: the front channel's along the rear one
+    (the onset the front axle's climb) and the rear channel's back along the front one (an
+    onset that is the rear axle's climb, the front one's having stayed under the
+    threshold); the better match is taken.  Where the front axle is on the hump the car's
+    speed is the crossing's (the truth's wheelbase over the front-to-rear delay)."""
+    lead = int(round(AXLE_WINDOW_LEAD_S * rate_hz))
+    n = int(round((AXLE_WINDOW_LEAD_S + AXLE_WINDOW_S) * rate_hz))
+    start = max(onset - lead, 0)
+    if start + n > front.size:
+        return None, 0.0
+    # One lag either side of the range, so that its ends can be interpolated or refused.
+    lags = np.arange(max(int(low_s * rate_hz) - 1, 1), int(high_s * rate_hz) + 2)
+    best = (-1.0, None)
+    for anchor, other, direction in ((front, rear, 1), (rear, front, -1)):
+        score = _lag_correlation(anchor[start:start + n], other, start, lags, direction)
+        k = 1 + int(np.argmax(score[1:-1]))
+        if score[k] > best[0]:
+            # Parabolic interpolation of the peak: a tenth of a sample.
+            y0, y1, y2 = score[k - 1], score[k], score[k + 1]
+            denominator = y0 - 2.0 * y1 + y2
+            shift = 0.5 * (y0 - y2) / denominator if denominator < 0.0 else 0.0
+            best = (float(y1), (lags[k] + shift) / rate_hz)
+    score, delay = best
+    if delay is None or score < AXLE_MIN_SCORE:
+        return None, max(score, 0.0)
+    return float(delay), score
+
+
+def axle_order_sign(channels_by_sign: dict, onsets, rate_hz: float) -> float:
+    """Which of two pitch signs (+1, -1: the forward axis's, unknown without GNSS) puts the
+    rear axle's channel behind the front one's: the one whose channels correlate better at
+    a positive delay, summed over the events (``onsets``).  The front wheels meet every
+    hump, joint and stretch of road before the rear ones."""
+    totals = {}
+    for sign, (front, rear) in channels_by_sign.items():
+        totals[sign] = sum(axle_delay_between_channels(front, rear, int(o), rate_hz)[1]
+                           for o in onsets)
+    return max(totals, key=totals.get)
+
+
 def classify(sig: Signals, event: Event, heave_raised: bool = False,
              heave_lead_s: float = 0.0) -> dict:
     """The event's kind, its onset (the front axle's first impact) and the features it was
@@ -1029,7 +1128,21 @@ def survey(recording: Recording, vehicle=None,
                      "GNSS only, no axle delay")
     speed_change = forward_speed_change(values, pitch, mounting, rate) \
         if recording.has_gnss and recording.speed_mps is not None else None
+    axles = None
+    if (wheelbase_m and rate >= WHEEL_BAND_MIN_RATE_HZ and gyro is not None
+            and mounting.forward is not None and values.shape[1] == 3
+            and not (recording.has_gnss and recording.speed_mps is not None)):
+        # No GNSS speed: the axle delay between the front and the rear axle's channels, the
+        # gyro's pitch telling them apart.  Without GNSS the forward axis's sign is unknown,
+        # so is the pitch's: the crossings themselves tell it (the front axle comes first).
+        pitch_rate = gyro @ np.cross(mounting.up, mounting.forward)
+        by_sign = {sign: axle_channels(vertical, sign * pitch_rate, rate, vehicle,
+                                       imu_behind_cg_m) for sign in (1.0, -1.0)}
+        sign = 1.0 if mounting.forward_source == "gnss" else \
+            axle_order_sign(by_sign, [e.start for e in events], rate)
+        axles = by_sign[sign]
     crossings = []
+    unmatched_axles = 0
     for event in events:
         heave_peak = None
         if heave is not None and np.any(np.isfinite(heave[event.start:event.end + 1])):
@@ -1079,8 +1192,15 @@ def survey(recording: Recording, vehicle=None,
                                        min(high, MAX_AXLE_DELAY_S))
         axle_speed = wheelbase_m / delay if (delay and wheelbase_m) else None
         timing = None
-        if wheelbase_m and gnss_speed is None and kind["kind"] == "raised_crossing":
-            # No GNSS to say where the rear axle is: the four impacts' timing instead.
+        if axles is not None and gnss_speed is None:
+            # The rear axle's channel is the front one's a wheelbase later, the road's
+            # roughness included: no impacts to count, the crossing's kind aside.
+            delay, pair_score = axle_delay_between_channels(*axles, kind["onset"], rate)
+            axle_speed = wheelbase_m / delay if delay else None
+            if delay is None and kind["kind"] == "raised_crossing":
+                unmatched_axles += 1
+        elif wheelbase_m and gnss_speed is None and kind["kind"] == "raised_crossing":
+            # No gyro to tell the axles apart: the four impacts' timing instead.
             timing = impact_timing(sig, kind["onset"], event.end, wheelbase_m)
             if timing is not None:
                 axle_speed = timing[0][0]
@@ -1136,13 +1256,17 @@ def survey(recording: Recording, vehicle=None,
                     entry["speed_axle_delay_mps"] = entry["speed_mps"] = timing[1][0]
                     entry["axle_delay_s"] = wheelbase_m / timing[1][0]
             entry["identification"] = ident
-            if source == "axle_delay" and ident.get("identified"):
+            if source == "axle_delay" and timing is not None and ident.get("identified"):
                 # The fit's speed uses the whole crossing, not only the impacts' timing.
                 entry["speed_mps"] = ident["model_speed_mps"]
                 entry["speed_source"] = "axle_delay_model_fit"
         entry["band"] = {"wk_covered_hz": band["wk_covered_hz"],
                          "peak_band_hz": band["peak_band_hz"]}
         crossings.append(entry)
+    if unmatched_axles:
+        notes.append(f"{unmatched_axles} raised crossing(s) without a speed: their front and "
+                     "rear axles' signals do not match at any delay (correlation under "
+                     f"{AXLE_MIN_SCORE:g}), so the axle delay cannot be told")
     result = SurveyResult(crossings, mounting, rate, float(grid[-1] - grid[0]), band, notes,
                           float(np.median(sig.background)), float(np.max(sig.envelope)))
     return result
