@@ -234,42 +234,89 @@ def test_a_pothole_a_joint_and_a_hard_braking_are_not_humps():
 
 
 @pytest.fixture(scope="module")
-def no_gnss_drive():
-    route = ds.route_from_dict(route_dict(humps=6, gnss=False, seed=4))
-    drive = ds.simulate_drive(route, VEHICLE, True)
-    return drive, sv.survey(recording_of(drive), VEHICLE)
+def no_gnss_drives():
+    """The tuning drives (seeds 3-5, 60 humps, class B, 100 Hz) without GNSS."""
+    out = []
+    for seed in (3, 4, 5):
+        route = ds.route_from_dict(route_dict(gnss=False, seed=seed))
+        drive = ds.simulate_drive(route, VEHICLE, True)
+        out.append((drive, sv.survey(recording_of(drive), VEHICLE)))
+    return out
 
 
-def test_no_gnss_speed_from_the_axle_delay(no_gnss_drive):
-    drive, result = no_gnss_drive
+def axle_delay_errors(drives):
+    errors = []
+    for drive, result in drives:
+        _, _, matched, _ = score(result, drive.truth)
+        errors += [c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()]
+    return np.abs(errors)
+
+
+def test_no_gnss_speed_from_the_axle_delay(no_gnss_drives):
+    drive, result = no_gnss_drives[1]
     assert any(n.startswith("no GNSS in the drive: speeds from the axle delay")
                for n in result.notes)
     raised = result.by_kind("raised_crossing")
     assert raised and all(c["latitude_deg"] is None for c in raised)
     with_speed = [c for c in raised if c["speed_source"] == "axle_delay"]
     assert len(with_speed) == len(raised)
-    _, _, matched, _ = score(result, drive.truth)
-    errors = np.abs([c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()])
-    # From the four impacts' timing alone: median 3.3 %, 48 % within 3 % and 83 % within
-    # 10 % over three drives (the goal of 3 % for every crossing is not met: a table's four
-    # ramp edges, and the car speeding up before the rear axle leaves, mislead the timing).
-    assert np.median(errors) <= 0.06 and np.mean(errors <= 0.10) >= 0.6
+    # The forward axis is the principal horizontal one without GNSS (its sign unknown): the
+    # axles' order over the crossings gives the pitch's sign.  Turned half a turn about the
+    # vertical, the device gives the other sign and the same speeds.
+    route = ds.route_from_dict(dict(route_dict(humps=6, gnss=False, seed=4),
+                                    device={"rotation_rpy_deg": [12.0, -7.0, 290.0]}))
+    turned = ds.simulate_drive(route, VEHICLE, True)
+    again = sv.survey(recording_of(turned), VEHICLE)
+    _, _, matched, _ = score(again, turned.truth)
+    assert len(matched) >= 5
+    assert all(abs(c["speed_mps"] / h["speed_mps"] - 1.0) <= 0.03 for h, c in matched.values())
     # Without a vehicle there is no wheelbase: no speed at all, and the note says how to get one.
     bare = sv.survey(recording_of(drive), None)
     assert all(c["speed_mps"] is None for c in bare.crossings)
     assert any("give --vehicle for the axle delay" in n for n in bare.notes)
 
 
-@pytest.mark.xfail(strict=True, reason="not met: from the four impacts' timing alone median 3.3 %, "
-                   "48 % of the crossings within 3 %, 83 % within 10 % over seeds 3-5 (60 "
-                   "crossings, class B, 100 Hz; largest 36 %, every large error low: a table's "
-                   "four ramp edges give more impacts than the four the timing looks for)")
-def test_no_gnss_speed_goal(no_gnss_drive):
-    """The goal: the speed from the axle delay within 3 % on every crossing."""
-    drive, result = no_gnss_drive
+def test_no_gnss_speed_goal(no_gnss_drives):
+    """The goal: the speed from the axle delay within 3 % on every crossing (100 Hz).  The
+    gyro's pitch and the vehicle's mass and inertia split the body's motion into the front
+    and the rear suspension's forces; the rear channel is the front one a wheelbase later."""
+    errors = axle_delay_errors(no_gnss_drives)
+    # Measured on seeds 3-5: 60 crossings, median 0.36 %, all within 3 % (largest 2.0 %).
+    # Seeds 6-9 and 16-18: 139 of 139 (1.9-2.1 % largest); seeds 19-24, surveyed once after
+    # the method was frozen: 120 of 120, largest 1.8 %.  From the four impacts' timing alone
+    # (no gyro): median 3.3 %, 48 % within 3 %, largest 36 %.
+    assert errors.size >= 57
+    assert np.all(errors <= 0.03) and np.median(errors) <= 0.01
+
+
+def test_no_gnss_speed_at_50_hz():
+    """The axle delay at 50 Hz (the goal's 3 % is set at 100 Hz)."""
+    drives = []
+    for seed in (3, 4, 5):
+        route = ds.route_from_dict(route_dict(rate_hz=50.0, gnss=False, seed=seed))
+        drive = ds.simulate_drive(route, VEHICLE, True)
+        drives.append((drive, sv.survey(recording_of(drive), VEHICLE)))
+    errors = axle_delay_errors(drives)
+    # Measured on seeds 3-5: median 0.36 %, 60 of 60 within 3 % (largest 2.1 %); seeds 19-24
+    # (blind): 118 of 119, one entry matched to the rear axle's exit (57 % low).
+    assert errors.size >= 57
+    assert np.mean(errors <= 0.03) >= 0.95 and np.median(errors) <= 0.01
+
+
+def test_no_gnss_and_no_gyro_speed_from_the_impacts_timing():
+    """Without a gyro the axles are not told apart: the four wheel impacts' timing."""
+    data = route_dict(humps=6, gnss=False, seed=4)
+    data["imu"]["gyro"] = False
+    drive = ds.simulate_drive(ds.route_from_dict(data), VEHICLE, True)
+    result = sv.survey(recording_of(drive), VEHICLE)
+    raised = result.by_kind("raised_crossing")
+    assert raised and all(c["speed_source"] == "axle_delay" for c in raised)
     _, _, matched, _ = score(result, drive.truth)
-    assert matched
-    assert all(abs(c["speed_mps"] / h["speed_mps"] - 1.0) <= 0.03 for h, c in matched.values())
+    errors = np.abs([c["speed_mps"] / h["speed_mps"] - 1.0 for h, c in matched.values()])
+    # Measured over seeds 3-5 (60 crossings): median 3.3 %, 48 % within 3 %, 83 % within 10 %,
+    # largest 36 % (a table's four ramp edges, and the car speeding up before the rear axle
+    # leaves, mislead the timing).
+    assert np.median(errors) <= 0.06 and np.mean(errors <= 0.10) >= 0.6
 
 
 def test_a_device_that_moved_is_refused():

@@ -48,7 +48,11 @@ method and its measured accuracy.  The steps:
    whole instead (:func:`classify_window`).
 5. **Speed**: the GNSS speed at the crossing, fitted through the fixes
    around it with the IMU's forward acceleration (:func:`gnss_speed_at`), or
-   the vehicle's wheelbase over the axle delay.
+   the vehicle's wheelbase over the axle delay: with a gyro, the delay of the
+   rear suspension's force behind the front one's (:func:`axle_channels`, the
+   body's heave and pitch split by the vehicle's mass and inertia; the rear
+   wheels meet the same road a wheelbase later), else the four wheel
+   impacts' timing (:func:`impact_timing`).
 6. **Figures** (:func:`crossing_figures`): ISO 2631-1 on the vertical axis
    over the crossing (from 0.5 s before the event to 1 s after it): the Wk
    weighted r.m.s., VDV, MTVV (1 s running r.m.s.), the unweighted peak,
@@ -1061,7 +1065,9 @@ def survey(recording: Recording, vehicle=None,
     """Every crossing of ``recording`` (see the module docstring).
 
     ``vehicle`` (VehicleParams): the drive's car, for the speed from the
-    axle delay (its wheelbase); None: no axle-delay speed.  ``identify``
+    axle delay (its wheelbase; its mass, pitch inertia and axle positions to
+    tell the axles apart, with the device ``imu_behind_cg_m`` behind the CG);
+    None: no axle-delay speed.  ``identify``
     (with a vehicle): fit each raised crossing's hump (``core.hump_identify``)
     with the device ``imu_behind_cg_m`` behind the CG.
     """
