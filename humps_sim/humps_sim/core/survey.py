@@ -241,6 +241,14 @@ speeds up after it, where a longer stretch would shorten the delay)."""
 AXLE_MIN_SCORE = 0.3
 """The two axles' channels must correlate at least this much at the delay for a speed."""
 AXLE_SMOOTH_S = 0.05
+"""The axles' channels are smoothed over this [s]: the differentiated gyro's noise is white,
+the road's part of the channels mostly under 10 Hz."""
+ALIAS_PEAK_RATIO = 0.9
+ALIAS_SELF_SCORE = 0.5
+"""An earlier delay whose correlation is within ``ALIAS_PEAK_RATIO`` of the best is taken
+where the stretch's own channel matches itself at least ``ALIAS_SELF_SCORE`` at the gap
+between the two (0.9 to 1.35 times it: the axle's own descent, the car speeding up after the
+front axle leaves the hump)."""
 """The two axles' channels must correlate at least this much at the delay for a speed."""
 SPEED_FIT_HALF_S = 3.0
 """The GNSS speed at a crossing is fitted over the fixes this long either side of it [s]: the
@@ -846,20 +854,34 @@ def axle_delay_between_channels(front: np.ndarray, rear: np.ndarray, onset: int,
         return None, 0.0
     # One lag either side of the range, so that its ends can be interpolated or refused.
     lags = np.arange(max(int(low_s * rate_hz) - 1, 1), int(high_s * rate_hz) + 2)
-    best = (-1.0, None)
+    best = None
     for anchor, other, direction in ((front, rear, 1), (rear, front, -1)):
         score = _lag_correlation(anchor[start:start + n], other, start, lags, direction)
         k = 1 + int(np.argmax(score[1:-1]))
-        if score[k] > best[0]:
-            # Parabolic interpolation of the peak: a tenth of a sample.
-            y0, y1, y2 = score[k - 1], score[k], score[k + 1]
-            denominator = y0 - 2.0 * y1 + y2
-            shift = 0.5 * (y0 - y2) / denominator if denominator < 0.0 else 0.0
-            best = (float(y1), (lags[k] + shift) / rate_hz)
-    score, delay = best
-    if delay is None or score < AXLE_MIN_SCORE:
-        return None, max(score, 0.0)
-    return float(delay), score
+        if best is None or score[k] > best[1][best[0]]:
+            best = (k, score, anchor, direction)
+    k, score, anchor, direction = best
+    # A hump's entry and exit strike alike: a stretch holding the front axle's climb alone
+    # can match the rear axle's descent (delay + its time over the hump) as well as its
+    # climb.  An earlier peak nearly as good, as far before the best as the stretch's own
+    # channel matches itself later (its own axle's descent), is the climb.
+    for i in range(1, k):
+        gap = lags[k] - lags[i]
+        if (score[i] >= ALIAS_PEAK_RATIO * score[k] and score[i] >= score[i - 1]
+                and score[i] >= score[i + 1] and gap >= MIN_AXLE_DELAY_S * rate_hz):
+            own = _lag_correlation(anchor[start:start + n], anchor, start,
+                                   np.arange(max(int(0.9 * gap), 1), int(1.35 * gap) + 2),
+                                   direction)
+            if own.max() >= ALIAS_SELF_SCORE:
+                k = i
+                break
+    if score[k] < AXLE_MIN_SCORE:
+        return None, float(max(score[k], 0.0))
+    # Parabolic interpolation of the peak: a tenth of a sample.
+    y0, y1, y2 = score[k - 1], score[k], score[k + 1]
+    denominator = y0 - 2.0 * y1 + y2
+    shift = 0.5 * (y0 - y2) / denominator if denominator < 0.0 else 0.0
+    return float((lags[k] + shift) / rate_hz), float(y1)
 
 
 def axle_order_sign(channels_by_sign: dict, onsets, rate_hz: float) -> float:
