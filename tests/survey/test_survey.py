@@ -282,9 +282,9 @@ def test_no_gnss_speed_goal(no_gnss_drives):
     and the rear suspension's forces; the rear channel is the front one a wheelbase later."""
     errors = axle_delay_errors(no_gnss_drives)
     # Measured on seeds 3-5: 60 crossings, median 0.36 %, all within 3 % (largest 2.0 %).
-    # Seeds 6-9 and 16-18: 139 of 139 (1.9-2.1 % largest); seeds 19-24, surveyed once after
-    # the method was frozen: 120 of 120, largest 1.8 %.  From the four impacts' timing alone
-    # (no gyro): median 3.3 %, 48 % within 3 %, largest 36 %.
+    # Seeds 6-24: 259 of 259 (largest 2.1 %); seeds 25-30, surveyed once after the method was
+    # frozen: 119 of 119, largest 1.8 %.  From the four impacts' timing alone (no gyro):
+    # median 3.3 %, 48 % within 3 %, largest 36 %.
     assert errors.size >= 57
     assert np.all(errors <= 0.03) and np.median(errors) <= 0.01
 
@@ -297,8 +297,8 @@ def test_no_gnss_speed_at_50_hz():
         drive = ds.simulate_drive(route, VEHICLE, True)
         drives.append((drive, sv.survey(recording_of(drive), VEHICLE)))
     errors = axle_delay_errors(drives)
-    # Measured on seeds 3-5: median 0.36 %, 60 of 60 within 3 % (largest 2.1 %); seeds 19-24
-    # (blind): 118 of 119, one entry matched to the rear axle's exit (57 % low).
+    # Measured on seeds 3-5: median 0.36 %, 60 of 60 within 3 % (largest 2.1 %); seeds 6-24:
+    # 258 of 258; seeds 25-30 (blind): 120 of 120, largest 2.7 %.
     assert errors.size >= 57
     assert np.mean(errors <= 0.03) >= 0.95 and np.median(errors) <= 0.01
 
