@@ -249,7 +249,6 @@ ALIAS_SELF_SCORE = 0.5
 where the stretch's own channel matches itself at least ``ALIAS_SELF_SCORE`` at the gap
 between the two (0.9 to 1.35 times it: the axle's own descent, the car speeding up after the
 front axle leaves the hump)."""
-"""The two axles' channels must correlate at least this much at the delay for a speed."""
 SPEED_FIT_HALF_S = 3.0
 """The GNSS speed at a crossing is fitted over the fixes this long either side of it [s]: the
 forward acceleration's integral through them, its offset and bias free (1 Hz fixes: about 6)."""
@@ -865,7 +864,7 @@ def axle_delay_between_channels(front: np.ndarray, rear: np.ndarray, onset: int,
     # can match the rear axle's descent (delay + its time over the hump) as well as its
     # climb.  An earlier peak nearly as good, as far before the best as the stretch's own
     # channel matches itself later (its own axle's descent), is the climb.
-    for i in range(1, k):
+    for i in range(1, k if direction == 1 else 1):
         gap = lags[k] - lags[i]
         if (score[i] >= ALIAS_PEAK_RATIO * score[k] and score[i] >= score[i - 1]
                 and score[i] >= score[i + 1] and gap >= MIN_AXLE_DELAY_S * rate_hz):
