@@ -3,13 +3,17 @@
 
 Each drive crosses the five presets at each of four speeds (20 humps), ``bmw_e90`` with its
 unilateral tyre, the device rotated, 100 Hz IMU, 1 Hz GNSS, on the ISO 8608 road class
-``--road`` (roughness everywhere, under the humps too).  Each raised crossing found at a
+``--road`` (roughness everywhere, under the humps too).  ``--drives tuning`` (the default)
+are the two drives the identification's settings were chosen on; ``--drives held-out`` two
+others (other seeds, speeds and device rotation), to check those settings on drives they
+were not chosen on.  Each raised crossing found at a
 hump is identified with the vehicle known (``core.survey.survey(..., identify=True)``), and
 the fitted length and height are compared with the hump's design.  Printed per drive: the
 humps within 10 % in both, the ones that are not, and over all drives how often the design
 lies within two standard errors of the fit (about 95 % if the standard errors are honest).
 
     source ros_ws/env.sh; python tests/bench/survey_identification.py [--road B]
+        [--drives tuning|held-out|all]
 """
 
 from __future__ import annotations
@@ -24,29 +28,38 @@ from humps_sim.core import survey as sv
 from humps_sim.core.vehicles import get_vehicle
 
 PRESETS = ("uk_round_top", "us_12ft", "us_14ft", "us_22ft_table", "uk_flat_top")
-DRIVES = ((7, (14.0, 20.0, 28.0, 36.0)), (8, (12.0, 17.0, 24.0, 45.0)))
+DRIVES = {"tuning": ((7, (14.0, 20.0, 28.0, 36.0), (10, -5, 100), 45.0),
+                     (8, (12.0, 17.0, 24.0, 45.0), (10, -5, 100), 45.0)),
+          "held-out": ((11, (10.0, 16.0, 26.0, 40.0), (-25, 8, 200), 45.0),
+                       (12, (15.0, 22.0, 32.0, 50.0), (-25, 8, 200), 55.0))}
+"""Per drive: seed, the hump speeds [km/h], the device's rotation (roll, pitch, yaw) [deg] and
+the cruise speed between the humps [km/h]."""
+DRIVES["all"] = DRIVES["tuning"] + DRIVES["held-out"]
 
 
-def drive_of(seed: int, speeds_kmh, road_class: str, vehicle):
+def drive_of(seed: int, speeds_kmh, road_class: str, vehicle, rotation_rpy_deg=(10, -5, 100),
+             cruise_kmh: float = 45.0):
     humps, at = [], 100.0
     for speed in speeds_kmh:
         for name in PRESETS:
             humps.append({"at_m": at, "preset": name, "speed_kmh": speed})
             at += 150.0
     route = ds.route_from_dict({"humps": humps, "road_class": road_class,
-                                "cruise_speed_kmh": 45, "seed": seed,
-                                "device": {"rotation_rpy_deg": [10, -5, 100]}})
+                                "cruise_speed_kmh": cruise_kmh, "seed": seed,
+                                "device": {"rotation_rpy_deg": list(rotation_rpy_deg)}})
     return ds.simulate_drive(route, vehicle, True)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--road", default="B", help="ISO 8608 road class (A-H), default B")
+    parser.add_argument("--drives", default="tuning", choices=sorted(DRIVES),
+                        help="the tuning drives (default), the held-out ones, or all four")
     args = parser.parse_args()
     vehicle = get_vehicle("bmw_e90").params
     within, total, covered = 0, 0, []
-    for seed, speeds in DRIVES:
-        drive = drive_of(seed, speeds, args.road, vehicle)
+    for seed, speeds, rotation, cruise in DRIVES[args.drives]:
+        drive = drive_of(seed, speeds, args.road, vehicle, rotation, cruise)
         recording = sv.Recording(drive.imu_time_s, drive.acceleration, drive.angular_velocity,
                                  drive.gnss_time_s, drive.latitude_deg, drive.longitude_deg,
                                  drive.speed_mps)

@@ -3,7 +3,14 @@
 Pure functions, SI units, no ROS.  The model is the calibration's
 (``core.calibration.imu_point_response``: the product's half-car through
 ``chain``, started at rest, the front axle meeting the hump at the crossing's
-front-axle event) with the vehicle known; what is fitted is the road:
+front-axle event) with the vehicle known; what is fitted is the road.  Two
+channels where the drive has a gyro: the vertical acceleration at the device
+and the body's pitch rate, each divided by its own level over the road
+before the crossing (``LEVEL_SPAN_S``).  The two see the road differently
+(the pitch rate weighs the front and the rear wheel's inputs against each
+other, the vertical adds them): the road's roughness under and around the
+hump, which moves one channel as a higher or lower hump would, moves the other
+in a way no hump does, and the heights' errors on a class B road halved.
 
 1. **Search**: for each shape family (``FAMILIES``) and lengths on a
    geometric grid, the model at height ``H0`` is placed at front-axle events
@@ -14,13 +21,25 @@ front-axle event) with the vehicle known; what is fitted is the road:
    the front-axle event and log speed (within ``SPEED_BOUND`` of the
    survey's speed: the model's speed is constant, the driver's is not), the
    residuals divided by the road's background before the crossing.
-3. **Uncertainty**: s^2 (J^T J)^-1 at the optimum, s^2 the residual variance
-   per degree of freedom times the residual's correlation time in samples
-   (:func:`correlation_time`): the road's roughness makes neighbouring
-   residuals alike, and without that factor the standard errors were a third
-   of the errors.  A length or height whose relative standard error exceeds
-   ``RELATIVE_SE_LIMIT``, or which ends on a bound, is "not identifiable", and
-   so is the family when another's cost is within ``FAMILY_MARGIN`` of the best.
+3. **Uncertainty**: a sandwich (J^T J)^-1 M (J^T J)^-1 at the optimum, M
+   each channel's J^T J times its residual variance per degree of freedom
+   times its residual's correlation time in samples (:func:`correlation_time`:
+   the road's roughness makes neighbouring residuals alike, and without that
+   factor the standard errors were a third of the errors), times 1 + rho with
+   two channels (:func:`cross_correlation`: both see one road, so their
+   errors add up to that much).  A length or height whose relative standard
+   error exceeds ``RELATIVE_SE_LIMIT``, or which ends on a bound, is "not
+   identifiable", and so is the family when another's cost is within
+   ``FAMILY_MARGIN`` of the best.
+
+Tried and not kept (``tests/bench/survey_identification.py``): the model
+following the car's measured speed through the crossing (the wheels' inputs
+laid in distance, as the drive simulator lays them), the braking's dive (the
+half-car's pitch mode driven by the measured deceleration, its gain fitted),
+the body's free motion at the window's start (its two slowest modes fitted):
+none moved the humps within 10 % by more than one of 40 either way once the
+pitch rate was fitted; the road's roughness, not these simplifications, is
+what is left (on a smooth road the heights are within 0.7 % median).
 """
 
 from __future__ import annotations
@@ -53,6 +72,10 @@ SIM_RATE_HZ = 500.0
 PRE_S = 0.6
 POST_S = 2.0
 CORRELATION_LAGS_S = 0.5
+PITCH_WEIGHT = 1.0
+"""The pitch rate's weight against the vertical's, each channel divided by its own level over
+the road before the crossing (``LEVEL_SPAN_S``)."""
+LEVEL_SPAN_S = 3.0
 
 
 def correlation_time(residual: np.ndarray, rate_hz: float) -> float:
@@ -71,37 +94,76 @@ def correlation_time(residual: np.ndarray, rate_hz: float) -> float:
     return tau
 
 
+def cross_correlation(a: np.ndarray, b: np.ndarray, rate_hz: float) -> float:
+    """The largest |correlation| between ``a`` and ``b`` shifted by up to
+    ``CORRELATION_LAGS_S`` either way."""
+    a = a - a.mean()
+    b = b - b.mean()
+    norm = math.sqrt(float(a @ a) * float(b @ b))
+    if norm <= 0.0:
+        return 0.0
+    lags = min(int(CORRELATION_LAGS_S * rate_hz), a.size - 1)
+    full = np.correlate(a, b, mode="full")
+    middle = a.size - 1
+    return float(min(np.max(np.abs(full[middle - lags:middle + lags + 1])) / norm, 1.0))
+
+
 def _run(vehicle, shape, ramp, length, height, speed, duration, lever, unilateral):
-    """The model's time (front axle at the hump at 0) and vertical acceleration, or None."""
+    """The model's time (front axle at the hump at 0), vertical acceleration and pitch rate
+    at the device at a constant speed, or None."""
     try:
         design = HumpDesign(shape, float(length), float(height), ramp)
     except ValueError:
         return None
-    run = imu_point_response(vehicle, design, float(speed), float(duration), lever,
-                             SIM_RATE_HZ, unilateral)
-    return None if run is None else run[:2]
+    return imu_point_response(vehicle, design, float(speed), float(duration), lever,
+                              SIM_RATE_HZ, unilateral)
 
 
 def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_s: float,
              speed_mps: float, vehicle: VehicleParams, noise_mps2: float,
-             imu_behind_cg_m: float = 0.3, unilateral_tyre: bool = True) -> dict:
+             imu_behind_cg_m: float = 0.3, unilateral_tyre: bool = True,
+             pitch_rate_radps: np.ndarray | None = None) -> dict:
     """Fit the hump under one crossing (module docstring); a dict of the result.
 
     ``time_s``/``vertical_mps2``: the drive's vertical acceleration without
     gravity; ``onset_s``/``end_s`` the survey's crossing; ``speed_mps`` its
-    speed (GNSS or axle delay); ``noise_mps2`` the road's background level.
+    speed (GNSS or axle delay); ``noise_mps2`` the road's background level;
+    ``pitch_rate_radps``: the body's pitch rate on ``time_s`` (the gyro in
+    the car's axes, nose down positive), or None: fitted with the vertical.
     """
     from scipy.optimize import least_squares
 
     mask = (time_s >= onset_s - PRE_S) & (time_s <= end_s + POST_S)
     t = time_s[mask]
     y = vertical_mps2[mask]
-    base = vertical_mps2[(time_s >= onset_s - PRE_S - 1.0) & (time_s < onset_s - 0.1)]
+    base_mask = (time_s >= onset_s - PRE_S - 1.0) & (time_s < onset_s - 0.1)
+    base = vertical_mps2[base_mask]
     y = y - (float(np.median(base)) if base.size else 0.0)
     noise = max(float(noise_mps2), 1e-3)
     if t.size < 20 or not speed_mps or speed_mps <= 0:
         return {"identified": False, "reason": "no speed for the crossing (GNSS or the axle "
                 "delay is needed)" if not speed_mps else "too few samples"}
+    rate_hz = 1.0 / float(np.median(np.diff(t)))
+    # The pitch rate as a second channel, weighted as the vertical is: each by its level over
+    # the road before the crossing (the road's response is what neither model holds).
+    q = None
+    weight_q = 0.0
+    if pitch_rate_radps is not None and PITCH_WEIGHT > 0.0:
+        qq = np.asarray(pitch_rate_radps, dtype=float)
+        q_base = qq[base_mask]
+        q = qq[mask] - (float(np.median(q_base)) if q_base.size else 0.0)
+        span = (time_s >= onset_s - PRE_S - LEVEL_SPAN_S) & (time_s < onset_s - 0.1)
+        level_v = float(np.std(vertical_mps2[span])) if span.sum() > 10 else 0.0
+        level_q = float(np.std(qq[span])) if span.sum() > 10 else 0.0
+        if level_v > 0.0 and level_q > 0.0 and np.all(np.isfinite(q)):
+            weight_q = PITCH_WEIGHT * level_v / level_q
+        else:
+            q = None
+    measured_all = np.concatenate([y, q * weight_q]) if q is not None else y
+
+    def stacked(acc, rate):
+        return np.concatenate([acc, rate * weight_q]) if q is not None else acc
+
     evaluations = 0
     # Per family and grid length: the best (cost, start) over events and ramps.
     grid = {family: {} for family in FAMILIES}
@@ -115,14 +177,16 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
             evaluations += 1
             if run is None:
                 continue
-            tau, acc = run
+            tau, acc, rate = run
             for off in offsets:
-                s = np.interp(t - onset_s - off, tau, acc, left=0.0, right=acc[-1])
+                local = t - onset_s - off
+                s = stacked(np.interp(local, tau, acc, left=0.0, right=acc[-1]),
+                            np.interp(local, tau, rate, left=0.0, right=rate[-1]))
                 ss = float(s @ s)
                 if ss <= 0.0:
                     continue
-                scale = max(float(s @ y) / ss, 1e-3)
-                cost = float(np.sum((y - scale * s) ** 2))
+                scale = max(float(s @ measured_all) / ss, 1e-3)
+                cost = float(np.sum((measured_all - scale * s) ** 2))
                 if cost < grid[family].get(length, (math.inf,))[0]:
                     grid[family][length] = (cost, (float(length), H0_M * scale, float(off),
                                                    ramp))
@@ -163,13 +227,15 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
                        duration + 0.4, imu_behind_cg_m, unilateral_tyre)
             if run is None:
                 return None
-            tau, acc = run
-            return np.interp(t - onset_s - x[2], tau, acc, left=0.0, right=acc[-1]) - y
+            tau, acc, rate = run
+            local = t - onset_s - x[2]
+            return stacked(np.interp(local, tau, acc, left=0.0, right=acc[-1]),
+                           np.interp(local, tau, rate, left=0.0, right=rate[-1])) - measured_all
 
         def residuals(x, model_minus_measured=model_minus_measured, count=count):
             count[0] += 1
             raw = model_minus_measured(x)
-            return np.full(y.size, 1e3) if raw is None else raw / noise
+            return np.full(measured_all.size, 1e3) if raw is None else raw / noise
 
         fit = least_squares(residuals, x0, bounds=(lower, upper), method="trf",
                             x_scale=np.array(scales), diff_step=1e-4, max_nfev=80)
@@ -179,19 +245,31 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     ranked = sorted(results.items(), key=lambda kv: kv[1][0].cost)
     family, (fit, shape, lower, upper, model_minus_measured) = ranked[0]
     raw = model_minus_measured(fit.x)
-    raw = np.zeros(y.size) if raw is None else raw
+    raw = np.zeros(measured_all.size) if raw is None else raw
     x = fit.x
     jac = fit.jac
-    dof = max(fit.fun.size - x.size, 1)
-    # The road's response makes neighbouring residuals alike: the variance per independent
-    # sample, not per sample, scales the covariance.
-    s2 = float(fit.fun @ fit.fun) / dof * correlation_time(
-        raw, 1.0 / float(np.median(np.diff(t))))
+    # The road's response makes neighbouring residuals alike: each channel's variance per
+    # independent sample, not per sample, scales its part of the covariance (a sandwich over
+    # the channels, which differ in how alike their neighbours are).  The two channels see
+    # one road: their parts add with up to (1 + rho) of their sum, rho the largest
+    # correlation between the channels' residuals within the correlation lags.
+    n_t = y.size
+    channels = [slice(0, n_t)] + ([slice(n_t, 2 * n_t)] if q is not None else [])
+    dof_factor = fit.fun.size / max(fit.fun.size - x.size, 1)
     try:
-        cov = s2 * np.linalg.pinv(jac.T @ jac)
+        bread = np.linalg.pinv(jac.T @ jac)
+        meat = np.zeros((x.size, x.size))
+        for part in channels:
+            r = fit.fun[part]
+            s2 = float(r @ r) / r.size * dof_factor * correlation_time(raw[part], rate_hz)
+            meat += s2 * (jac[part].T @ jac[part])
+        if q is not None:
+            meat *= 1.0 + cross_correlation(fit.fun[:n_t], fit.fun[n_t:], rate_hz)
+        cov = bread @ meat @ bread
         se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
         se = np.full(x.size, np.inf)
+    raw = raw[:y.size]
     length, height = math.exp(x[0]), math.exp(x[1])
     on_bound = [abs(x[i] - lower[i]) < 1e-6 or abs(x[i] - upper[i]) < 1e-6 for i in range(2)]
     length_ok = se[0] <= RELATIVE_SE_LIMIT and not on_bound[0]

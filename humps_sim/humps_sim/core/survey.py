@@ -1029,6 +1029,10 @@ def survey(recording: Recording, vehicle=None,
                      "GNSS only, no axle delay")
     speed_change = forward_speed_change(values, pitch, mounting, rate) \
         if recording.has_gnss and recording.speed_mps is not None else None
+    motion = {}
+    if identify and gyro is not None and mounting.forward is not None and gyro.shape[1] == 3:
+        # The identification fits the body's pitch rate (the gyro in the car's axes) too.
+        motion["pitch_rate_radps"] = gyro @ np.cross(mounting.up, mounting.forward)
     crossings = []
     for event in events:
         heave_peak = None
@@ -1124,12 +1128,13 @@ def survey(recording: Recording, vehicle=None,
 
             times = np.arange(vertical.size) / rate
             ident = identify_hump(times, vertical, t_start, t_end, speed, vehicle,
-                                  event.background_mps2, imu_behind_cg_m, unilateral_tyre)
+                                  event.background_mps2, imu_behind_cg_m, unilateral_tyre,
+                                  **motion)
             if timing is not None and source == "axle_delay":
                 # The impacts' timing has two solutions; the model tells them apart.
                 other = identify_hump(times, vertical, t_start, t_end, timing[1][0], vehicle,
                                       event.background_mps2, imu_behind_cg_m,
-                                      unilateral_tyre)
+                                      unilateral_tyre, **motion)
                 if other.get("residual_rms_mps2", math.inf) < ident.get("residual_rms_mps2",
                                                                         math.inf):
                     ident = other
