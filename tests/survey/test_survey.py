@@ -355,8 +355,10 @@ def test_bad_input_is_one_line(tmp_path):
     assert code == 2 and "--vehicle" in err
 
 
-def test_identification_with_the_vehicle_known():
-    """Round-top humps of three sizes, a speed table and a sinusoidal hump, 100 Hz, class B."""
+@pytest.mark.parametrize("road_class", ["B", "C"])
+def test_identification_with_the_vehicle_known(road_class):
+    """Round-top humps of three sizes, a speed table and a sinusoidal hump, 100 Hz, with the
+    gyro (the pitch rate is fitted with the vertical), on a class B and a class C road."""
     route = ds.route_from_dict({
         "humps": [{"at_m": 100, "preset": "uk_round_top", "speed_kmh": 20},
                   {"at_m": 250, "preset": "us_12ft", "speed_kmh": 28},
@@ -364,7 +366,7 @@ def test_identification_with_the_vehicle_known():
                   {"at_m": 550, "preset": "us_22ft_table", "speed_kmh": 30},
                   {"at_m": 700, "design": {"shape": "sinusoidal", "length_m": 4.0,
                                            "height_m": 0.08}, "speed_kmh": 25}],
-        "road_class": "B", "cruise_speed_kmh": 45, "seed": 7,
+        "road_class": road_class, "cruise_speed_kmh": 45, "seed": 7,
         "device": {"rotation_rpy_deg": [10, -5, 100]}})
     drive = ds.simulate_drive(route, VEHICLE, True)
     result = sv.survey(recording_of(drive), VEHICLE, identify=True)
@@ -377,17 +379,34 @@ def test_identification_with_the_vehicle_known():
         errors[hump["index"]] = (ident["length_m"] / design["length_m"] - 1.0,
                                  ident["height_m"] / design["height_m"] - 1.0, ident)
         assert ident["length_standard_error_m"] > 0 and ident["height_standard_error_m"] > 0
-    # Each hump's family, and both dimensions within 10 % (measured: lengths within 3 %,
-    # heights within 8.1 %), each error within two of its standard errors (measured: 1.1 at
-    # most; the road's correlated response is in them).
-    families = {1: "round-top (circular)", 2: "round-top (circular)", 3: "round-top (circular)",
-                4: "speed table (trapezoidal)", 5: "sinusoidal"}
-    for index, (dl, dh, ident) in errors.items():
-        assert ident["family"] == families[index], (index, ident["family_best"])
-        assert abs(dl) <= 0.10 and abs(dh) <= 0.10, (index, dl, dh)
+
+    def within_two_errors(dl, dh, ident):
         # ident["length_m"] = (1 + dl) x the design's: the error is dl / (1 + dl) of the fit.
-        assert abs(dl) / (1 + dl) * ident["length_m"] <= 2 * ident["length_standard_error_m"]
-        assert abs(dh) / (1 + dh) * ident["height_m"] <= 2 * ident["height_standard_error_m"]
+        return (abs(dl) / (1 + dl) * ident["length_m"] <= 2 * ident["length_standard_error_m"]
+                and abs(dh) / (1 + dh) * ident["height_m"] <= 2 * ident["height_standard_error_m"])
+
+    if road_class == "B":
+        # Each hump's family, and both dimensions within 10 % (measured: lengths within 3.2 %,
+        # heights within 6.5 %), each error within two of its standard errors (measured: 1.6
+        # at most; the road's correlated response is in them).
+        families = {1: "round-top (circular)", 2: "round-top (circular)",
+                    3: "round-top (circular)", 4: "speed table (trapezoidal)", 5: "sinusoidal"}
+        for index, (dl, dh, ident) in errors.items():
+            assert ident["family"] == families[index], (index, ident["family_best"])
+            assert abs(dl) <= 0.10 and abs(dh) <= 0.10, (index, dl, dh)
+            assert within_two_errors(dl, dh, ident), (index, dl, dh)
+    else:
+        # Class C's roughness is twice class B's in height: under and around a hump it moves
+        # the fit as a few millimetres of hump would (survey.md: 48 of 80 crossings within 10 %
+        # on the bench's drives).  Measured here: the round-tops' heights 4.3-8.1 % off, the
+        # table's 12 %, the sinusoidal hump's length 20 % (7.9 standard errors, the one outside
+        # two); median errors 2.3 % (lengths) and 8.1 % (heights).
+        for index in (1, 2, 3):
+            dl, dh, _ = errors[index]
+            assert abs(dl) <= 0.10 and abs(dh) <= 0.10, (index, dl, dh)
+        assert np.median([abs(e[0]) for e in errors.values()]) <= 0.05
+        assert np.median([abs(e[1]) for e in errors.values()]) <= 0.10
+        assert sum(within_two_errors(*e) for e in errors.values()) >= 4
     # Pothole and other events are not identified.
     assert all(c["identification"] is None for c in result.crossings
                if c["kind"] != "raised_crossing")
