@@ -6,11 +6,10 @@ Pure functions, SI units, no ROS.  The model is the calibration's
 front-axle event) with the vehicle known; what is fitted is the road.  Two
 channels where the drive has a gyro: the vertical acceleration at the device
 and the body's pitch rate, each divided by its own level over the road
-before the crossing (``LEVEL_SPAN_S``).  The two see the road differently
-(the pitch rate weighs the front and the rear wheel's inputs against each
-other, the vertical adds them): the road's roughness under and around the
-hump, which moves one channel as a higher or lower hump would, moves the other
-in a way no hump does, and the heights' errors on a class B road halved.
+before the crossing (``LEVEL_SPAN_S``).  The pitch rate answers the front
+and the rear wheel's inputs with opposite signs where the vertical adds them:
+roughness that moves the vertical as a higher or lower hump would moves the
+pitch rate otherwise, and the heights' median error on a class B road halved.
 
 1. **Search**: for each shape family (``FAMILIES``) and lengths on a
    geometric grid, the model at height ``H0`` is placed at front-axle events
@@ -32,14 +31,13 @@ in a way no hump does, and the heights' errors on a class B road halved.
    identifiable", and so is the family when another's cost is within
    ``FAMILY_MARGIN`` of the best.
 
-Tried and not kept (``tests/bench/survey_identification.py``): the model
-following the car's measured speed through the crossing (the wheels' inputs
-laid in distance, as the drive simulator lays them), the braking's dive (the
-half-car's pitch mode driven by the measured deceleration, its gain fitted),
-the body's free motion at the window's start (its two slowest modes fitted):
-none moved the humps within 10 % by more than one of 40 either way once the
-pitch rate was fitted; the road's roughness, not these simplifications, is
-what is left (on a smooth road the heights are within 0.7 % median).
+Tried and not kept (figures in ``humps_sim/doc/survey.md``, "Identification"): the model
+following the car's measured speed through the crossing (the wheels' inputs laid in distance,
+as the drive simulator lays them), the braking's dive (the half-car's pitch mode driven by the
+measured deceleration, its gain fitted), the body's free motion at the window's start (its
+two slowest modes fitted): each within one or two humps of 40 of the fit without it, either
+way.  On a smooth road the heights are within 0.7 % (median): the road's roughness, not these
+simplifications, is what is left.
 """
 
 from __future__ import annotations
