@@ -7,8 +7,9 @@ and its IMU and GNSS repeated end to end until the recording lasts ``--hours`` (
 repeats; the survey's cost depends on the samples and the crossings, not on what they
 are).  Timed, ``--repeats`` times: ``core.survey.survey`` without identification (the
 mounting, detection, classification, speeds and ISO 2631-1 figures of every crossing),
-then identification alone (``core.hump_identify.identify``) on ``--identify`` raised
-crossings.  The machine's load (``os.getloadavg``) is printed beside the figures.
+then identification alone (``core.hump_identify.identify``, the vertical and the pitch
+rate) on ``--identify`` raised crossings.  The machine's load (``os.getloadavg``) is printed
+beside the figures.
 Goals: at most 10 s for the hour's survey on one core, at most 2 s per identification.
 
     source ros_ws/env.sh; python tests/bench/bench_survey.py [--hours 1] [--repeats 3]
@@ -77,11 +78,14 @@ def main() -> int:
           f"{os.getloadavg()[0]:.2f}")
     grid = np.arange(rec.time_s.size) / 100.0
     vertical = rec.acceleration @ result.mounting.up - result.mounting.gravity_mps2
+    mounting = result.mounting
+    # The pitch rate in the car's axes, as the survey hands it to the identification.
+    pitch_rate = rec.angular_velocity @ np.cross(mounting.up, mounting.forward)
     per = []
     for c in raised[:args.identify]:
         t0 = time.perf_counter()
         identify(grid, vertical, c["start_s"], c["end_s"], c["speed_mps"], VEHICLE,
-                 c["background_mps2"], 0.3, True)
+                 c["background_mps2"], 0.3, True, pitch_rate_radps=pitch_rate)
         per.append(time.perf_counter() - t0)
     if per:
         print(f"identification: median {statistics.median(per):.2f} s per crossing, largest "
