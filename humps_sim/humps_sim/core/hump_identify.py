@@ -35,9 +35,9 @@ Tried and not kept (figures in ``humps_sim/doc/survey.md``, "Identification"): t
 following the car's measured speed through the crossing (the wheels' inputs laid in distance,
 as the drive simulator lays them), the braking's dive (the half-car's pitch mode driven by the
 measured deceleration, its gain fitted), the body's free motion at the window's start (its
-two slowest modes fitted): each within one or two humps of 40 of the fit without it, either
-way.  On a smooth road the heights are within 0.7 % (median): the road's roughness, not these
-simplifications, is what is left.
+two slowest modes fitted), a slow drift in each channel: each within one or two humps of 40
+of the fit without it, either way.  On a smooth road the heights are within 0.7 % (median):
+the road's roughness, not these simplifications, is what is left.
 """
 
 from __future__ import annotations
