@@ -1156,6 +1156,8 @@ def survey(recording: Recording, vehicle=None,
     speed_change = forward_speed_change(values, pitch, mounting, rate) \
         if recording.has_gnss and recording.speed_mps is not None else None
     axles = None
+    # The pitch's sign is the forward axis's: known with GNSS, else voted by the axles below.
+    pitch_sign = 1.0 if mounting.forward_source == "gnss" else None
     if (wheelbase_m and rate >= WHEEL_BAND_MIN_RATE_HZ and gyro is not None
             and mounting.forward is not None and values.shape[1] == 3
             and not (recording.has_gnss and recording.speed_mps is not None)):
@@ -1168,6 +1170,14 @@ def survey(recording: Recording, vehicle=None,
         sign = 1.0 if mounting.forward_source == "gnss" else \
             axle_order_sign(by_sign, [e.start for e in events], rate)
         axles = by_sign[sign]
+        pitch_sign = sign
+    motion = {}
+    if (identify and gyro is not None and mounting.forward is not None and gyro.shape[1] == 3
+            and pitch_sign is not None):
+        # The identification fits the body's pitch rate (the gyro in the car's axes) too;
+        # with its sign unknown (no GNSS, no axles' vote) it fits the vertical alone.
+        motion["pitch_rate_radps"] = pitch_sign * (gyro @ np.cross(mounting.up,
+                                                                   mounting.forward))
     crossings = []
     unmatched_axles = 0
     for event in events:
@@ -1271,12 +1281,13 @@ def survey(recording: Recording, vehicle=None,
 
             times = np.arange(vertical.size) / rate
             ident = identify_hump(times, vertical, t_start, t_end, speed, vehicle,
-                                  event.background_mps2, imu_behind_cg_m, unilateral_tyre)
+                                  event.background_mps2, imu_behind_cg_m, unilateral_tyre,
+                                  **motion)
             if timing is not None and source == "axle_delay":
                 # The impacts' timing has two solutions; the model tells them apart.
                 other = identify_hump(times, vertical, t_start, t_end, timing[1][0], vehicle,
                                       event.background_mps2, imu_behind_cg_m,
-                                      unilateral_tyre)
+                                      unilateral_tyre, **motion)
                 if other.get("residual_rms_mps2", math.inf) < ident.get("residual_rms_mps2",
                                                                         math.inf):
                     ident = other
