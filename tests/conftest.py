@@ -67,7 +67,11 @@ def pytest_collection_modifyitems(config, items):
     """After deselection (``-m``), so that a file's cost is that of the tests that run.
     test.sh's ``--dist loadfile --no-loadscope-reorder`` sends each file whole to one
     worker, in this order (xdist's own reorder would sort the files by their test count)."""
-    items[:] = file_order.longest_files_first(items, file_order.read_durations())
+    try:
+        seconds = file_order.read_durations()
+    except file_order.DurationsError as e:
+        raise pytest.UsageError(str(e)) from None
+    items[:] = file_order.longest_files_first(items, seconds)
 
 
 def pytest_runtest_logreport(report):

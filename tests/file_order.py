@@ -16,12 +16,25 @@ DURATIONS_FILE = Path(__file__).resolve().parent / "durations.json"
 MEASURED: dict = {}
 
 
+class DurationsError(ValueError):
+    """The stored durations cannot be read; the message names the file and what is wrong."""
+
+
 def read_durations(path: Path = DURATIONS_FILE) -> dict:
     """Test id -> seconds, from the stored file ({} if there is none)."""
     try:
-        return dict(json.loads(path.read_text())["seconds"])
+        seconds = json.loads(path.read_text())["seconds"]
     except FileNotFoundError:
         return {}
+    except (ValueError, KeyError, TypeError) as e:
+        raise DurationsError(f"{path}: not a durations file ({type(e).__name__}: {e}); "
+                             "regenerate it with `ros_ws/test.sh --store-durations` or "
+                             "remove it") from None
+    if not isinstance(seconds, dict) or not all(
+            isinstance(v, (int, float)) and v >= 0 for v in seconds.values()):
+        raise DurationsError(f"{path}: 'seconds' must map each test id to a duration >= 0 s; "
+                             "regenerate it with `ros_ws/test.sh --store-durations`")
+    return dict(seconds)
 
 
 def longest_files_first(items: list, seconds: dict) -> list:

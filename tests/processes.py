@@ -1,4 +1,4 @@
-"""The processes of a pipeline's namespace, as the tests find them."""
+"""The processes of a pipeline's namespace as the tests find them, and commands run side by side."""
 
 import os
 import subprocess

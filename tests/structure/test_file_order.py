@@ -43,3 +43,38 @@ def test_every_test_file_has_stored_durations():
         pytest.fail(f"{len(missing)} test files have no stored durations ({', '.join(missing)}): "
                     "regenerate tests/durations.json with `ros_ws/test.sh --store-durations` on a "
                     "quiet machine", pytrace=False)
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("{not json", "not a durations file"),
+    ('{"about": "no seconds"}', "not a durations file"),
+    ('{"seconds": [1, 2]}', "'seconds' must map"),
+    ('{"seconds": {"tests/a.py::t": -1}}', "'seconds' must map"),
+    ('{"seconds": {"tests/a.py::t": "slow"}}', "'seconds' must map"),
+])
+def test_a_damaged_durations_file_is_named_with_what_is_wrong(tmp_path, text, needle):
+    path = tmp_path / "durations.json"
+    path.write_text(text)
+    with pytest.raises(file_order.DurationsError) as raised:
+        file_order.read_durations(path)
+    assert str(path) in str(raised.value) and needle in str(raised.value)
+
+
+def test_a_damaged_durations_file_stops_the_run_with_one_line(tmp_path):
+    """Through pytest itself: a usage error naming the file, no traceback, exit 4."""
+    import shutil
+    import subprocess
+    import sys
+
+    tests = tmp_path / "tests"
+    tests.mkdir()
+    for name in ("conftest.py", "file_order.py", "waiting.py"):
+        shutil.copy(TESTS / name, tests / name)
+    (tests / "durations.json").write_text("{broken")
+    (tests / "test_one.py").write_text("def test_one():\n    pass\n")
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           str(tests)], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 4, done.stdout + done.stderr
+    assert "durations.json: not a durations file" in done.stderr
+    assert "Traceback" not in done.stderr + done.stdout
