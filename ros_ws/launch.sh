@@ -208,6 +208,8 @@ fi
 declare -A pid_of=()
 declare -A name_of=()
 stopping=0
+# fd 3: the launcher's own messages once nodes run (see the start-up watch below).
+exec 3>&2
 
 # stop_group GRACE PID...: SIGTERM, wait up to GRACE s, then SIGKILL what is left.
 # SIGTERM, not SIGINT: bash starts background commands with SIGINT ignored,
@@ -228,7 +230,7 @@ stop_group() {
   done
   for p in "$@"; do
     if kill -0 "$p" 2>/dev/null; then
-      echo "launch.sh: ${name_of[$p]:-$p} did not stop within $grace s; killing it" >&2
+      echo "launch.sh: ${name_of[$p]:-$p} did not stop within $grace s; killing it" >&3
       kill -KILL "$p" 2>/dev/null
     fi
   done
@@ -251,7 +253,7 @@ stop_all() {
 
 on_signal() {
   stopping=1
-  echo "humps pipeline stopping (signal)" >&2
+  echo "humps pipeline stopping (signal)" >&3
   stop_all
   exit 0
 }
@@ -285,13 +287,22 @@ for entry in "${selected[@]}"; do
     fi
   fi
   "$exe" --ros-args -r "__ns:=$namespace" -r "__node:=$name" "${args[@]}" \
-    >"$log_dir/$name.log" 2>&1 &
+    >"$log_dir/$name.log" 2>&1 3>&- &
   pid_of[$name]=$!
   name_of[$!]=$name
 done
 
-# Wait for every node's ready file, watching for deaths meanwhile.
+# How a node's exit status reads: a signal by name (bash's own notice of it goes to the log).
+status_of() {
+  if [ "$1" -gt 128 ]; then echo "killed by SIG$(kill -l $(($1 - 128)))"; else echo "exit $1"; fi
+}
+
+# Wait for every node's ready file, watching for deaths meanwhile.  The
+# launcher's own lines go to fd 3 (its stderr); bash's notice of a job killed
+# by a signal ("line N: PID Segmentation fault ...") goes to launcher.log, so
+# that the first line a user reads is always the launcher's or the node's.
 deadline=$((SECONDS + ready_timeout))
+{
 while :; do
   for p in "${!name_of[@]}"; do
     if ! kill -0 "$p" 2>/dev/null; then
@@ -299,10 +310,10 @@ while :; do
       dead="${name_of[$p]}"; unset "name_of[$p]"
       if grep -qE '^[a-z_ ]+: error: ' "$log_dir/$dead.log"; then
         # A node's own one line (a bad parameter value, the port taken) says it all.
-        echo "launch.sh: $(grep -m1 -E '^[a-z_ ]+: error: ' "$log_dir/$dead.log")" >&2
+        echo "launch.sh: $(grep -m1 -E '^[a-z_ ]+: error: ' "$log_dir/$dead.log")" >&3
       else
-        echo "launch.sh: node '$dead' died during start-up (exit $rc); see $log_dir/$dead.log" >&2
-        tail -n 5 "$log_dir/$dead.log" >&2
+        echo "launch.sh: node '$dead' died during start-up ($(status_of "$rc")); see $log_dir/$dead.log" >&3
+        tail -n 5 "$log_dir/$dead.log" >&3
       fi
       stop_all; exit 1
     fi
@@ -314,15 +325,17 @@ while :; do
   done
   [ ${#missing[@]} -eq 0 ] && break
   if [ $SECONDS -ge $deadline ]; then
-    echo "launch.sh: not ready after ${ready_timeout} s: ${missing[*]} (logs in $log_dir)" >&2
+    echo "launch.sh: not ready after ${ready_timeout} s: ${missing[*]} (logs in $log_dir)" >&3
     stop_all; exit 1
   fi
   sleep 0.1
 done
+} 2>>"$log_dir/launcher.log"
 
 echo "humps pipeline ready: namespace $namespace, vehicle $vehicle_name, ${#selected[@]} nodes ($(for e in "${selected[@]}"; do printf '%s ' "${e%%:*}"; done| sed 's/ $//')), ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0}, logs in $log_dir$([ "$recording" = 1 ] && printf ', recording to %s' "$record")${cluster:+, optimiser runs on the Dask cluster $cluster}$(for e in "${selected[@]}"; do [ "${e%%:*}" = foxglove ] && printf ', Foxglove bridge on ws://%s:%s' "$foxglove_address" "$foxglove_port"; done)"
 
 # Supervise: the first node to exit ends the pipeline.
+{
 while :; do
   wait -n -p exited_pid
   rc=$?
@@ -330,8 +343,9 @@ while :; do
   if [ -n "${exited_pid:-}" ] && [ -n "${name_of[$exited_pid]:-}" ]; then
     dead="${name_of[$exited_pid]}"
     unset "name_of[$exited_pid]"
-    echo "launch.sh: node '$dead' exited (status $rc); stopping the pipeline. See $log_dir/$dead.log" >&2
+    echo "launch.sh: node '$dead' exited ($(status_of "$rc")); stopping the pipeline. See $log_dir/$dead.log" >&3
     stop_all
     exit 1
   fi
 done
+} 2>>"$log_dir/launcher.log"

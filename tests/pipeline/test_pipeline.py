@@ -208,15 +208,22 @@ def _node_count(process):
     return int(re.search(r"(\d+) nodes", line).group(1))
 
 
-def test_killed_node_stops_the_pipeline(launch_pipeline):
+def test_a_crashed_node_stops_the_pipeline_in_the_launchers_words(launch_pipeline):
+    """A node killed by a signal (SIGSEGV: a native crash) ends the pipeline; the user reads
+    the launcher's one line naming the node and the signal, not bash's job notice (that goes
+    to the launcher's log)."""
     process, namespace = launch_pipeline()
     pids = processes_in(namespace)
     assert len(pids) == _node_count(process) >= 4
     victim = [p for p in pids if "halfcar_node" in open(f"/proc/{p}/cmdline").read()][0]
-    os.kill(victim, signal.SIGKILL)
+    os.kill(victim, signal.SIGSEGV)
     rc = process.wait(timeout=30)
     assert rc == 1
-    assert "node 'halfcar' exited" in process.stderr
+    assert process.stderr.strip().splitlines()[0] == (
+        f"launch.sh: node 'halfcar' exited (killed by SIGSEGV); stopping the pipeline. "
+        f"See {process.log_dir}/halfcar.log")
+    assert "Segmentation fault" not in process.stderr
+    assert "Segmentation fault" in (process.log_dir / "launcher.log").read_text()
     wait_until(lambda: not processes_in(namespace), 5, "every node to be gone")
 
 

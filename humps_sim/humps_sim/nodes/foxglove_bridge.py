@@ -47,6 +47,7 @@ from __future__ import annotations
 import collections
 import functools
 import logging
+import os
 import sys
 import threading
 import time
@@ -179,6 +180,8 @@ class FoxgloveBridge(Node):
                 server_listener=_Listener(self), supported_encodings=["cdr"],
                 context=self._fox_context, message_backlog_size=self.queue_size)
         except RuntimeError as exc:
+            # Nothing of the SDK may call back into this half-built node from here on.
+            sdk_logger.removeHandler(self._sdk_log)
             reason = str(exc).removeprefix("FoxgloveError: ")
             raise BridgeError(f"cannot listen on {self.address}:{self.port}: {reason}"
                               + (" (another bridge or program has it; choose another with "
@@ -390,6 +393,14 @@ def main(args=None):
             node.close()
             node.destroy_node()
         try_shutdown()
+    if rc:
+        # Refused at start-up: nothing is left to finish, and the interpreter's
+        # teardown beside the SDK's own threads once ended such a run in SIGSEGV
+        # after its error line (one CI run in hundreds; not reproduced in 175
+        # runs under load).  Leave without that teardown.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
     sys.exit(rc)
 
 
