@@ -3,7 +3,9 @@
 
 Each drive crosses the five presets at each of four speeds (20 humps), ``bmw_e90`` with its
 unilateral tyre, the device rotated, 100 Hz IMU, 1 Hz GNSS, on the ISO 8608 road class
-``--road`` (roughness everywhere, under the humps too).  ``--drives tuning`` (the default)
+``--road``, the humps' surface ``--hump-surface``: ``on_road`` (the default: the roughness
+continues under each hump's profile) or ``laid`` (new asphalt laid to its template: its
+profile on the chord between the road at its two edges).  ``--drives tuning`` (the default)
 are the two drives the identification's settings were chosen on; ``--drives held-out`` two
 others (other seeds, speeds and device rotation), to check those settings on drives they
 were not chosen on.  Each raised crossing found at a
@@ -13,7 +15,7 @@ humps within 10 % in both, the ones that are not, and over all drives how often 
 lies within two standard errors of the fit (about 95 % if the standard errors are honest).
 
     source ros_ws/env.sh; python tests/bench/survey_identification.py [--road B]
-        [--drives tuning|held-out|all]
+        [--drives tuning|held-out|all] [--hump-surface on_road|laid]
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ DRIVES["all"] = DRIVES["tuning"] + DRIVES["held-out"]
 
 
 def drive_of(seed: int, speeds_kmh, road_class: str, vehicle, rotation_rpy_deg=(10, -5, 100),
-             cruise_kmh: float = 45.0):
+             cruise_kmh: float = 45.0, hump_surface: str = "on_road"):
     humps, at = [], 100.0
     for speed in speeds_kmh:
         for name in PRESETS:
@@ -46,6 +48,7 @@ def drive_of(seed: int, speeds_kmh, road_class: str, vehicle, rotation_rpy_deg=(
             at += 150.0
     route = ds.route_from_dict({"humps": humps, "road_class": road_class,
                                 "cruise_speed_kmh": cruise_kmh, "seed": seed,
+                                "hump_surface": hump_surface,
                                 "device": {"rotation_rpy_deg": list(rotation_rpy_deg)}})
     return ds.simulate_drive(route, vehicle, True)
 
@@ -55,11 +58,14 @@ def main() -> int:
     parser.add_argument("--road", default="B", help="ISO 8608 road class (A-H), default B")
     parser.add_argument("--drives", default="tuning", choices=sorted(DRIVES),
                         help="the tuning drives (default), the held-out ones, or all four")
+    parser.add_argument("--hump-surface", default="on_road", choices=ds.HUMP_SURFACES,
+                        help="on_road (default): the roughness under the humps too; laid: "
+                             "each hump's own profile on the chord between its edges")
     args = parser.parse_args()
     vehicle = get_vehicle("bmw_e90").params
     within, total, covered = 0, 0, []
     for seed, speeds, rotation, cruise in DRIVES[args.drives]:
-        drive = drive_of(seed, speeds, args.road, vehicle, rotation, cruise)
+        drive = drive_of(seed, speeds, args.road, vehicle, rotation, cruise, args.hump_surface)
         recording = sv.Recording(drive.imu_time_s, drive.acceleration, drive.angular_velocity,
                                  drive.gnss_time_s, drive.latitude_deg, drive.longitude_deg,
                                  drive.speed_mps)
@@ -91,7 +97,7 @@ def main() -> int:
                             <= 2 * ident["height_standard_error_m"]))
         found = sum(1 for c in result.crossings if c.get("identification"))
         print(f"drive seed {seed}, {len(drive.truth['humps'])} humps, road {args.road}: "
-              f"survey with identification {cpu:.1f} s of CPU ({cpu / max(found, 1):.2f} s "
+              f"hump surface {args.hump_surface}: survey with identification {cpu:.1f} s of CPU ({cpu / max(found, 1):.2f} s "
               f"per identified crossing)")
         for line in off:
             print(f"  off: {line}")

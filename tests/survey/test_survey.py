@@ -408,10 +408,48 @@ def test_bad_input_is_one_line(tmp_path):
     assert code == 2 and "--vehicle" in err
 
 
-@pytest.mark.parametrize("road_class", ["B", "C"])
-def test_identification_with_the_vehicle_known(road_class):
+def test_a_laid_hump_is_its_design_on_the_chord_and_the_road_elsewhere_unchanged():
+    """hump_surface laid: over the hump the road is its design profile on the straight line
+    between the road's heights at its two edges (the old road's roughness gone); elsewhere the
+    road is what on_road gives.  A value outside the two is one line naming the field."""
+    hump = {"at_m": 100.0, "preset": "us_22ft_table", "speed_kmh": 20}
+    x = np.arange(0.0, 300.0, 0.02)
+    on_road, laid = (ds.route_from_dict({"humps": [hump], "road_class": "C", "seed": 3,
+                                         "hump_surface": surface})
+                     for surface in ("on_road", "laid"))
+    assert ds.route_from_dict({"humps": [hump]}).hump_surface == "on_road"
+    z_road, _ = ds.road_profile(on_road, x)
+    z_laid, s_laid = ds.road_profile(laid, x)
+    length = laid.humps[0].design.length_m
+    # The tyre's footprint (a running mean) blends the two within its width of each edge.
+    margin = ds.TYRE_FOOTPRINT_M
+    outside = (x < 100.0 - margin) | (x > 100.0 + length + margin)
+    assert np.array_equal(z_laid[outside], z_road[outside])
+    from humps_sim.core import road
+    design, _ = road.profile(laid.humps[0].design, 1.0, x - 100.0)
+    inside = (x > 100.0 + margin) & (x < 100.0 + length - margin)
+    under = z_laid[inside] - design[inside]
+    line = np.polyval(np.polyfit(x[inside], under, 1), x)
+    assert np.max(np.abs(under - line[inside])) < 1e-6
+    # ... the line through the old road's heights at the edges (the footprint's blend aside).
+    edges = np.interp([100.0, 100.0 + length], x, z_road - design)
+    assert np.max(np.abs(np.interp([100.0, 100.0 + length], x, line) - edges)) < 1e-3
+    chord = line[inside]
+    # Class C moves the road under this table by millimetres to centimetres (the fit's
+    # trouble when the roughness continues under a hump).
+    assert np.max(np.abs(z_road[inside] - design[inside] - chord)) > 0.003
+    # The slope is the height's (the half-car reads both).
+    assert np.allclose(np.gradient(z_laid, x)[inside], s_laid[inside], atol=0.02)
+    with pytest.raises(ds.RouteError, match=r"^hump_surface: 'paved': allowed laid or on_road"):
+        ds.route_from_dict({"humps": [hump], "hump_surface": "paved"})
+
+
+@pytest.mark.parametrize("road_class,hump_surface", [("B", "on_road"), ("C", "on_road"),
+                                                     ("C", "laid")])
+def test_identification_with_the_vehicle_known(road_class, hump_surface):
     """Round-top humps of three sizes, a speed table and a sinusoidal hump, 100 Hz, with the
-    gyro (the pitch rate is fitted with the vertical), on a class B and a class C road."""
+    gyro (the pitch rate is fitted with the vertical), on a class B and a class C road, the
+    roughness under the humps too, and on class C with humps laid on it (their own profile)."""
     route = ds.route_from_dict({
         "humps": [{"at_m": 100, "preset": "uk_round_top", "speed_kmh": 20},
                   {"at_m": 250, "preset": "us_12ft", "speed_kmh": 28},
@@ -420,7 +458,7 @@ def test_identification_with_the_vehicle_known(road_class):
                   {"at_m": 700, "design": {"shape": "sinusoidal", "length_m": 4.0,
                                            "height_m": 0.08}, "speed_kmh": 25}],
         "road_class": road_class, "cruise_speed_kmh": 45, "seed": 7,
-        "device": {"rotation_rpy_deg": [10, -5, 100]}})
+        "hump_surface": hump_surface, "device": {"rotation_rpy_deg": [10, -5, 100]}})
     drive = ds.simulate_drive(route, VEHICLE, True)
     result = sv.survey(recording_of(drive), VEHICLE, identify=True)
     _, _, matched, _ = score(result, drive.truth)
@@ -438,14 +476,24 @@ def test_identification_with_the_vehicle_known(road_class):
         return (abs(dl) / (1 + dl) * ident["length_m"] <= 2 * ident["length_standard_error_m"]
                 and abs(dh) / (1 + dh) * ident["height_m"] <= 2 * ident["height_standard_error_m"])
 
+    families = {1: "round-top (circular)", 2: "round-top (circular)",
+                3: "round-top (circular)", 4: "speed table (trapezoidal)", 5: "sinusoidal"}
     if road_class == "B":
         # Each hump's family, and both dimensions within 10 % (measured: lengths within 3.2 %,
         # heights within 6.5 %), each error within two of its standard errors (measured: 1.6
         # at most; the road's correlated response is in them).
-        families = {1: "round-top (circular)", 2: "round-top (circular)",
-                    3: "round-top (circular)", 4: "speed table (trapezoidal)", 5: "sinusoidal"}
         for index, (dl, dh, ident) in errors.items():
             assert ident["family"] == families[index], (index, ident["family_best"])
+            assert abs(dl) <= 0.10 and abs(dh) <= 0.10, (index, dl, dh)
+            assert within_two_errors(dl, dh, ident), (index, dl, dh)
+    elif hump_surface == "laid":
+        # The same class C road with the humps laid on it: each family found (the best fit's;
+        # the sinusoidal one's is not always told from the round-top's beyond doubt), both
+        # dimensions within 10 % (measured: lengths within 2.3 %, heights within 5.5 %), each
+        # error within two standard errors (measured: 0.6 at most).  Seeds 8-10: 19 of 20
+        # within 10 %, the table's height 17 % off on seed 10.
+        for index, (dl, dh, ident) in errors.items():
+            assert ident["family_best"] == families[index], (index, ident["family_best"])
             assert abs(dl) <= 0.10 and abs(dh) <= 0.10, (index, dl, dh)
             assert within_two_errors(dl, dh, ident), (index, dl, dh)
     else:

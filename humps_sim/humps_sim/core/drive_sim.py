@@ -83,6 +83,10 @@ class RoadEvent:
 
 
 EVENT_KINDS = ("pothole", "joint", "braking")
+HUMP_SURFACES = ("laid", "on_road")
+"""How a hump's surface meets the road's roughness: "laid" (new asphalt laid to its
+template: its profile on the chord between the road at its two edges) or "on_road" (the
+roughness continues under the profile, as a hump that follows the old surface)."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +123,7 @@ class Route:
     imu: ImuSpec = field(default_factory=ImuSpec)
     gnss: GnssSpec = field(default_factory=GnssSpec)
     seed: int = 0
+    hump_surface: str = "on_road"           # "laid": its own profile; "on_road": roughness too
 
     @property
     def total_length_m(self) -> float:
@@ -195,6 +200,17 @@ def road_profile(route: Route, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]
                 slope = np.where(u < 0.5, slope, -slope) * (rise < 1.0)
                 z[inside] += amplitude * shape[inside]
                 dzdx[inside] += amplitude * slope[inside]
+    if route.hump_surface == "laid":
+        # A hump is new asphalt laid to its template on the old road: its surface is its
+        # design profile on the chord between the road's heights at its two edges; the old
+        # road's roughness under it does not show through.
+        for h in route.humps:
+            a, b = np.searchsorted(x_m, [h.at_m, h.at_m + h.design.length_m])
+            if b - a >= 2:
+                za, zb = z[a], z[min(b, len(z) - 1)]
+                chord = (zb - za) / max(x_m[min(b, len(z) - 1)] - x_m[a], spacing)
+                z[a:b] = za + chord * (x_m[a:b] - x_m[a])
+                dzdx[a:b] = chord
     footprint = max(int(round(TYRE_FOOTPRINT_M / spacing)), 1)
     kernel = np.ones(footprint) / footprint
     z = np.convolve(z, kernel, mode="same")
@@ -406,6 +422,7 @@ def simulate_drive(route: Route, vehicle: VehicleParams, unilateral_tyre: bool =
              "duration_s": float(t_imu[-1]), "imu_rate_hz": rate,
              "device_rotation_rpy_deg": list(route.device_rotation_rpy_deg),
              "device_behind_cg_m": lever, "road_class": route.road_class,
+             "hump_surface": route.hump_surface,
              "gnss": route.gnss.enabled}
     return Drive(t_imu, f_dev, gyro, t_gnss, np.asarray(lat), np.asarray(lon),
                  np.asarray(alt), np.asarray(v_gnss), truth)
@@ -448,7 +465,7 @@ def _triple(where: str, value, default) -> tuple:
 
 
 _ROUTE_KEYS = {"humps", "events", "cruise_speed_kmh", "road_class", "length_m", "decel_mps2",
-               "accel_mps2", "device", "imu", "gnss", "seed"}
+               "accel_mps2", "device", "imu", "gnss", "seed", "hump_surface"}
 
 
 def route_from_dict(data: dict) -> Route:
@@ -499,6 +516,10 @@ def route_from_dict(data: dict) -> Route:
                 to_speed_mps=kmh_to_mps(_number(f"{where}.to_speed_kmh",
                                                 item.get("to_speed_kmh", 10.0), 3.0, 130.0,
                                                 low_open=False))))
+    hump_surface = data.get("hump_surface", "on_road")
+    if hump_surface not in HUMP_SURFACES:
+        raise RouteError(f"hump_surface: {hump_surface!r}: allowed "
+                         + " or ".join(HUMP_SURFACES))
     road_class = data.get("road_class", "B")
     if road_class is not None and str(road_class).upper() not in tuple("ABCDEFGH"):
         raise RouteError(f"road_class: {road_class!r}: allowed A to H or null (smooth)")
@@ -552,7 +573,8 @@ def route_from_dict(data: dict) -> Route:
         device_behind_cg_m=_number("device.position_behind_cg_m",
                                    device.get("position_behind_cg_m", 0.3), -3.0, 3.0),
         imu=imu_spec, gnss=gnss_spec,
-        seed=int(_number("seed", data.get("seed", 0), -1, 2 ** 31, low_open=True)))
+        seed=int(_number("seed", data.get("seed", 0), -1, 2 ** 31, low_open=True)),
+        hump_surface=hump_surface)
 
 
 __all__ = ["Route", "HumpOnRoute", "RoadEvent", "ImuSpec", "GnssSpec", "Drive", "RouteError",
