@@ -84,7 +84,11 @@ def pytest_sessionfinish(session):
     config = session.config
     if config.getoption('--store-durations') and not hasattr(config, 'workerinput'):
         # The controller (or the only process) writes, from every worker's reports.
-        file_order.store_durations(Path(str(config.rootpath)))
+        try:
+            file_order.store_durations(Path(str(config.rootpath)))
+        except file_order.DurationsError as e:
+            sys.stderr.write(f"ERROR: {e}\n")
+            session.exitstatus = pytest.ExitCode.USAGE_ERROR
 
 
 @pytest.fixture(scope='session')

@@ -5,6 +5,7 @@ first, the last file to start is a short one, and the two workers finish close t
 (longest-processing-time-first scheduling)."""
 
 import json
+import os
 import statistics
 from pathlib import Path
 
@@ -56,9 +57,18 @@ def store_durations(root: Path, path: Path = DURATIONS_FILE) -> None:
     stored = {nodeid: s for nodeid, s in read_durations(path).items()
               if (root / nodeid.split("::", 1)[0]).is_file()}
     stored.update({nodeid: round(s, 3) for nodeid, s in MEASURED.items()})
-    path.write_text(json.dumps({
+    text = json.dumps({
         "about": "Each test's duration in seconds (setup, call and teardown) as last measured; "
                  "tests/file_order.py orders the test files by them, longest first. Regenerate "
                  "with `ros_ws/test.sh --store-durations` on a quiet machine (a selection, "
                  "such as -m 'not slow', updates only its tests).",
-        "seconds": dict(sorted(stored.items()))}, indent=1) + "\n")
+        "seconds": dict(sorted(stored.items()))}, indent=1) + "\n"
+    # Whole or not at all: an interrupted write must not leave a file the next run refuses.
+    partial = path.with_name(path.name + ".partial")
+    try:
+        partial.write_text(text)
+        os.replace(partial, path)
+    except OSError as e:
+        partial.unlink(missing_ok=True)
+        raise DurationsError(f"{path}: cannot store the durations ({e.strerror}); the stored "
+                             "file is unchanged") from None

@@ -39,11 +39,23 @@ def cpu_seconds(pid: int) -> float:
 def run_together(commands: list, env: dict, timeout_s: float = 120.0) -> list:
     """Each command run as ``subprocess.run(..., capture_output=True, text=True)`` would, all
     at the same time: a ROS client's start (imports, discovery) is mostly waiting, so a test
-    that needs several waits once."""
+    that needs several waits once.  All within ``timeout_s``: past it, subprocess.TimeoutExpired
+    and every command still running killed."""
+    import time
+
     started = [subprocess.Popen(c, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True) for c in commands]
+    deadline = time.monotonic() + timeout_s
     done = []
-    for command, process in zip(commands, started):
-        out, err = process.communicate(timeout=timeout_s)
-        done.append(subprocess.CompletedProcess(command, process.returncode, out, err))
+    try:
+        for command, process in zip(commands, started):
+            out, err = process.communicate(timeout=max(deadline - time.monotonic(), 0.0))
+            done.append(subprocess.CompletedProcess(command, process.returncode, out, err))
+    finally:
+        # One that overran (subprocess.TimeoutExpired) or a test stopped meanwhile: none of
+        # the others is left running beyond the call.
+        for process in started:
+            if process.poll() is None:
+                process.kill()
+                process.communicate()
     return done

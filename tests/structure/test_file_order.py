@@ -78,3 +78,52 @@ def test_a_damaged_durations_file_stops_the_run_with_one_line(tmp_path):
     assert done.returncode == 4, done.stdout + done.stderr
     assert "durations.json: not a durations file" in done.stderr
     assert "Traceback" not in done.stderr + done.stdout
+
+
+def test_durations_that_cannot_be_stored_are_one_line_and_the_file_unchanged(tmp_path):
+    """--store-durations where it cannot write (here: a file-size limit of 0, which binds root
+    too, as a full disk would): the tests' own result, then one line naming the file and why,
+    exit 4; the stored file as it was and no partial file left."""
+    import resource
+    import shutil
+    import signal
+    import subprocess
+    import sys
+
+    tests = tmp_path / "tests"
+    tests.mkdir()
+    for name in ("conftest.py", "file_order.py", "waiting.py"):
+        shutil.copy(TESTS / name, tests / name)
+    stored = '{"about": "", "seconds": {"tests/test_one.py::test_one": 1.0}}\n'
+    (tests / "durations.json").write_text(stored)
+    (tests / "test_one.py").write_text("def test_one():\n    pass\n")
+
+    def no_file_growth():
+        # A write past the limit is then EFBIG ("File too large"), not the signal's kill.
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0))
+
+    # Output captured in memory (pytest's default is a temporary file, which the limit stops).
+    done = subprocess.run([sys.executable, "-B", "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           "--capture=sys", "--store-durations", str(tests)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120, preexec_fn=no_file_growth)
+    assert done.returncode == 4, done.stdout + done.stderr
+    assert "1 passed" in done.stdout
+    lines = [line for line in done.stderr.splitlines() if "durations.json" in line]
+    assert lines == [f"ERROR: {tests / 'durations.json'}: cannot store the durations "
+                     "(File too large); the stored file is unchanged"], done.stderr
+    assert "Traceback" not in done.stderr + done.stdout
+    assert (tests / "durations.json").read_text() == stored
+    assert [p.name for p in tests.iterdir() if p.name.endswith(".partial")] == []
+
+
+def test_stored_durations_merge_this_runs_and_drop_removed_files(tmp_path, monkeypatch):
+    (tmp_path / "tests").mkdir()
+    (tmp_path / "tests" / "test_kept.py").write_text("")
+    path = tmp_path / "durations.json"
+    path.write_text('{"about": "", "seconds": {"tests/test_kept.py::test_a": 1.0, '
+                    '"tests/test_gone.py::test_b": 2.0}}\n')
+    monkeypatch.setattr(file_order, "MEASURED", {"tests/test_kept.py::test_c": 0.12345})
+    file_order.store_durations(tmp_path, path)
+    assert file_order.read_durations(path) == {"tests/test_kept.py::test_a": 1.0,
+                                               "tests/test_kept.py::test_c": 0.123}
