@@ -45,6 +45,8 @@ def test_evaluate_json_over_paper_speeds():
     az = [r["rms_az_head"] for r in data["per_speed"]]
     ax = [r["rms_ax_head"] for r in data["per_speed"]]
     assert data["objective"] == pytest.approx(0.5 * sum(az) / 11 + 0.5 * sum(ax) / 11, rel=1e-12)
+    # The two means the objective weighs, as the optimiser and the report give them.
+    assert (data["mean_rms_az_head"], data["mean_rms_ax_head"]) == (sum(az) / 11, sum(ax) / 11)
     assert data["design"]["length_m"] == 4.4 and data["options"]["duration_s"] == 8.0
 
 

@@ -46,7 +46,13 @@ def result_to_json(result, vehicle, options, vehicle_name: str = "paper", surfac
     """The JSON object of ``humps simulate/evaluate --json``."""
     from humps_sim.core.params import as_dict, tyre_name
 
+    from humps_sim.core.comfort import paper_objective
+
     per_speed = [run.json_row() for run in result.runs]
+    # Over every speed or none, as the objective: a failed run has no metrics to average.
+    means = (paper_objective([r.metrics.head_vertical_rms_mps2 for r in result.runs],
+                             [r.metrics.head_horizontal_rms_mps2 for r in result.runs])
+             if result.success and result.runs else None)
     start, end = options.window()
     return {
         "design": as_dict(result.design),
@@ -56,8 +62,8 @@ def result_to_json(result, vehicle, options, vehicle_name: str = "paper", surfac
                  if surface is not None else None),
         "per_speed": per_speed,
         "objective": result.objective,
-        "mean_rms_az_head": _mean([r["rms_az_head"] for r in per_speed]),
-        "mean_rms_ax_head": _mean([r["rms_ax_head"] for r in per_speed]),
+        "mean_rms_az_head": means.mean_head_vertical_rms_mps2 if means else None,
+        "mean_rms_ax_head": means.mean_head_horizontal_rms_mps2 if means else None,
         "window": {"start_s": start, "end_s": end, "samples": options.samples},
         "options": as_dict(options),
         "tyre": tyre_name(options.unilateral_tyre),
@@ -65,11 +71,6 @@ def result_to_json(result, vehicle, options, vehicle_name: str = "paper", surfac
         "success": result.success,
         "message": result.message,
     }
-
-
-def _mean(values):
-    values = [v for v in values if v is not None]
-    return sum(values) / len(values) if values else None
 
 
 def print_table(result, options, stream=None, vehicle_name: str = "paper",
