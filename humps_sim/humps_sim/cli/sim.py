@@ -44,9 +44,8 @@ def cmd_presets(args) -> int:
 
 def result_to_json(result, vehicle, options, vehicle_name: str = "paper", surface=None) -> dict:
     """The JSON object of ``humps simulate/evaluate --json``."""
-    from humps_sim.core.params import as_dict, tyre_name
-
     from humps_sim.core.comfort import paper_objective
+    from humps_sim.core.params import as_dict, tyre_name
 
     per_speed = [run.json_row() for run in result.runs]
     # Over every speed or none, as the objective: a failed run has no metrics to average.
