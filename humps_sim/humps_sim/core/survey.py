@@ -166,16 +166,19 @@ HEAVE_SPACING_M = 0.05
 """The distance grid the body's heave is followed on [m]."""
 HEAVE_SMOOTH_M = 1.0
 """The heave's moving average [m]: shorter than any hump."""
-HEAVE_SLOW_M = 15.0
-"""... minus this one [m]: the road's long waves and the double integral's drift (a hump and
-a wheelbase are 5-12 m)."""
+HEAVE_SLOW_M = (8.0, 15.0)
+"""... minus each of these [m]: the road's long waves and the double integral's drift.  A hump
+and a wheelbase are 5-12 m: the 15 m band keeps a table's or a 9 m flat-top's plateau with the
+wheelbase, the 8 m band takes more of the road's long waves from under a 3.7-4.3 m hump (its
+heave against its own background 1.2-1.6 times the 15 m band's at 20-30 km/h); the heave is
+the larger of the two, each against its own background."""
 HEAVE_SLOPE_HIGHPASS_M = 20.0
 """The road slope's drift removed over this distance before the second integral [m]."""
 HEAVE_BACKGROUND_M = 300.0
 """The road's heave background: the median of its magnitude over this distance [m]."""
 HEAVE_FACTOR = 5.5
 """A slow crossing's heave exceeds this many times the road's background."""
-HEAVE_RAISED_FACTOR = 3.5
+HEAVE_RAISED_FACTOR = 4.4
 """... and any raised crossing this many (where the drive has a GNSS speed): a pothole, a
 joint or a road excursion that lifts the body's velocity first does not raise the road under
 it (measured on seeds 3-5 of the test route on class C: humps 3.9 and more, the events taken
@@ -660,10 +663,15 @@ def heave_in_distance(vertical: np.ndarray, rate_hz: float, grid_time_s: np.ndar
     slope = np.cumsum(curvature) * ds
     slope -= moving_average(slope, int(round(HEAVE_SLOPE_HIGHPASS_M / ds)))
     height = np.cumsum(slope) * ds
-    heave = (moving_average(height, int(round(HEAVE_SMOOTH_M / ds)))
-             - moving_average(height, int(round(HEAVE_SLOW_M / ds))))
-    background = _rolling_quantile(np.abs(heave), 1.0 / ds, HEAVE_BACKGROUND_M, 0.5)
-    relative = heave / np.maximum(background, 1e-6)
+    smooth = moving_average(height, int(round(HEAVE_SMOOTH_M / ds)))
+    relative = None
+    for slow_m in HEAVE_SLOW_M:
+        # Each band against its own background: a hump stands out most in the band that
+        # matches its length with the wheelbase.
+        heave = smooth - moving_average(height, int(round(slow_m / ds)))
+        background = _rolling_quantile(np.abs(heave), 1.0 / ds, HEAVE_BACKGROUND_M, 0.5)
+        band = heave / np.maximum(background, 1e-6)
+        relative = band if relative is None else np.maximum(relative, band)
     return np.interp(distance, along, relative)
 
 
@@ -957,6 +965,11 @@ def classify(sig: Signals, event: Event, heave_raised: bool = False,
         peak0 = peak
     first_level = max(FIRST_FRACTION * peak0, FIRST_NOISE_FACTOR * velocity_background)
     big = np.flatnonzero(first_sign * b0 >= first_level)
+    if big.size == 0 and velocity_background > 0.0 and upward:
+        # The largest upward velocity stands out of the road's by less than the onset's
+        # factor (a slow or a low-rate crossing): a smaller excursion before it cannot be
+        # told from the road's own, so the largest is the climb.
+        big = np.flatnonzero(b0 >= b0.max())
     if big.size == 0:
         big = np.flatnonzero(first_sign * b0 >= FIRST_FRACTION * peak0)
     first = int(big[0]) if big.size else int(np.argmax(first_sign * b0))
