@@ -82,7 +82,8 @@ def main() -> int:
             speed += (f", {int(np.sum(errors <= 0.03))} of {errors.size} within 3 %"
                       + (f", {sum(r[6] for r in rows)} without a speed"
                          if any(r[6] for r in rows) else ""))
-        print(f"| class {args.road} | {rate:g} Hz | "
+        road = f"class {args.road}" + (", humps laid" if args.hump_surface == "laid" else "")
+        print(f"| {road} | {rate:g} Hz | "
               + ", ".join(f"{r[2]:.0%}" for r in rows) + " | "
               + ", ".join(f"{r[3]:.0%}" for r in rows) + " | "
               + (f"{sum(potholes)} ({', '.join(map(str, potholes))})" if sum(potholes)

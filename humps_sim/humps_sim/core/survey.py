@@ -181,8 +181,9 @@ HEAVE_FACTOR = 5.5
 HEAVE_RAISED_FACTOR = 4.4
 """... and any raised crossing this many (where the drive has a GNSS speed): a pothole, a
 joint or a road excursion that lifts the body's velocity first does not raise the road under
-it (measured on seeds 3-5 of the test route on class C: humps 3.9 and more, the events taken
-for humps before 1.2-2.6)."""
+it (measured on seeds 3-5 of the test route on class C, both hump surfaces, 10-100 Hz: humps
+4.5 and more, potholes, joints and hard brakings up to 4.3: between the two.  4.0 found one
+more hump on seeds 3-9, and took a class B pothole at 10 Hz, heave 4.3, for a hump)."""
 HEAVE_MIN_SPEED_MPS = 1.0
 """The speed a stop is counted at in the curvature (acceleration / speed^2)."""
 HEAVE_HARD_BRAKING_MPS2 = 3.0
