@@ -905,14 +905,15 @@ def axle_order_sign(channels_by_sign: dict, onsets, rate_hz: float) -> float:
 
 
 def classify(sig: Signals, event: Event, heave_raised: bool = False,
-             heave_lead_s: float = 0.0) -> dict:
+             heave_lead_s: float = 0.0, axle_delay_s: float | None = None) -> dict:
     """The event's kind, its onset (the front axle's first impact) and the features it was
     decided on (module docstring, step 4).  ``heave_raised``: the road under the body rose
     as a hump does (:func:`heave_in_distance`), so the event is a raised crossing whatever its
     velocity's order, its onset looked for as a raised crossing's, from ``heave_lead_s``
     further back (for an event the heave started: the axle delay at the car's speed, since
     the heave crosses its threshold late in a slow crossing, up to a wheelbase's time after
-    the front axle's climb)."""
+    the front axle's climb).  ``axle_delay_s``: the front-to-rear delay at the GNSS speed
+    (None: not known)."""
     rate = sig.rate_hz
     lead = int(round((CLASSIFY_LEAD_S + (heave_lead_s if heave_raised else 0.0)) * rate))
     s = max(event.start - lead, 0)
@@ -943,6 +944,20 @@ def classify(sig: Signals, event: Event, heave_raised: bool = False,
         highest, lowest = int(np.argmax(b)), int(np.argmin(b))
         rises_first = peak > 0 and highest < lowest
         upward = rises_first and b[highest] >= UP_NOISE_FACTOR * velocity_background
+        if (heave_raised and not upward and axle_delay_s is not None
+                and axle_delay_s <= 0.5 * BODY_SLOW_S):
+            # The road rose under the body, but the window's own velocity shows no rise
+            # standing out before the drop: its mean, taken over a window the event's end cuts
+            # mid-rebound, tilts it (a fast crossing, the climb's lift small beside the
+            # descent's).  The body band's velocity (a finite filter, no tilt) finds the
+            # climb, its largest upward value before its largest downward one, where both
+            # axles' climbs lie within half its high-pass (slower, the band bends the
+            # crossing's velocity out of shape).
+            band = sig.velocity[s:event.end + 1]
+            drop = int(np.argmin(band))
+            climb = int(np.argmax(band[:drop + 1]))
+            if band[climb] >= UP_NOISE_FACTOR * velocity_background:
+                b, highest = band, climb
         if heave_raised:
             rises_first = upward = True
     else:
@@ -970,7 +985,7 @@ def classify(sig: Signals, event: Event, heave_raised: bool = False,
         # The largest upward velocity stands out of the road's by less than the onset's
         # factor (a slow or a low-rate crossing): a smaller excursion before it cannot be
         # told from the road's own, so the largest is the climb.
-        big = np.flatnonzero(b0 >= b0.max())
+        big = np.array([highest - since])
     if big.size == 0:
         big = np.flatnonzero(first_sign * b0 >= FIRST_FRACTION * peak0)
     first = int(big[0]) if big.size else int(np.argmax(first_sign * b0))
@@ -1207,14 +1222,16 @@ def survey(recording: Recording, vehicle=None,
                               recording.speed_mps, grid, speed_change)
             if v and v > 0.5:
                 heave_lead = min((wheelbase_m or DEFAULT_WHEELBASE_M) / v, MAX_AXLE_DELAY_S)
-        kind = classify(sig, event, heave_raised, heave_lead if event.starts_by_heave else 0.0)
+        crossing_delay = heave_lead if heave_lead > 0.0 else None
+        kind = classify(sig, event, heave_raised, heave_lead if event.starts_by_heave else 0.0,
+                        crossing_delay)
         if heave_raised and not event.starts_by_heave and heave_lead > 0.0:
             # The front axle climbs before the road under the body began to rise (the heave
             # lags it by up to a wheelbase's time): an onset after that rise is the rear
             # axle's, or later; looked for again from one axle delay further back.
             rise = _heave_rise(heave, event, rate)
             if kind["onset"] > rise:
-                kind = classify(sig, event, True, heave_lead)
+                kind = classify(sig, event, True, heave_lead, crossing_delay)
         kind["heave_peak"] = heave_peak
         if (heave_peak is not None and kind["kind"] == "raised_crossing"
                 and heave_peak < HEAVE_RAISED_FACTOR):
