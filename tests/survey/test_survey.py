@@ -209,7 +209,7 @@ def test_class_c_road_at_10_hz(class_c_drives_10_hz):
         recall, precision, _, potholes = score(result, drive.truth)
         # Measured on seeds 3-5: recall 100 % each, precision 100 %, no pothole as a hump
         # (the heave in one band: 95/100/100 %; the envelope over 2-3 samples and without the
-        # heave: 90/100/80 %).  Seeds 6-9: recall 100/85/95/100 %, precision 95/94/90/100 %, no
+        # heave: 90/100/80 %).  Seeds 6-9: recall 100/90/100/100 %, precision 95/100/95/100 %, no
         # pothole; seeds 10-18, once the method was frozen: 90-100 %, precision 86-100 %.
         assert recall >= 0.90 and precision >= 0.90 and potholes == 0
 
@@ -225,7 +225,7 @@ def test_class_c_laid_humps_at_10_hz():
         recall, precision, _, potholes = score(sv.survey(recording_of(drive), VEHICLE),
                                                drive.truth)
         # Measured on seeds 3-5: recall 100/95/100 %, precision 100 %, no pothole (the heave
-        # in one band: 85/95/95 %); seeds 6-9: 100/90/95/100 %; seeds 10-18: 90-100 %,
+        # in one band: 85/95/95 %); seeds 6-9: 100/95/100/100 %; seeds 10-18: 90-100 %,
         # precision 90-100 %.
         assert recall >= 0.90 and precision >= 0.90 and potholes == 0, (seed, recall)
 
