@@ -169,9 +169,10 @@ HEAVE_SMOOTH_M = 1.0
 HEAVE_SLOW_M = (8.0, 15.0)
 """... minus each of these [m]: the road's long waves and the double integral's drift.  A hump
 and a wheelbase are 5-12 m: the 15 m band keeps a table's or a 9 m flat-top's plateau with the
-wheelbase, the 8 m band takes more of the road's long waves from under a 3.7-4.3 m hump (its
-heave against its own background 1.2-1.6 times the 15 m band's at 20-30 km/h); the heave is
-the larger of the two, each against its own background."""
+wheelbase, the 8 m band takes more of the road's long waves from under a 3.7-4.3 m hump.  The
+heave is the larger of the two, each against its own background (class C, humps laid, seeds
+3-9 at 10 Hz: 23 of 140 humps under 5.5 with the 15 m band alone, 4 with both; the road's
+3 s stretches above 5.5: none and 1 of 182; the 8 m band alone loses the flat-tops)."""
 HEAVE_SLOPE_HIGHPASS_M = 20.0
 """The road slope's drift removed over this distance before the second integral [m]."""
 HEAVE_BACKGROUND_M = 300.0
