@@ -166,20 +166,25 @@ HEAVE_SPACING_M = 0.05
 """The distance grid the body's heave is followed on [m]."""
 HEAVE_SMOOTH_M = 1.0
 """The heave's moving average [m]: shorter than any hump."""
-HEAVE_SLOW_M = 15.0
-"""... minus this one [m]: the road's long waves and the double integral's drift (a hump and
-a wheelbase are 5-12 m)."""
+HEAVE_SLOW_M = (8.0, 15.0)
+"""... minus each of these [m]: the road's long waves and the double integral's drift.  A hump
+and a wheelbase are 5-12 m: the 15 m band keeps a table's or a 9 m flat-top's plateau with the
+wheelbase, the 8 m band takes more of the road's long waves from under a 3.7-4.3 m hump.  The
+heave is the larger of the two, each against its own background (class C, humps laid, seeds
+3-9 at 10 Hz: 23 of 140 humps under 5.5 with the 15 m band alone, 4 with both; the road's
+3 s stretches above 5.5: none and 1 of 182; the 8 m band alone loses the flat-tops)."""
 HEAVE_SLOPE_HIGHPASS_M = 20.0
 """The road slope's drift removed over this distance before the second integral [m]."""
 HEAVE_BACKGROUND_M = 300.0
 """The road's heave background: the median of its magnitude over this distance [m]."""
 HEAVE_FACTOR = 5.5
 """A slow crossing's heave exceeds this many times the road's background."""
-HEAVE_RAISED_FACTOR = 3.5
+HEAVE_RAISED_FACTOR = 4.4
 """... and any raised crossing this many (where the drive has a GNSS speed): a pothole, a
 joint or a road excursion that lifts the body's velocity first does not raise the road under
-it (measured on seeds 3-5 of the test route on class C: humps 3.9 and more, the events taken
-for humps before 1.2-2.6)."""
+it (measured on seeds 3-5 of the test route on class C, both hump surfaces, 10-100 Hz: humps
+4.5 and more, potholes, joints and hard brakings up to 4.3: between the two.  4.0 found one
+more hump on seeds 3-9, and took a class B pothole at 10 Hz, heave 4.3, for a hump)."""
 HEAVE_MIN_SPEED_MPS = 1.0
 """The speed a stop is counted at in the curvature (acceleration / speed^2)."""
 HEAVE_HARD_BRAKING_MPS2 = 3.0
@@ -660,10 +665,15 @@ def heave_in_distance(vertical: np.ndarray, rate_hz: float, grid_time_s: np.ndar
     slope = np.cumsum(curvature) * ds
     slope -= moving_average(slope, int(round(HEAVE_SLOPE_HIGHPASS_M / ds)))
     height = np.cumsum(slope) * ds
-    heave = (moving_average(height, int(round(HEAVE_SMOOTH_M / ds)))
-             - moving_average(height, int(round(HEAVE_SLOW_M / ds))))
-    background = _rolling_quantile(np.abs(heave), 1.0 / ds, HEAVE_BACKGROUND_M, 0.5)
-    relative = heave / np.maximum(background, 1e-6)
+    smooth = moving_average(height, int(round(HEAVE_SMOOTH_M / ds)))
+    relative = None
+    for slow_m in HEAVE_SLOW_M:
+        # Each band against its own background: a hump stands out most in the band that
+        # matches its length with the wheelbase.
+        heave = smooth - moving_average(height, int(round(slow_m / ds)))
+        background = _rolling_quantile(np.abs(heave), 1.0 / ds, HEAVE_BACKGROUND_M, 0.5)
+        band = heave / np.maximum(background, 1e-6)
+        relative = band if relative is None else np.maximum(relative, band)
     return np.interp(distance, along, relative)
 
 
@@ -896,14 +906,15 @@ def axle_order_sign(channels_by_sign: dict, onsets, rate_hz: float) -> float:
 
 
 def classify(sig: Signals, event: Event, heave_raised: bool = False,
-             heave_lead_s: float = 0.0) -> dict:
+             heave_lead_s: float = 0.0, axle_delay_s: float | None = None) -> dict:
     """The event's kind, its onset (the front axle's first impact) and the features it was
     decided on (module docstring, step 4).  ``heave_raised``: the road under the body rose
     as a hump does (:func:`heave_in_distance`), so the event is a raised crossing whatever its
     velocity's order, its onset looked for as a raised crossing's, from ``heave_lead_s``
     further back (for an event the heave started: the axle delay at the car's speed, since
     the heave crosses its threshold late in a slow crossing, up to a wheelbase's time after
-    the front axle's climb)."""
+    the front axle's climb).  ``axle_delay_s``: the front-to-rear delay at the GNSS speed
+    (None: not known)."""
     rate = sig.rate_hz
     lead = int(round((CLASSIFY_LEAD_S + (heave_lead_s if heave_raised else 0.0)) * rate))
     s = max(event.start - lead, 0)
@@ -934,6 +945,20 @@ def classify(sig: Signals, event: Event, heave_raised: bool = False,
         highest, lowest = int(np.argmax(b)), int(np.argmin(b))
         rises_first = peak > 0 and highest < lowest
         upward = rises_first and b[highest] >= UP_NOISE_FACTOR * velocity_background
+        if (heave_raised and not upward and axle_delay_s is not None
+                and axle_delay_s <= 0.5 * BODY_SLOW_S):
+            # The road rose under the body, but the window's own velocity shows no rise
+            # standing out before the drop: its mean, taken over a window the event's end cuts
+            # mid-rebound, tilts it (a fast crossing, the climb's lift small beside the
+            # descent's).  The body band's velocity (a finite filter, no tilt) finds the
+            # climb, its largest upward value before its largest downward one, where both
+            # axles' climbs lie within half its high-pass (slower, the band bends the
+            # crossing's velocity out of shape).
+            band = sig.velocity[s:event.end + 1]
+            drop = int(np.argmin(band))
+            climb = int(np.argmax(band[:drop + 1]))
+            if band[climb] >= UP_NOISE_FACTOR * velocity_background:
+                b, highest = band, climb
         if heave_raised:
             rises_first = upward = True
     else:
@@ -957,6 +982,11 @@ def classify(sig: Signals, event: Event, heave_raised: bool = False,
         peak0 = peak
     first_level = max(FIRST_FRACTION * peak0, FIRST_NOISE_FACTOR * velocity_background)
     big = np.flatnonzero(first_sign * b0 >= first_level)
+    if big.size == 0 and velocity_background > 0.0 and upward:
+        # The largest upward velocity stands out of the road's by less than the onset's
+        # factor (a slow or a low-rate crossing): a smaller excursion before it cannot be
+        # told from the road's own, so the largest is the climb.
+        big = np.array([highest - since])
     if big.size == 0:
         big = np.flatnonzero(first_sign * b0 >= FIRST_FRACTION * peak0)
     first = int(big[0]) if big.size else int(np.argmax(first_sign * b0))
@@ -1193,14 +1223,16 @@ def survey(recording: Recording, vehicle=None,
                               recording.speed_mps, grid, speed_change)
             if v and v > 0.5:
                 heave_lead = min((wheelbase_m or DEFAULT_WHEELBASE_M) / v, MAX_AXLE_DELAY_S)
-        kind = classify(sig, event, heave_raised, heave_lead if event.starts_by_heave else 0.0)
+        crossing_delay = heave_lead if heave_lead > 0.0 else None
+        kind = classify(sig, event, heave_raised, heave_lead if event.starts_by_heave else 0.0,
+                        crossing_delay)
         if heave_raised and not event.starts_by_heave and heave_lead > 0.0:
             # The front axle climbs before the road under the body began to rise (the heave
             # lags it by up to a wheelbase's time): an onset after that rise is the rear
             # axle's, or later; looked for again from one axle delay further back.
             rise = _heave_rise(heave, event, rate)
             if kind["onset"] > rise:
-                kind = classify(sig, event, True, heave_lead)
+                kind = classify(sig, event, True, heave_lead, crossing_delay)
         kind["heave_peak"] = heave_peak
         if (heave_peak is not None and kind["kind"] == "raised_crossing"
                 and heave_peak < HEAVE_RAISED_FACTOR):
