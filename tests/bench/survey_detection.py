@@ -32,6 +32,11 @@ from humps_sim.core import drive_sim as ds  # noqa: E402
 from humps_sim.core import survey as sv  # noqa: E402
 
 
+def percent(fraction: float, decimals: int = 0) -> str:
+    """0.953 -> '95 %' (the docs' style: a space before the sign)."""
+    return f"{100.0 * fraction:.{decimals}f} %"
+
+
 def seeds_of(text: str) -> list[int]:
     """'3-5,9' -> [3, 4, 5, 9]."""
     out = []
@@ -76,18 +81,18 @@ def main() -> int:
         rows = [r for r in results if r[1] == rate]
         errors = np.abs(np.concatenate([np.asarray(r[5], float) for r in rows]))
         potholes = [r[4] for r in rows]
-        speed = (f"median {np.median(errors):.1%}, largest {errors.max():.1%}"
-                 if errors.size else "none")
+        speed = (f"median {percent(np.median(errors), 1)}, largest "
+                 f"{percent(errors.max(), 1)}" if errors.size else "none")
         if args.no_gnss:
             speed += (f", {int(np.sum(errors <= 0.03))} of {errors.size} within 3 %"
                       + (f", {sum(r[6] for r in rows)} without a speed"
                          if any(r[6] for r in rows) else ""))
         road = f"class {args.road}" + (", humps laid" if args.hump_surface == "laid" else "")
         print(f"| {road} | {rate:g} Hz | "
-              + ", ".join(f"{r[2]:.0%}" for r in rows) + " | "
-              + ", ".join(f"{r[3]:.0%}" for r in rows) + " | "
+              + ", ".join(percent(r[2]) for r in rows) + " | "
+              + ", ".join(percent(r[3]) for r in rows) + " | "
               + (f"{sum(potholes)} ({', '.join(map(str, potholes))})" if sum(potholes)
-                 else "0") + f" | {speed.replace('%', ' %')} |")
+                 else "0") + f" | {speed} |")
     return 0
 
 
