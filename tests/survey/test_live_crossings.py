@@ -126,6 +126,11 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
         # impact: the hump's within 5 m (3.3 times the noise).
         assert metres_apart({"latitude_deg": msg.latitude_deg,
                              "longitude_deg": msg.longitude_deg}, hump) < 5.0
+        # Its speed from the two axles' channels, the Imu messages carrying the gyro: within
+        # 3 % of the truth's (offline: 0.5 and 0.2 %; the four impacts' timing, without the
+        # gyro: 0.6 and 43 %, the table's four ramp edges taken for other impacts).
+        assert msg.speed_source == "axle_delay"
+        assert abs(msg.speed_mps / hump["speed_mps"] - 1.0) <= 0.03, msg.speed_mps
         # Within 2 s of the end of the crossing's window (its last activity + POST_S), in
         # the stream's time as the node received it (imu-play plays in real time).
         latency = at - (first_sample[0] + end + sv.POST_S)

@@ -57,3 +57,42 @@ def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
         end_of_window = (c["end_ns"] - 10 ** 18) / 1e9 + sv.POST_S
         assert at - end_of_window <= sv.MERGE_S - sv.POST_S + EVERY_S + 0.11 <= 2.0
         assert c["index"] >= 1 and c["vdv_z_mps175"] > 0
+
+
+def test_with_the_gyro_streamed_speeds_are_the_axles_channels_within_3_percent():
+    """Without GNSS, samples that carry the gyro's angular velocity give the live crossings the
+    offline survey's speed from the two axles' channels (within 3 % of the truth), not the
+    four impacts' timing (median 3.3 %, largest 36 % offline); a stream whose samples lack it
+    falls back to the timing."""
+    route = ds.route_from_dict({
+        "humps": [{"at_m": 100 + 150 * i, "preset": p, "speed_kmh": v} for i, (p, v) in
+                  enumerate([("uk_round_top", 20), ("us_22ft_table", 30), ("us_14ft", 40),
+                             ("uk_flat_top", 15), ("us_12ft", 25)])],
+        "road_class": "B", "seed": 4, "cruise_speed_kmh": 45, "gnss": {"enabled": False},
+        "device": {"rotation_rpy_deg": [5, 5, 30]}})
+    drive = ds.simulate_drive(route, VEHICLE, True)
+    stamps = 10 ** 18 + np.round(drive.imu_time_s * 1e9).astype(np.int64)
+
+    def streamed(gyro):
+        stream = CrossingStream(VEHICLE)
+        out = []
+        for i in range(0, stamps.size, 10):
+            out += stream.feed(stamps[i:i + 10], drive.acceleration[i:i + 10],
+                               None if gyro is None else gyro[i:i + 10])
+        return [c for c in out + stream.finish() if c["kind"] == "raised_crossing"]
+
+    def errors(crossings):
+        assert len(crossings) == 5 and all(c["speed_source"] == "axle_delay" for c in crossings)
+        return np.abs([c["speed_mps"] / hump["speed_mps"] - 1.0
+                       for c, hump in zip(crossings, drive.truth["humps"])])
+
+    # Measured: largest 1.3 %, median 0.25 % (the impacts' timing on the same drive: 2.4-3.1
+    # %, median 2.6 %).
+    with_gyro = errors(streamed(drive.angular_velocity))
+    assert with_gyro.max() <= 0.03 and np.median(with_gyro) <= 0.01
+    # A gyro missing from some samples (NaN rows) is no gyro: the impacts' timing, exactly.
+    partial = drive.angular_velocity.copy()
+    partial[::7] = np.nan
+    timing = streamed(None)
+    assert [c["speed_mps"] for c in streamed(partial)] == [c["speed_mps"] for c in timing]
+    assert np.median(errors(timing)) > 0.015

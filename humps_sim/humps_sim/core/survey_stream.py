@@ -4,7 +4,9 @@ Pure Python and numpy, no ROS (the comfort node's IMU input feeds it, see
 ``nodes/imu_input.py``).  The stream's last ``BUFFER_S`` of samples are kept;
 every ``EVERY_S`` of new data the buffer is surveyed whole
 (``core.survey.survey``: mounting, detection, classification, figures, the
-speed from the impacts' timing with the vehicle's wheelbase), and a crossing
+speed from the axle delay with the vehicle's wheelbase: between the two
+axles' channels where the samples carry the gyro's angular velocity, from the
+impacts' timing where they do not), and a crossing
 is reported once its last activity lies ``survey.MERGE_S`` before the
 buffer's end (nothing later can still join it) and it has not been reported
 before (the same front-axle impact to within ``SAME_S``, or a stretch overlapping a
@@ -44,6 +46,7 @@ class CrossingStream:
         self.vehicle = vehicle
         self._stamps = np.zeros(0, dtype=np.int64)
         self._acc = np.zeros((0, 3))
+        self._gyro = np.zeros((0, 3))      # NaN where a sample came without angular velocity
         self._since = 0
         self._reported: list[tuple[int, int]] = []     # (start, end) [ns] of each report
         self.count = 0
@@ -68,14 +71,20 @@ class CrossingStream:
         keep = self._fix_ns >= newest - int((BUFFER_S + FIX_MARGIN_S) * 1e9)
         self._fix_ns, self._fix_deg = self._fix_ns[keep], self._fix_deg[keep]
 
-    def feed(self, stamps_ns, acceleration) -> list[dict]:
+    def feed(self, stamps_ns, acceleration, angular_velocity=None) -> list[dict]:
+        """Samples in order: stamps [ns], acceleration (n, 3) [m/s^2], and the gyro's angular
+        velocity (n, 3) [rad/s] in the same axes, or None (or NaN rows) where there is none."""
         stamps = np.asarray(stamps_ns, dtype=np.int64)
         if stamps.size == 0:
             return []
+        gyro = (np.full((stamps.size, 3), np.nan) if angular_velocity is None
+                else np.asarray(angular_velocity, dtype=float).reshape(-1, 3))
         self._stamps = np.concatenate([self._stamps, stamps])
         self._acc = np.vstack([self._acc, np.asarray(acceleration, dtype=float).reshape(-1, 3)])
+        self._gyro = np.vstack([self._gyro, gyro])
         keep = self._stamps >= self._stamps[-1] - int(BUFFER_S * 1e9)
-        self._stamps, self._acc = self._stamps[keep], self._acc[keep]
+        self._stamps, self._acc, self._gyro = (self._stamps[keep], self._acc[keep],
+                                               self._gyro[keep])
         self._since += stamps.size
         span = (self._stamps[-1] - self._stamps[0]) / 1e9
         rate = (self._stamps.size - 1) / span if span > 0 else 0.0
@@ -97,7 +106,9 @@ class CrossingStream:
             # Positions only: a NavSatFix carries no speed, so the speed stays the axles'.
             fixes = {"gnss_time_s": (self._fix_ns - t0) / 1e9,
                      "latitude_deg": self._fix_deg[:, 0], "longitude_deg": self._fix_deg[:, 1]}
-        rec = survey.Recording((self._stamps - t0) / 1e9, self._acc, **fixes)
+        # The gyro only where every kept sample has it: the axles' channels need it whole.
+        gyro = self._gyro if np.all(np.isfinite(self._gyro)) else None
+        rec = survey.Recording((self._stamps - t0) / 1e9, self._acc, gyro, **fixes)
         try:
             result = survey.survey(rec, self.vehicle)
         except survey.SurveyError:

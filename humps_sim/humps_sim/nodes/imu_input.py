@@ -308,7 +308,8 @@ class ImuInput:
         if self.crossings is not None:
             self._take_fixes()
             self._publish_crossings(proc.stream_id, data.frame_id,
-                                    self.crossings.feed(data.stamps_ns, data.acceleration))
+                                    self.crossings.feed(data.stamps_ns, data.acceleration,
+                                                        data.angular_velocity))
 
     def _next_stream_id(self) -> int:
         self._streams += 1
