@@ -15,7 +15,7 @@ humps within 10 % in both, the ones that are not, and over all drives how often 
 lies within two standard errors of the fit (about 95 % if the standard errors are honest).
 
     source ros_ws/env.sh; python tests/bench/survey_identification.py [--road B]
-        [--drives tuning|held-out|all] [--hump-surface on_road|laid]
+        [--drives tuning|held-out|all] [--hump-surface on_road|laid] [--each]
 """
 
 from __future__ import annotations
@@ -61,6 +61,8 @@ def main() -> int:
     parser.add_argument("--hump-surface", default="on_road", choices=ds.HUMP_SURFACES,
                         help="on_road (default): the roughness under the humps too; laid: "
                              "each hump's own profile on the chord between its edges")
+    parser.add_argument("--each", action="store_true",
+                        help="print every crossing's errors and standard errors too")
     args = parser.parse_args()
     vehicle = get_vehicle("bmw_e90").params
     within, total, covered = 0, 0, []
@@ -91,14 +93,21 @@ def main() -> int:
             else:
                 off.append(f"{name}: length {dl:+.0%}, height {dh:+.0%}, "
                            f"{ident['family_best']}")
+            if args.each:
+                print(f"    {name}: length {dl:+.1%} (standard error "
+                      f"{ident['length_standard_error_m'] / ident['length_m']:.1%}), height "
+                      f"{dh:+.1%} ({ident['height_standard_error_m'] / ident['height_m']:.1%}), "
+                      f"{ident['family_best']}, the next family's cost "
+                      f"{ident['family_cost_ratio'] or float('nan'):.2f} x, identifiable "
+                      f"{'yes' if ident['identified'] else 'no'}")
             covered.append((abs(design["length_m"] - ident["length_m"])
                             <= 2 * ident["length_standard_error_m"],
                             abs(design["height_m"] - ident["height_m"])
                             <= 2 * ident["height_standard_error_m"]))
         found = sum(1 for c in result.crossings if c.get("identification"))
         print(f"drive seed {seed}, {len(drive.truth['humps'])} humps, road {args.road}: "
-              f"hump surface {args.hump_surface}: survey with identification {cpu:.1f} s of CPU ({cpu / max(found, 1):.2f} s "
-              f"per identified crossing)")
+              f"hump surface {args.hump_surface}: survey with identification {cpu:.1f} s of "
+              f"CPU ({cpu / max(found, 1):.2f} s per identified crossing)")
         for line in off:
             print(f"  off: {line}")
     cover = np.array(covered)

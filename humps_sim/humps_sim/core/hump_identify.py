@@ -19,15 +19,26 @@ pitch rate otherwise, and the heights' median error on a class B road halved.
 2. **Fit**: ``scipy.optimize.least_squares`` over log length, log height,
    the front-axle event and log speed (within ``SPEED_BOUND`` of the
    survey's speed: the model's speed is constant, the driver's is not), the
-   residuals divided by the road's background before the crossing.
-3. **Uncertainty**: a sandwich (J^T J)^-1 M (J^T J)^-1 at the optimum, M
-   each channel's J^T J times its residual variance per degree of freedom
-   times its residual's correlation time in samples (:func:`correlation_time`:
-   the road's roughness makes neighbouring residuals alike, and without that
-   factor the standard errors were a third of the errors), times 1 + rho with
-   two channels (:func:`cross_correlation`: both see one road, so their
-   errors add up to that much).  A length or height whose relative standard
-   error exceeds ``RELATIVE_SE_LIMIT``, or which ends on a bound, is "not
+   misfit weighed by the road's own covariance (generalised least squares,
+   :func:`road_covariance`): the model driven over an ISO 8608 road at the
+   crossing's speed gives the covariance of the road's response in both
+   channels and between them (every class has the standard's spectrum shape,
+   so one run scaled to the drive's level before the crossing stands for its
+   road), plus ``ROAD_FLOOR`` of white (more at walking pace); the residual is whitened by its
+   Cholesky factor: the bands where the road's response is strongest weigh
+   least, and the road's response in one channel is not counted again in the
+   other.
+3. **Uncertainty**: the larger of two standard errors per parameter: the
+   generalised fit's (J_w^T J_w)^-1 times the whitened residual's variance per
+   degree of freedom and its correlation time, and a sandwich
+   (J^T J)^-1 M (J^T J)^-1 on the unwhitened residual, M each channel's J^T J
+   times its residual variance per degree of freedom times its residual's
+   correlation time in samples (:func:`correlation_time`), times 1 + rho with
+   two channels (:func:`cross_correlation`: both see one road).  The first
+   alone put the design within two standard errors of a table's length on
+   only 81 % of class C's crossings (the covariance holds the road, not the
+   model's constant speed).  A length or height whose relative standard error
+   exceeds ``RELATIVE_SE_LIMIT``, or which ends on a bound, is "not
    identifiable", and so is the family when another's cost is within
    ``FAMILY_MARGIN`` of the best.
 
@@ -36,7 +47,9 @@ following the car's measured speed through the crossing (the wheels' inputs laid
 as the drive simulator lays them), the braking's dive (the half-car's pitch mode driven by the
 measured deceleration, its gain fitted), the body's free motion at the window's start (its
 two slowest modes fitted), a slow drift in each channel: each within one or two humps of 40
-of the fit without it, either way.  On a smooth road the heights are within 0.7 % (median):
+of the fit without it, either way; the road under the hump as a chord (its slopes under and
+after the hump against the road's before it, fitted with the hump): fewer within 10 % on
+class C.  On a smooth road the heights are within 0.7 % (median):
 the road's roughness, not these simplifications, is what is left.
 """
 
@@ -46,8 +59,9 @@ import math
 
 import numpy as np
 
+from . import chain
 from .calibration import imu_point_response
-from .params import HumpDesign, VehicleParams
+from .params import HumpDesign, RunOptions, VehicleParams
 
 FAMILIES = {"round-top (circular)": ("circular", 0.2),
             "speed table (trapezoidal)": ("trapezoidal", 0.2),
@@ -74,6 +88,18 @@ PITCH_WEIGHT = 1.0
 """The pitch rate's weight against the vertical's, each channel divided by its own level over
 the road before the crossing (``LEVEL_SPAN_S``)."""
 LEVEL_SPAN_S = 3.0
+ROAD_FLOOR = 0.3
+"""What the fit's road covariance adds on its diagonal, as a share of the road's variance
+before the crossing: the IMU's noise and what the model does not hold (its constant speed,
+the braking's dive), white.  0.03 let the whitening follow the road's spectrum into bands the
+hump hardly reaches and lost slow crossings; 0.1 and 0.3 did alike, 1 began to weigh as the
+plain misfit does."""
+FLOOR_FULL_SPEED_MPS = 20.0 / 3.6
+"""Below this speed the floor grows as (this / speed)^4 (1.2 at 10 km/h): with 0.3 at every
+speed the whitened fit put the heights of 10 km/h crossings 11-21 % low where the plain
+misfit had them within 10 %."""
+ROAD_RUN_S = 40.0
+"""The model's run over the ISO 8608 road the road's covariance is taken from."""
 
 
 def correlation_time(residual: np.ndarray, rate_hz: float) -> float:
@@ -117,6 +143,63 @@ def _run(vehicle, shape, ramp, length, height, speed, duration, lever, unilatera
                               SIM_RATE_HZ, unilateral)
 
 
+def road_covariance(vehicle: VehicleParams, speed_mps: float, rate_hz: float, n_samples: int,
+                    pitch_weight: float, imu_behind_cg_m: float, level_mps2: float
+                    ) -> np.ndarray:
+    """The covariance of the road's response over a window of ``n_samples`` at ``rate_hz``:
+    the vertical acceleration's block, then (``pitch_weight`` > 0) the pitch rate's times
+    ``pitch_weight``, and their cross blocks.
+
+    The model (linear tyre) driven at ``speed_mps`` over an ISO 8608 road: every class has
+    the standard's spectrum shape (waviness 2), so one class's run, its vertical scaled to
+    ``level_mps2`` (the drive's level before the crossing), stands for the drive's road.  Plus
+    ``ROAD_FLOOR`` times that variance, white, on the diagonal (more below
+    ``FLOOR_FULL_SPEED_MPS``)."""
+    from . import iso8608
+    duration = min(ROAD_RUN_S, 0.9 * iso8608.RUN_ROAD_LENGTH_M / speed_mps)
+    flat = HumpDesign("sinusoidal", 0.5, 1e-6, 0.2)
+    options = RunOptions(duration_s=duration, sample_rate_hz=SIM_RATE_HZ)
+    excitation = chain.road_excitation(flat, float(speed_mps), options, vehicle.wheelbase_m,
+                                       iso8608.RoadSurface("C", 0))
+    motion = chain.vehicle_response(vehicle, excitation, False)
+    sim_t = np.arange(options.samples) * options.sample_period_s
+    # The model starts at rest: its first 2 s are its start-up, not the road's response.
+    grid = np.arange(2.0, duration, 1.0 / rate_hz)
+    acc = np.interp(grid, sim_t, chain.body_vertical_acceleration(imu_behind_cg_m, motion))
+    series = [acc - acc.mean()]
+    if pitch_weight:
+        rate = np.interp(grid, sim_t, motion.body_pitch_rate_radps)
+        series.append((rate - rate.mean()) * pitch_weight)
+    scale = level_mps2 ** 2 / float(np.var(acc))
+    size = 1 << int(math.ceil(math.log2(2 * grid.size)))
+    spectra = [np.fft.rfft(x, size) for x in series]
+    lags = (np.arange(n_samples)[:, None] - np.arange(n_samples)[None, :]) % size
+    # c[k] = the mean of x_i(t + k) x_j(t) (the biased estimate: a covariance that stays
+    # positive definite); the block (i, j)[r, s] = c[r - s].
+    cov = np.block([[(np.fft.irfft(a * np.conj(b), size) / grid.size * scale)[lags]
+                     for b in spectra] for a in spectra])
+    floor = ROAD_FLOOR * max(1.0, FLOOR_FULL_SPEED_MPS / speed_mps) ** 4
+    cov[np.diag_indices_from(cov)] += floor * level_mps2 ** 2
+    return cov
+
+
+def _sandwich_se(jac, scaled, raw, channels, rate_hz, two_channels):
+    """Standard errors (J^T J)^-1 M (J^T J)^-1, M each channel's J^T J times its residual
+    variance per degree of freedom times its residual's correlation time, times 1 + rho
+    with two channels."""
+    n_par = jac.shape[1]
+    dof_factor = scaled.size / max(scaled.size - n_par, 1)
+    bread = np.linalg.pinv(jac.T @ jac)
+    meat = np.zeros((n_par, n_par))
+    for part in channels:
+        r = scaled[part]
+        s2 = float(r @ r) / r.size * dof_factor * correlation_time(raw[part], rate_hz)
+        meat += s2 * (jac[part].T @ jac[part])
+    if two_channels:
+        meat *= 1.0 + cross_correlation(scaled[channels[0]], scaled[channels[1]], rate_hz)
+    return np.sqrt(np.maximum(np.diag(bread @ meat @ bread), 0.0))
+
+
 def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_s: float,
              speed_mps: float, vehicle: VehicleParams, noise_mps2: float,
              imu_behind_cg_m: float = 0.3, unilateral_tyre: bool = True,
@@ -129,6 +212,7 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     ``pitch_rate_radps``: the body's pitch rate on ``time_s`` (the gyro in
     the car's axes, nose down positive), or None: fitted with the vertical.
     """
+    from scipy.linalg import cholesky, solve_triangular
     from scipy.optimize import least_squares
 
     mask = (time_s >= onset_s - PRE_S) & (time_s <= end_s + POST_S)
@@ -158,6 +242,20 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
         else:
             q = None
     measured_all = np.concatenate([y, q * weight_q]) if q is not None else y
+    # The misfit weighed by the road's own covariance (generalised least squares): the
+    # residual whitened by the Cholesky factor of the road response's covariance.
+    span = (time_s >= onset_s - PRE_S - LEVEL_SPAN_S) & (time_s < onset_s - 0.1)
+    level = float(np.std(vertical_mps2[span])) if span.sum() > 10 else noise
+    whiten = None
+    try:
+        chol = cholesky(road_covariance(vehicle, speed_mps, rate_hz, t.size,
+                                        weight_q if q is not None else 0.0, imu_behind_cg_m,
+                                        max(level, 1e-3)), lower=True)
+
+        def whiten(v, chol=chol):
+            return solve_triangular(chol, v, lower=True, check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        chol = None
 
     def stacked(acc, rate):
         return np.concatenate([acc, rate * weight_q]) if q is not None else acc
@@ -233,7 +331,9 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
         def residuals(x, model_minus_measured=model_minus_measured, count=count):
             count[0] += 1
             raw = model_minus_measured(x)
-            return np.full(measured_all.size, 1e3) if raw is None else raw / noise
+            if raw is None:
+                return np.full(measured_all.size, 1e3)
+            return whiten(raw) if whiten is not None else raw / noise
 
         fit = least_squares(residuals, x0, bounds=(lower, upper), method="trf",
                             x_scale=np.array(scales), diff_step=1e-4, max_nfev=80)
@@ -253,18 +353,15 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     # correlation between the channels' residuals within the correlation lags.
     n_t = y.size
     channels = [slice(0, n_t)] + ([slice(n_t, 2 * n_t)] if q is not None else [])
-    dof_factor = fit.fun.size / max(fit.fun.size - x.size, 1)
     try:
-        bread = np.linalg.pinv(jac.T @ jac)
-        meat = np.zeros((x.size, x.size))
-        for part in channels:
-            r = fit.fun[part]
-            s2 = float(r @ r) / r.size * dof_factor * correlation_time(raw[part], rate_hz)
-            meat += s2 * (jac[part].T @ jac[part])
-        if q is not None:
-            meat *= 1.0 + cross_correlation(fit.fun[:n_t], fit.fun[n_t:], rate_hz)
-        cov = bread @ meat @ bread
-        se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        if whiten is not None:
+            r = fit.fun
+            s2 = float(r @ r) / max(r.size - x.size, 1) * correlation_time(r, rate_hz)
+            se_gls = np.sqrt(np.maximum(np.diag(np.linalg.pinv(jac.T @ jac) * s2), 0.0))
+            se = np.maximum(se_gls, _sandwich_se(chol @ jac / noise, raw / noise, raw,
+                                                 channels, rate_hz, q is not None))
+        else:
+            se = _sandwich_se(jac, fit.fun, raw, channels, rate_hz, q is not None)
     except np.linalg.LinAlgError:
         se = np.full(x.size, np.inf)
     raw = raw[:y.size]
