@@ -39,8 +39,8 @@ pitch rate otherwise, and the heights' median error on a class B road halved.
    only 81 % of class C's crossings (the covariance holds the road, not the
    model's constant speed).  A length or height whose relative standard error
    exceeds ``RELATIVE_SE_LIMIT``, or which ends on a bound, is "not
-   identifiable", and so is the family when another's cost is within
-   ``FAMILY_MARGIN`` of the best.
+   identifiable", and so is the family when another's plain misfit (its
+   unwhitened sum of squares) is within ``FAMILY_MARGIN`` of the best's.
 
 Tried and not kept (figures in ``humps_sim/doc/survey.md``, "Identification"): the model
 following the car's measured speed through the crossing (the wheels' inputs laid in distance,
@@ -364,19 +364,26 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
             se = _sandwich_se(jac, fit.fun, raw, channels, rate_hz, q is not None)
     except np.linalg.LinAlgError:
         se = np.full(x.size, np.inf)
+    # The family stands when its fit beats the next family's by FAMILY_MARGIN in the plain
+    # misfit (the unwhitened sum of squares, both channels), on which that margin was chosen.
+    def plain_cost(entry):
+        raw_misfit = entry[4](entry[0].x)
+        return math.inf if raw_misfit is None else float(raw_misfit @ raw_misfit)
+
+    best_cost = float(raw @ raw)
     raw = raw[:y.size]
     length, height = math.exp(x[0]), math.exp(x[1])
     on_bound = [abs(x[i] - lower[i]) < 1e-6 or abs(x[i] - upper[i]) < 1e-6 for i in range(2)]
     length_ok = se[0] <= RELATIVE_SE_LIMIT and not on_bound[0]
     height_ok = se[1] <= RELATIVE_SE_LIMIT and not on_bound[1]
-    runner_up = ranked[1][1][0].cost if len(ranked) > 1 else math.inf
-    family_ok = runner_up > FAMILY_MARGIN * fit.cost
+    runner_up = plain_cost(ranked[1][1]) if len(ranked) > 1 else math.inf
+    family_ok = runner_up > FAMILY_MARGIN * best_cost
     residual_rms = float(np.sqrt(np.mean(raw ** 2)))
     return {
         "identified": bool(length_ok and height_ok),
         "family": family if family_ok else None,
         "family_best": family, "family_runner_up": ranked[1][0] if len(ranked) > 1 else None,
-        "family_cost_ratio": float(runner_up / fit.cost) if fit.cost > 0 else None,
+        "family_cost_ratio": float(runner_up / best_cost) if best_cost > 0 else None,
         "shape": shape, "ramp_ratio": float(x[4]) if shape == "trapezoidal" else None,
         "length_m": length, "length_standard_error_m": float(length * se[0]),
         "length_identifiable": bool(length_ok),
