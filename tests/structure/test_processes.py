@@ -21,11 +21,11 @@ def test_commands_run_at_the_same_time_with_their_output_and_codes():
 
 def test_past_the_timeout_none_is_left_running(tmp_path):
     marker = tmp_path / "late"
-    late = [sys.executable, "-c", f"import time; time.sleep(3); open({str(marker)!r}, 'w')"]
+    late = [sys.executable, "-c", f"import time; time.sleep(1.5); open({str(marker)!r}, 'w')"]
     started = time.monotonic()
     with pytest.raises(subprocess.TimeoutExpired):
         run_together([[sys.executable, "-c", "import time; time.sleep(30)"], late],
-                     dict(os.environ), timeout_s=1)
+                     dict(os.environ), timeout_s=0.5)
     assert time.monotonic() - started < 10
-    time.sleep(3)
+    time.sleep(1.5)
     assert not marker.exists()     # the second was killed too, not left to finish

@@ -460,8 +460,10 @@ def test_a_laid_hump_is_its_design_on_the_chord_and_the_road_elsewhere_unchanged
         ds.route_from_dict({"humps": [hump], "hump_surface": "paved"})
 
 
-@pytest.mark.parametrize("road_class,hump_surface", [("B", "on_road"), ("C", "on_road"),
-                                                     ("C", "laid")])
+# The quick suite (-m "not slow") keeps class B and class C laid; class C on the road, whose
+# bounds are the loosest, runs in the whole suite.
+@pytest.mark.parametrize("road_class,hump_surface", [
+    ("B", "on_road"), pytest.param("C", "on_road", marks=pytest.mark.slow), ("C", "laid")])
 def test_identification_with_the_vehicle_known(road_class, hump_surface):
     """Round-top humps of three sizes, a speed table and a sinusoidal hump, 100 Hz, with the
     gyro (the pitch rate is fitted with the vertical), on a class B and a class C road, the

@@ -1,6 +1,7 @@
 """The survey on a stream (core.survey_stream): each crossing once, soon after it ended."""
 
 import numpy as np
+import pytest
 
 from humps_sim.core import drive_sim as ds
 from humps_sim.core import survey as sv
@@ -59,40 +60,52 @@ def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
         assert c["index"] >= 1 and c["vdv_z_mps175"] > 0
 
 
-def test_with_the_gyro_streamed_speeds_are_the_axles_channels_within_3_percent():
-    """Without GNSS, samples that carry the gyro's angular velocity give the live crossings the
-    offline survey's speed from the two axles' channels (within 3 % of the truth), not the
-    four impacts' timing (median 3.3 %, largest 36 % offline); a stream whose samples lack it
-    falls back to the timing."""
+def gyro_drive():
+    """Five humps without GNSS, 100 Hz with the gyro: the stream's speed is the axles' own."""
     route = ds.route_from_dict({
         "humps": [{"at_m": 100 + 150 * i, "preset": p, "speed_kmh": v} for i, (p, v) in
                   enumerate([("uk_round_top", 20), ("us_22ft_table", 30), ("us_14ft", 40),
                              ("uk_flat_top", 15), ("us_12ft", 25)])],
         "road_class": "B", "seed": 4, "cruise_speed_kmh": 45, "gnss": {"enabled": False},
         "device": {"rotation_rpy_deg": [5, 5, 30]}})
-    drive = ds.simulate_drive(route, VEHICLE, True)
+    return ds.simulate_drive(route, VEHICLE, True)
+
+
+def streamed(drive, gyro):
+    """The raised crossings the stream reports, fed 0.1 s at a time (the node's drain)."""
     stamps = 10 ** 18 + np.round(drive.imu_time_s * 1e9).astype(np.int64)
+    stream = CrossingStream(VEHICLE)
+    out = []
+    for i in range(0, stamps.size, 10):
+        out += stream.feed(stamps[i:i + 10], drive.acceleration[i:i + 10],
+                           None if gyro is None else gyro[i:i + 10])
+    return [c for c in out + stream.finish() if c["kind"] == "raised_crossing"]
 
-    def streamed(gyro):
-        stream = CrossingStream(VEHICLE)
-        out = []
-        for i in range(0, stamps.size, 10):
-            out += stream.feed(stamps[i:i + 10], drive.acceleration[i:i + 10],
-                               None if gyro is None else gyro[i:i + 10])
-        return [c for c in out + stream.finish() if c["kind"] == "raised_crossing"]
 
-    def errors(crossings):
-        assert len(crossings) == 5 and all(c["speed_source"] == "axle_delay" for c in crossings)
-        return np.abs([c["speed_mps"] / hump["speed_mps"] - 1.0
-                       for c, hump in zip(crossings, drive.truth["humps"])])
+def speed_errors(drive, crossings):
+    assert len(crossings) == 5 and all(c["speed_source"] == "axle_delay" for c in crossings)
+    return np.abs([c["speed_mps"] / hump["speed_mps"] - 1.0
+                   for c, hump in zip(crossings, drive.truth["humps"])])
 
+
+def test_with_the_gyro_streamed_speeds_are_the_axles_channels_within_3_percent():
+    """Without GNSS, samples that carry the gyro's angular velocity give the live crossings the
+    offline survey's speed from the two axles' channels (within 3 % of the truth), not the
+    four impacts' timing (median 3.3 %, largest 36 % offline)."""
+    drive = gyro_drive()
     # Measured: largest 1.3 %, median 0.25 % (the impacts' timing on the same drive: 2.4-3.1
     # %, median 2.6 %).
-    with_gyro = errors(streamed(drive.angular_velocity))
+    with_gyro = speed_errors(drive, streamed(drive, drive.angular_velocity))
     assert with_gyro.max() <= 0.03 and np.median(with_gyro) <= 0.01
-    # A gyro missing from some samples (NaN rows) is no gyro: the impacts' timing, exactly.
+
+
+@pytest.mark.slow
+def test_a_gyro_missing_from_some_samples_is_no_gyro():
+    """A stream whose samples lack the angular velocity here and there (NaN rows) takes the
+    four impacts' timing, exactly as one without any."""
+    drive = gyro_drive()
     partial = drive.angular_velocity.copy()
     partial[::7] = np.nan
-    timing = streamed(None)
-    assert [c["speed_mps"] for c in streamed(partial)] == [c["speed_mps"] for c in timing]
-    assert np.median(errors(timing)) > 0.015
+    timing = streamed(drive, None)
+    assert [c["speed_mps"] for c in streamed(drive, partial)] == [c["speed_mps"] for c in timing]
+    assert np.median(speed_errors(drive, timing)) > 0.015
