@@ -48,6 +48,17 @@ set -u
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 
+# Started with SIGINT ignored (as a background job of another script: bash ignores SIGINT
+# and SIGQUIT in its asynchronous commands), a shell cannot trap it, and a SIGINT would not
+# stop the pipeline; so start again with it at its default (once: the variable says so).
+if [ -z "${HUMPS_LAUNCH_SIGINT_RESET:-}" ] && [ -r /proc/$$/status ] \
+    && (( 0x$(sed -n 's/^SigIgn:[[:space:]]*//p' /proc/$$/status) & 2 )) \
+    && env --default-signal=INT true 2>/dev/null; then
+  export HUMPS_LAUNCH_SIGINT_RESET=1
+  exec env --default-signal=INT "$here/$(basename "${BASH_SOURCE[0]}")" "$@"
+fi
+unset HUMPS_LAUNCH_SIGINT_RESET
+
 # name:executable (executables are in ros_ws/install/<pkg>/lib/<pkg>).
 NODES=(
   "road:road_node"
@@ -252,6 +263,9 @@ stop_all() {
 }
 
 on_signal() {
+  # A second signal while stopping (Ctrl-C reaches a caller too, which then sends SIGTERM)
+  # lets the first stop finish.
+  [ "$stopping" = 1 ] && return
   stopping=1
   echo "humps pipeline stopping (signal)" >&3
   stop_all

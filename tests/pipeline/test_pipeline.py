@@ -239,6 +239,34 @@ def test_signal_stops_everything(launch_pipeline, sig):
     assert not processes_in(namespace)
 
 
+def test_sigint_stops_a_launcher_started_with_it_ignored(repo_root, ros_env, tmp_path):
+    """A launcher started as another script's background job (bash starts those with SIGINT
+    ignored, which a shell cannot trap) still stops on SIGINT: it starts again with SIGINT
+    at its default.  Before, it ignored SIGINT until a SIGTERM came."""
+    signals = signal
+    namespace = f"/humps_sigign_{os.getpid()}"
+    proc = subprocess.Popen(
+        [str(repo_root / "ros_ws" / "launch.sh"), "--namespace", namespace, "--no-record",
+         "--without", "optimiser", "--log-dir", str(tmp_path)],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signals.signal(signals.SIGINT, signals.SIG_IGN))
+    try:
+        ready = proc.stdout.readline()
+        assert "humps pipeline ready" in ready, ready + proc.stderr.read()
+        status = open(f"/proc/{proc.pid}/status").read()
+        ignored = int(next(line.split()[1] for line in status.splitlines()
+                           if line.startswith("SigIgn:")), 16)
+        assert not ignored & (1 << (signals.SIGINT - 1))
+        proc.send_signal(signals.SIGINT)
+        assert proc.wait(timeout=30) == 0, proc.stderr.read()
+        assert "humps pipeline stopping (signal)" in proc.stderr.read()
+        wait_until(lambda: not processes_in(namespace), 10, "every node to be gone")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
 def test_the_nodes_compute_with_the_kernels_build_and_never_load_numba(pipeline, client):
     """With setup's ahead-of-time build, a node starts and computes without numba (no
     compiling, no 1 s first call); each of the four stages has the build mapped."""
