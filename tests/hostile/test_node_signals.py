@@ -156,3 +156,35 @@ def test_a_shutdown_that_never_woke_the_executor_still_stops_the_node(ros_env):
     assert seconds < 1.5 + 1.0 + 1.0, output
     for bad in BAD:
         assert bad not in output, output
+
+
+def test_a_signal_held_while_starting_stops_there_and_an_ignored_one_does_not(ros_env):
+    """The hold itself: a SIGTERM that came while the node started ends the start-up with
+    StoppedWhileStarting (a KeyboardInterrupt: exit 0), the signal kept held, not left to
+    rclpy's handler; a SIGINT the process ignores (a bash background job's) is no stop; and
+    a start-up without a signal leaves nothing blocked."""
+    import subprocess
+    import sys
+
+    code = """
+import os, signal
+from humps_sim.nodes.process import StoppedWhileStarting, start_up_signals_held
+with start_up_signals_held():
+    pass
+print("unblocked", signal.SIGTERM not in signal.pthread_sigmask(signal.SIG_BLOCK, []))
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+with start_up_signals_held():
+    os.kill(os.getpid(), signal.SIGINT)
+print("ignored SIGINT: started")
+try:
+    with start_up_signals_held():
+        os.kill(os.getpid(), signal.SIGTERM)
+    print("not stopped")
+except StoppedWhileStarting:
+    print("stopped, held", signal.SIGTERM in signal.sigpending())
+"""
+    done = subprocess.run([sys.executable, "-c", code], env=ros_env, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["unblocked True", "ignored SIGINT: started",
+                                        "stopped, held True"], done.stdout + done.stderr

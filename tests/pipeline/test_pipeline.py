@@ -262,9 +262,20 @@ def test_sigint_stops_a_launcher_started_with_it_ignored(repo_root, ros_env, tmp
         assert "humps pipeline stopping (signal)" in proc.stderr.read()
         wait_until(lambda: not processes_in(namespace), 10, "every node to be gone")
     finally:
+        # A failure above leaves nothing running: the launcher stopped as it stops (SIGTERM),
+        # then whatever of the namespace is left.
         if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+            proc.terminate()
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        for pid in processes_in(namespace):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass        # ended meanwhile
 
 
 def test_the_nodes_compute_with_the_kernels_build_and_never_load_numba(pipeline, client):

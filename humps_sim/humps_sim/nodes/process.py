@@ -50,9 +50,23 @@ def start_up_signals_held():
     hold = _SignalsHeld()
     try:
         yield hold
-    finally:
+    except BaseException:
         if not hold.to_exit:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+        raise
+    if hold.to_exit:
+        return
+    if any(signal.getsignal(s) is not signal.SIG_IGN for s in held & signal.sigpending()):
+        # Told to stop while starting (the launcher stopping a half-started pipeline): the
+        # node stops here, the signals kept held, rather than rely on rclpy's handler
+        # shutting the context down from its thread after the unblock; once in a clean-clone
+        # run the half-car so signalled spun on until the launcher killed it 10 s later.
+        raise StoppedWhileStarting
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+
+
+class StoppedWhileStarting(KeyboardInterrupt):
+    """SIGINT or SIGTERM came while the node started: it ends as on Ctrl-C (exit 0)."""
 
 
 class _SignalsHeld:
