@@ -16,7 +16,7 @@ PACKAGES = (REPO / "humps_sim" / "humps_sim", REPO / "humps_optimiser" / "humps_
 
 # Signals that end work on purpose, not errors: an `except Exception` (or a
 # HumpsError handler) must never catch Ctrl-C, SIGTERM or a cancelled search.
-SIGNALS = {"Terminated", "OptimisationInterrupted", "SearchCancelled"}
+SIGNALS = {"Terminated", "OptimisationInterrupted", "SearchCancelled", "StoppedWhileStarting"}
 ROOTS = {"BaseException", "Exception", "ValueError", "RuntimeError", "OSError",
          "KeyboardInterrupt", "HumpsError"}
 
