@@ -2,6 +2,7 @@
 
 import os
 import subprocess
+import time
 
 
 def processes_in(namespace: str) -> list[int]:
@@ -41,8 +42,6 @@ def run_together(commands: list, env: dict, timeout_s: float = 120.0) -> list:
     at the same time: a ROS client's start (imports, discovery) is mostly waiting, so a test
     that needs several waits once.  All within ``timeout_s``: past it, subprocess.TimeoutExpired
     and every command still running killed."""
-    import time
-
     started = [subprocess.Popen(c, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True) for c in commands]
     deadline = time.monotonic() + timeout_s
