@@ -48,6 +48,7 @@ unset ROS_LOCALHOST_ONLY ROS_STATIC_PEERS
 export PYTHONDONTWRITEBYTECODE=1
 
 fastdds shm clean >/dev/null 2>&1 || true
+python "$WS/tools/clean_stale_shm.py" || true
 
 # Arguments naming an existing path (relative to the caller's directory,
 # optionally with ::test) are made absolute, since pytest runs from the repo.

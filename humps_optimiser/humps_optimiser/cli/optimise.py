@@ -18,6 +18,7 @@ from humps_optimiser.core.search import (
 )
 from humps_optimiser.ros.clients import (
     OptimisationInterrupted,
+    cluster_setting,
     print_fleet,
     result_to_dict,
     run_optimise,
@@ -112,10 +113,11 @@ def print_progress(feedback, stream=None):
 
 def cmd_optimise(args) -> int:
     goal = goal_from_args(args)
+    cluster = None if args.cluster is None else cluster_setting(args.cluster)
     session = RosSession("humps_optimise", args.namespace)
     try:
-        if args.cluster is not None:
-            set_cluster(session, args.cluster, args.wait)
+        if cluster is not None:
+            set_cluster(session, cluster, args.wait)
         via = (f" on the Dask cluster {args.cluster}" if args.cluster not in (None, "pipeline", "")
                else "")
         print(f"optimising {args.shape} ({args.algorithm}) through {args.namespace}{via} ...",

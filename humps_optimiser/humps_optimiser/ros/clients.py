@@ -195,24 +195,34 @@ def run_optimise(session: RosSession, goal, wait_s: float, progress=None, timeou
     return result_future.result().result
 
 
-def set_cluster(session: RosSession, address: str, wait_s: float) -> None:
-    """Point the optimiser node's ``cluster`` parameter at ``address`` (parameter service).
+def cluster_setting(address: str) -> str:
+    """``--cluster``'s value as the optimiser's ``cluster`` parameter, checked.
 
-    "pipeline" (or "") sends the runs back to the pipeline.  The setting
-    stays on the node for later goals, as any ROS parameter does.
+    "pipeline" (or "") sends the runs back to the pipeline.  Called before
+    the command joins DDS, so a mistyped address is one line and exit 2
+    without a participant's start-up (or its log lines) in between.
+    """
+    from humps_optimiser.ros.cluster_evaluator import check_address
+    from humps_sim.core.params import ParameterError
+
+    value = "" if address in ("pipeline", "") else address
+    try:
+        return check_address(value)
+    except ParameterError as exc:
+        raise ClientError(f"--cluster: {exc}", 2) from None
+
+
+def set_cluster(session: RosSession, value: str, wait_s: float) -> None:
+    """Point the optimiser node's ``cluster`` parameter at ``value`` (parameter service).
+
+    ``value`` comes from ``cluster_setting``.  The setting stays on the node
+    for later goals, as any ROS parameter does.
     """
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
 
-    from humps_optimiser.ros.cluster_evaluator import check_address
-    from humps_sim.core.params import ParameterError
     from humps_sim.ros.reliable_calls import call_service
 
-    value = "" if address in ("pipeline", "") else address
-    try:
-        check_address(value)
-    except ParameterError as exc:
-        raise ClientError(f"--cluster: {exc}", 2) from None
     client = session.node.create_client(SetParameters, "optimiser/set_parameters")
     name = session.node.resolve_service_name("optimiser/set_parameters")
     if not session.spin_until(client.service_is_ready, wait_s):
