@@ -16,7 +16,7 @@ uint8 kind                          # one of KIND_* [-]
 builtin_interfaces/Time start       # the front axle's impact (the IMU's stamps) [s, ns]
 builtin_interfaces/Time end         # the last activity of the crossing [s, ns]
 float64 speed_mps                   # the crossing's speed (mean over the wheelbase); NaN: unknown [m/s]
-string speed_source                 # "axle_delay" or "" (no speed) [-]
+string speed_source                 # "gnss" (the receiver's speed, imu.gnss_speed_topic), "axle_delay" or "" (no speed) [-]
 float64 latitude_deg                # NaN: no GNSS in the stream [deg]
 float64 longitude_deg               # NaN: no GNSS in the stream [deg]
 

@@ -53,6 +53,7 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
     namespace = f"/live_survey_{os.getpid()}"
     imu_topic = f"{namespace}/imu"
     fix_topic = f"{namespace}/fix"
+    speed_topic = f"{namespace}/vel"
     d = drive()
     track = GnssTrack(T0 + np.round(d.gnss_time_s * 1e9).astype(np.int64), d.latitude_deg,
                       d.longitude_deg, d.altitude_m, d.speed_mps)
@@ -71,6 +72,7 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
     ros_process("comfort_node", "--ros-args", "-r", f"__ns:={namespace}",
                 "-p", f"imu_topic:={imu_topic}", "-p", "imu.hump_crossings:=true",
                 "-p", f"imu.navsatfix_topic:={fix_topic}",
+                "-p", f"imu.gnss_speed_topic:={speed_topic}",
                 "-p", "imu.head_estimate:=false", "-p", "imu.end_timeout_s:=3.0",
                 "--params-file", str(params), name="comfort_node")
     received, first_sample, fixes = [], [], []
@@ -126,8 +128,8 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
         # impact: the hump's within 5 m (3.3 times the noise).
         assert metres_apart({"latitude_deg": msg.latitude_deg,
                              "longitude_deg": msg.longitude_deg}, hump) < 5.0
-        # Its speed from the two axles' channels, the Imu messages carrying the gyro: within
-        # 3 % of the truth's (offline: 0.5 and 0.2 %; the four impacts' timing, without the
+        # No speed played: its speed from the two axles' channels, the Imu messages carrying
+        # the gyro: within 3 % of the truth's (offline: 0.5 and 0.2 %; the four impacts' timing, without the
         # gyro: 0.6 and 43 %, the table's four ramp edges taken for other impacts).
         assert msg.speed_source == "axle_delay"
         assert abs(msg.speed_mps / hump["speed_mps"] - 1.0) <= 0.03, msg.speed_mps
@@ -148,3 +150,28 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
     assert [m.start for m in recorded] == [m.start for m, _ in received]
     assert len([m for record, m in log_messages
                 if record.topic.name == f"{namespace}/hump_crossing_fixes"]) == len(fixes)
+
+    # Played again with the receiver's speed (imu-play --speed-topic, the node's
+    # imu.gnss_speed_topic), twice as fast: a second stream, the same crossings, their
+    # speeds from GNSS within the survey's 5 % (offline on this drive, with the gyro: 0.1 and 0.0 %).
+    second = []
+    sub = ros_client.node.create_subscription(HumpCrossing, f"{namespace}/hump_crossings",
+                                              second.append, qos.PIPELINE)
+    try:
+        wait_until(lambda: sub.get_publisher_count() > 0, 30,
+                   "the comfort node's hump_crossings publisher")
+        play = subprocess.run(command + ["imu-play", str(log), "--topic", imu_topic,
+                                         "--fix-topic", fix_topic, "--speed-topic",
+                                         speed_topic, "--rate", "2"],
+                              env=ros_env, capture_output=True, text=True, timeout=120)
+        assert play.returncode == 0, play.stderr
+        assert f" geometry_msgs/TwistStamped on {speed_topic}" in play.stdout, play.stdout
+        wait_until(lambda: len([m for m in second if m.kind == m.KIND_RAISED_CROSSING]) >= 2,
+                   15, "two raised crossings of the second stream")
+    finally:
+        ros_client.node.destroy_subscription(sub)
+    raised = [m for m in second if m.kind == m.KIND_RAISED_CROSSING]
+    assert len(raised) == 2 and raised[0].stream_id == received[0][0].stream_id + 1
+    for msg, hump in zip(raised, d.truth["humps"]):
+        assert msg.speed_source == "gnss"
+        assert abs(msg.speed_mps / hump["speed_mps"] - 1.0) <= 0.05, msg.speed_mps

@@ -576,8 +576,9 @@ def test_notes_for_a_slow_rate_and_no_gnss(tmp_path):
     assert "GNSS none" in text
 
 
-def test_imu_play_fix_topic_bad_input_is_one_line(tmp_path):
-    """--fix-topic plays a log's NavSatFix: a CSV, or a log without fixes, is one line."""
+def test_imu_play_fix_and_speed_topic_bad_input_is_one_line(tmp_path):
+    """--fix-topic and --speed-topic play a log's NavSatFix and TwistStamped: a CSV, or a log
+    without them, is one line."""
     route = tmp_path / "no_gnss.yaml"
     route.write_text(yaml.safe_dump(dict(route_dict(humps=1, seed=2, gnss=False),
                                          length_m=150)))
@@ -589,3 +590,8 @@ def test_imu_play_fix_topic_bad_input_is_one_line(tmp_path):
     code, _, err = run_humps(["imu-play", log, "--fix-topic", "/gnss/fix", "--wait", "0"])
     assert code == 1 and len(err.strip().splitlines()) == 1
     assert "no sensor_msgs/NavSatFix to play on --fix-topic" in err
+    code, _, err = run_humps(["imu-play", table, "--speed-topic", "/gnss/vel", "--wait", "0"])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "--speed-topic" in err
+    code, _, err = run_humps(["imu-play", log, "--speed-topic", "/gnss/vel", "--wait", "0"])
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert "no geometry_msgs/TwistStamped to play on --speed-topic" in err

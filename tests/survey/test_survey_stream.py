@@ -25,7 +25,9 @@ def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
         "events": [{"kind": "pothole", "at_m": 170}], "road_class": "B", "seed": 2,
         "cruise_speed_kmh": 45, "device": {"rotation_rpy_deg": [5, 5, 30]}})
     drive = ds.simulate_drive(route, VEHICLE, True)
-    offline = sv.survey(sv.Recording(drive.imu_time_s, drive.acceleration), VEHICLE)
+    offline = sv.survey(sv.Recording(drive.imu_time_s, drive.acceleration, None,
+                                     drive.gnss_time_s, drive.latitude_deg,
+                                     drive.longitude_deg, drive.speed_mps), VEHICLE)
     stamps = 10 ** 18 + np.round(drive.imu_time_s * 1e9).astype(np.int64)
     fix_stamps = 10 ** 18 + np.round(drive.gnss_time_s * 1e9).astype(np.int64)
     stream = CrossingStream(VEHICLE)
@@ -33,12 +35,14 @@ def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
     chunk = 10             # 0.1 s at 100 Hz, the node's drain period
     fed = 0
     for i in range(0, stamps.size, chunk):
-        # The GNSS fixes as a NavSatFix topic delivers them: each once it is due.
+        # The GNSS fixes and speeds as a NavSatFix and a TwistStamped topic deliver them:
+        # each once it is due.
         due = int(np.searchsorted(fix_stamps, stamps[min(i + chunk, stamps.size) - 1],
                                   side="right"))
         if due > fed:
             stream.add_fixes(fix_stamps[fed:due], drive.latitude_deg[fed:due],
                              drive.longitude_deg[fed:due])
+            stream.add_speeds(fix_stamps[fed:due], drive.speed_mps[fed:due])
             fed = due
         for c in stream.feed(stamps[i:i + chunk], drive.acceleration[i:i + chunk]):
             reported.append((c, (stamps[min(i + chunk, stamps.size) - 1] - 10 ** 18) / 1e9))
@@ -52,6 +56,10 @@ def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
         # Its position from the fixes (1 Hz, 1.5 m noise on each axis): the hump's within
         # 5 m (3.3 times the noise).
         assert metres_apart(c, hump) < 5.0
+        # Its speed from the receiver's (1 Hz, 0.05 m/s noise), within the survey's 5 % of
+        # the truth's, as offline.
+        assert c["speed_source"] == "gnss" == o["speed_source"]
+        assert abs(c["speed_mps"] / hump["speed_mps"] - 1.0) <= 0.05
         # The same crossing as offline, its onset to within a sample or two.
         assert abs((c["start_ns"] - 10 ** 18) / 1e9 - o["start_s"]) < 0.05
         # Reported within 2 s of the end of its figures' window (its last activity + 1 s).

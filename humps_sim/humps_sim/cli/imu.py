@@ -141,7 +141,10 @@ def cmd_play(args) -> int:
     data = _load(args, "imu-play", "plays", "published")
     if len(data) == 0:
         raise CommandError(f"{args.input}: no samples", EXIT_FAILED)
-    fixes = _fixes_to_play(args)
+    from humps_sim.io.gnss import NAVSATFIX_TYPE, TWIST_STAMPED_TYPE
+
+    fixes = _gnss_to_play(args, "--fix-topic", args.fix_topic, NAVSATFIX_TYPE)
+    speeds = _gnss_to_play(args, "--speed-topic", args.speed_topic, TWIST_STAMPED_TYPE)
     messages = encode_imu(data)
     stamps = data.stamps_ns
     session = RosSession("humps_imu_play")
@@ -157,6 +160,11 @@ def cmd_play(args) -> int:
             from sensor_msgs.msg import NavSatFix
 
             fix_pub = node.create_publisher(NavSatFix, args.fix_topic, qos.IMU_INPUT)
+        speed_pub = None
+        if speeds:
+            from geometry_msgs.msg import TwistStamped
+
+            speed_pub = node.create_publisher(TwistStamped, args.speed_topic, qos.IMU_INPUT)
         deadline = time.monotonic() + args.wait
         while args.wait > 0 and pub.get_subscription_count() == 0:
             if time.monotonic() > deadline:
@@ -172,13 +180,16 @@ def cmd_play(args) -> int:
         t0 = int(stamps[0])
         scale = 1.0 / (1e9 * args.rate)
         i, n = 0, len(messages)
-        j = 0
+        j = k = 0
         while i < n:
             now = time.monotonic() - start
             # Publish everything due; sleep until the next one.
             while j < len(fixes) and (fixes[j][0] - t0) * scale <= now:
                 fix_pub.publish(fixes[j][1])
                 j += 1
+            while k < len(speeds) and (speeds[k][0] - t0) * scale <= now:
+                speed_pub.publish(speeds[k][1])
+                k += 1
             while i < n and (int(stamps[i]) - t0) * scale <= now:
                 pub.publish(messages[i])
                 i += 1
@@ -200,6 +211,7 @@ def cmd_play(args) -> int:
         print(f"published {published} sensor_msgs/Imu messages on {args.topic} in "
               f"{elapsed:.2f} s (rate {args.rate:g})"
               + (f", {j} sensor_msgs/NavSatFix on {args.fix_topic}" if fixes else "")
+              + (f", {k} geometry_msgs/TwistStamped on {args.speed_topic}" if speeds else "")
               + ("" if args.no_end_marker else ", then the end-of-stream marker"))
     except (KeyboardInterrupt, ExternalShutdownException) as exc:
         code = getattr(exc, "exit_code", 130)
@@ -211,23 +223,24 @@ def cmd_play(args) -> int:
     return EXIT_OK
 
 
-def _fixes_to_play(args) -> list:
-    """The log's NavSatFix messages for --fix-topic: (stamp [ns], CDR), or [] without it."""
-    if not args.fix_topic:
+def _gnss_to_play(args, option: str, topic, type_name: str) -> list:
+    """The log's messages of ``type_name`` for ``option`` (--fix-topic: NavSatFix,
+    --speed-topic: TwistStamped): (stamp [ns], CDR), or [] without the option."""
+    if not topic:
         return []
     from humps_sim.io.gnss import GnssError, navsatfix_messages
 
+    what = type_name.replace("/msg/", "/")
     if not str(args.input).lower().endswith(".mcap"):
-        raise CommandError(f"--fix-topic: the fixes are played from an MCAP log's "
-                           f"sensor_msgs/NavSatFix; {args.input} is not a log", EXIT_USAGE)
+        raise CommandError(f"{option}: played from an MCAP log's {what}; {args.input} is not "
+                           "a log", EXIT_USAGE)
     try:
-        fixes = navsatfix_messages(args.input)
+        messages = navsatfix_messages(args.input, type_name)
     except GnssError as exc:
         raise CommandError(str(exc), EXIT_FAILED) from None
-    if not fixes:
-        raise CommandError(f"{args.input}: no sensor_msgs/NavSatFix to play on --fix-topic",
-                           EXIT_FAILED)
-    return fixes
+    if not messages:
+        raise CommandError(f"{args.input}: no {what} to play on {option}", EXIT_FAILED)
+    return messages
 
 
 def _stream_config(args):
@@ -351,6 +364,10 @@ def add_imu_play_command(sub) -> None:
     p.add_argument("--fix-topic", default=None, metavar="T",
                    help="also publish the log's sensor_msgs/NavSatFix on T, in time with the "
                         "samples (MCAP logs; the comfort node's imu.navsatfix_topic)")
+    p.add_argument("--speed-topic", default=None, metavar="T",
+                   help="also publish the log's geometry_msgs/TwistStamped (the receiver's "
+                        "speed) on T, in time with the samples (MCAP logs; the comfort "
+                        "node's imu.gnss_speed_topic)")
     _add_force_argument(p, "play")
     _add_csv_arguments(p, "DATA.csv")
     p.set_defaults(func=_guard(cmd_play))

@@ -13,7 +13,9 @@ before (the same front-axle impact to within ``SAME_S``, or a stretch overlappin
 reported one's).  GNSS fixes fed
 beside the samples (:meth:`CrossingStream.add_fixes`, a NavSatFix topic's)
 give each crossing its position at its front axle's impact, as the offline
-survey gives it.  The latency is
+survey gives it, and the receiver's speeds fed beside them
+(:meth:`CrossingStream.add_speeds`, a TwistStamped topic's) its speed from
+GNSS rather than from the axles.  The latency is
 therefore the merge gap plus at most ``EVERY_S``, counted from the crossing's
 last activity; from the end of its figures' window (``survey.POST_S`` later)
 it is 1 s plus ``EVERY_S``.
@@ -52,6 +54,8 @@ class CrossingStream:
         self.count = 0
         self._fix_ns = np.zeros(0, dtype=np.int64)
         self._fix_deg = np.zeros((0, 2))
+        self._speed_ns = np.zeros(0, dtype=np.int64)
+        self._speed_mps = np.zeros(0)
 
     def add_fixes(self, stamps_ns, latitude_deg, longitude_deg) -> None:
         """GNSS fixes on the samples' time base; a fix without a finite position is left out.
@@ -70,6 +74,23 @@ class CrossingStream:
         newest = self._fix_ns[-1] if self._stamps.size == 0 else self._stamps[-1]
         keep = self._fix_ns >= newest - int((BUFFER_S + FIX_MARGIN_S) * 1e9)
         self._fix_ns, self._fix_deg = self._fix_ns[keep], self._fix_deg[keep]
+
+    def add_speeds(self, stamps_ns, speed_mps) -> None:
+        """The receiver's speeds over ground [m/s] on the samples' time base (a TwistStamped
+        topic's); a speed that is not finite or is negative is left out.  They are read at
+        the fixes' stamps, so without fixes they give nothing."""
+        stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
+        speed = np.asarray(speed_mps, dtype=float).reshape(-1)
+        ok = np.isfinite(speed) & (speed >= 0.0)
+        self._speed_ns = np.concatenate([self._speed_ns, stamps[ok]])
+        self._speed_mps = np.concatenate([self._speed_mps, speed[ok]])
+        order = np.argsort(self._speed_ns, kind="stable")
+        self._speed_ns, self._speed_mps = self._speed_ns[order], self._speed_mps[order]
+        if self._speed_ns.size == 0:
+            return
+        newest = self._speed_ns[-1] if self._stamps.size == 0 else self._stamps[-1]
+        keep = self._speed_ns >= newest - int((BUFFER_S + FIX_MARGIN_S) * 1e9)
+        self._speed_ns, self._speed_mps = self._speed_ns[keep], self._speed_mps[keep]
 
     def feed(self, stamps_ns, acceleration, angular_velocity=None) -> list[dict]:
         """Samples in order: stamps [ns], acceleration (n, 3) [m/s^2], and the gyro's angular
@@ -103,9 +124,14 @@ class CrossingStream:
         t0 = int(self._stamps[0])
         fixes = {}
         if self._fix_ns.size >= 2:
-            # Positions only: a NavSatFix carries no speed, so the speed stays the axles'.
             fixes = {"gnss_time_s": (self._fix_ns - t0) / 1e9,
                      "latitude_deg": self._fix_deg[:, 0], "longitude_deg": self._fix_deg[:, 1]}
+            if self._speed_ns.size >= 2:
+                # A NavSatFix carries no speed: the receiver's, where given, at each fix (as
+                # io.gnss reads a log's); without it the speed stays the axles'.
+                fixes["speed_mps"] = np.interp(self._fix_ns.astype(float),
+                                               self._speed_ns.astype(float), self._speed_mps,
+                                               left=np.nan, right=np.nan)
         # The gyro only where every kept sample has it: the axles' channels need it whole.
         gyro = self._gyro if np.all(np.isfinite(self._gyro)) else None
         rec = survey.Recording((self._stamps - t0) / 1e9, self._acc, gyro, **fixes)

@@ -137,17 +137,18 @@ def add_gnss_topics(writer, track: GnssTrack, sigma_m: float) -> int:
     return count
 
 
-def navsatfix_messages(path) -> list:
-    """Every sensor_msgs/NavSatFix of a log as (header stamp [ns], CDR bytes), in stamp
-    order: what ``humps imu-play --fix-topic`` publishes beside the samples."""
+def navsatfix_messages(path, type_name: str = NAVSATFIX_TYPE) -> list:
+    """Every message of ``type_name`` (NavSatFix, or TWIST_STAMPED_TYPE for the speed) of a
+    log as (header stamp [ns], CDR bytes), in stamp order: what ``humps imu-play
+    --fix-topic`` and ``--speed-topic`` publish beside the samples."""
     from mcap.reader import make_reader
 
     out = []
     try:
         with open(path, "rb") as stream:
             for schema, _channel, message in make_reader(stream).iter_messages():
-                if schema is not None and schema.name == NAVSATFIX_TYPE:
-                    out.append((decode_navsatfix(message.data)[0], bytes(message.data)))
+                if schema is not None and schema.name == type_name:
+                    out.append((_parse_header(message.data)[0], bytes(message.data)))
     except Exception as exc:  # noqa: BLE001 - a broken log is one line, whatever the library raises
         raise GnssError(f"{path}: GNSS messages unreadable ({type(exc).__name__}: {exc})") \
             from None

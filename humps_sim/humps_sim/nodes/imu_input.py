@@ -151,11 +151,19 @@ class ImuInput:
             description="sensor_msgs/NavSatFix topic whose fixes give each crossing on "
                         "hump_crossings its position, and publish it on "
                         "hump_crossing_fixes ('': none, nothing subscribed) [-]"))
+        node.declare_parameter("imu.gnss_speed_topic", "", ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING, read_only=True,
+            description="geometry_msgs/TwistStamped topic of the receiver's speed (the norm "
+                        "of twist.linear, as nmea_navsat_driver's vel): with the fixes, each "
+                        "crossing's speed from GNSS rather than the axle delay ('': none) "
+                        "[-]"))
         self.crossing_publisher = None
         self.crossings = None
         self.fix_subscription = None
+        self.speed_subscription = None
         self.fix_publisher = None
         self._pending_fixes = []
+        self._pending_speeds = []
         if node.get_parameter("imu.hump_crossings").value:
             from humps_msgs.msg import HumpCrossing
 
@@ -171,6 +179,13 @@ class ImuInput:
                     NavSatFix, self.fix_topic, self._on_fix, qos.IMU_INPUT)
                 self.fix_publisher = node.create_publisher(NavSatFix, HUMP_CROSSING_FIXES,
                                                            qos.PIPELINE)
+            speed_topic = node.get_parameter("imu.gnss_speed_topic").value
+            if speed_topic:
+                from geometry_msgs.msg import TwistStamped
+
+                self.speed_subscription = node.create_subscription(
+                    TwistStamped, node.resolve_topic_name(speed_topic), self._on_speed,
+                    qos.IMU_INPUT)
         period = node.get_parameter("imu.process_period_s").value
         self.timer = node.create_timer(period, self._tick)
         self.log.info(f"IMU input: {self.topic} (best effort, depth {qos.IMU_INPUT.depth}) -> "
@@ -228,11 +243,25 @@ class ImuInput:
         if len(self._pending_fixes) > MAX_PENDING_FIXES:   # no IMU stream to take them
             del self._pending_fixes[:len(self._pending_fixes) // 2]
 
+    def _on_speed(self, msg) -> None:
+        v = msg.twist.linear
+        speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
+        if not math.isfinite(speed):
+            return          # a receiver without a velocity solution
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._pending_speeds.append((stamp, speed))
+        if len(self._pending_speeds) > MAX_PENDING_FIXES:   # no IMU stream to take them
+            del self._pending_speeds[:len(self._pending_speeds) // 2]
+
     def _take_fixes(self) -> None:
         pending, self._pending_fixes = self._pending_fixes, []
+        speeds, self._pending_speeds = self._pending_speeds, []
         if self.crossings is not None and pending:
             self.crossings.add_fixes(np.array([f[0] for f in pending], dtype=np.int64),
                                      [f[1] for f in pending], [f[2] for f in pending])
+        if self.crossings is not None and speeds:
+            self.crossings.add_speeds(np.array([f[0] for f in speeds], dtype=np.int64),
+                                      [f[1] for f in speeds])
 
     @staticmethod
     def _unused_callback(_data) -> None:
