@@ -29,6 +29,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(REPO / "tests" / "survey"), str(REPO / "tests")]
 
+from bench_args import positive_float, positive_int  # noqa: E402
 from test_survey import VEHICLE, route_dict  # noqa: E402
 
 from humps_sim.core import drive_sim as ds  # noqa: E402
@@ -55,10 +56,14 @@ def tiled_recording(hours: float, humps: int) -> tuple[sv.Recording, int]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--hours", type=float, default=1.0)
-    parser.add_argument("--humps", type=int, default=20)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--identify", type=int, default=10, metavar="N")
+    parser.add_argument("--hours", type=positive_float, default=1.0,
+                        help="the recording's length [h] (default 1)")
+    parser.add_argument("--humps", type=positive_int, default=20,
+                        help="humps in the drive that is tiled (default 20)")
+    parser.add_argument("--repeats", type=positive_int, default=3,
+                        help="timed surveys, the median quoted (default 3)")
+    parser.add_argument("--identify", type=positive_int, default=10, metavar="N",
+                        help="crossings identified and timed (default 10)")
     args = parser.parse_args()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     started = time.perf_counter()

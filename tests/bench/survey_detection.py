@@ -26,6 +26,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(REPO / "tests" / "survey"), str(REPO / "tests")]
 
+from bench_args import positive_int, rate_list, road_class, seed_list  # noqa: E402
 from test_survey import VEHICLE, recording_of, route_dict, score  # noqa: E402
 
 from humps_sim.core import drive_sim as ds  # noqa: E402
@@ -35,15 +36,6 @@ from humps_sim.core import survey as sv  # noqa: E402
 def percent(fraction: float, decimals: int = 0) -> str:
     """0.953 -> '95 %' (the docs' style: a space before the sign)."""
     return f"{100.0 * fraction:.{decimals}f} %"
-
-
-def seeds_of(text: str) -> list[int]:
-    """'3-5,9' -> [3, 4, 5, 9]."""
-    out = []
-    for part in text.split(","):
-        low, _, high = part.partition("-")
-        out += list(range(int(low), int(high or low) + 1))
-    return out
 
 
 def one_drive(job: tuple) -> tuple:
@@ -61,19 +53,21 @@ def one_drive(job: tuple) -> tuple:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--road", default="B", help="ISO 8608 road class (A-H), default B")
-    parser.add_argument("--seeds", default="3-5", help="seeds, e.g. 3-5 or 6-9,16 (default 3-5)")
-    parser.add_argument("--rates", default="100,50,10", help="IMU rates [Hz] (default 100,50,10)")
+    parser.add_argument("--road", default="B", type=road_class,
+                        help="ISO 8608 road class (A-H), default B")
+    parser.add_argument("--seeds", default="3-5", type=seed_list,
+                        help="seeds, e.g. 3-5 or 6-9,16 (default 3-5)")
+    parser.add_argument("--rates", default="100,50,10", type=rate_list,
+                        help="IMU rates [Hz] (default 100,50,10)")
     parser.add_argument("--no-gnss", action="store_true", help="drives without GNSS")
     parser.add_argument("--hump-surface", default="on_road", choices=ds.HUMP_SURFACES)
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--jobs", type=positive_int, default=2)
     args = parser.parse_args()
-    seeds = seeds_of(args.seeds)
-    rates = [float(r) for r in args.rates.split(",")]
+    seeds, rates = args.seeds, args.rates
     jobs = [(s, r, args.road, not args.no_gnss, args.hump_surface) for r in rates for s in seeds]
-    with concurrent.futures.ProcessPoolExecutor(max(args.jobs, 1)) as pool:
+    with concurrent.futures.ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(one_drive, jobs))
-    print(f"road class {args.road}, seeds {args.seeds}, hump surface {args.hump_surface}, "
+    print(f"road class {args.road}, seeds {','.join(map(str, seeds))}, hump surface {args.hump_surface}, "
           f"{'no GNSS (speed from the axle delay)' if args.no_gnss else '1 Hz GNSS'}")
     print("| road | IMU rate | recall | precision | potholes as humps | speed error |")
     print("| --- | --- | --- | --- | --- | --- |")

@@ -24,6 +24,7 @@ import argparse
 import time
 
 import numpy as np
+from bench_args import road_class
 
 from humps_sim.core import drive_sim as ds
 from humps_sim.core import survey as sv
@@ -55,7 +56,8 @@ def drive_of(seed: int, speeds_kmh, road_class: str, vehicle, rotation_rpy_deg=(
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--road", default="B", help="ISO 8608 road class (A-H), default B")
+    parser.add_argument("--road", default="B", type=road_class,
+                        help="ISO 8608 road class (A-H), default B")
     parser.add_argument("--drives", default="tuning", choices=sorted(DRIVES),
                         help="the tuning drives (default), the held-out ones, or all four")
     parser.add_argument("--hump-surface", default="on_road", choices=ds.HUMP_SURFACES,

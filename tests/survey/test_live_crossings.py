@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+from positions import metres_apart
 from waiting import wait_until
 
 from humps_sim.cli.survey import write_drive_mcap
@@ -25,12 +26,6 @@ from humps_sim.ros import qos
 from humps_sim.ros.log_messages import typed_messages
 
 VEHICLE = get_vehicle("bmw_e90").params
-
-
-def metres_apart(a, b):
-    """Distance [m] between two positions given as dicts of latitude_deg, longitude_deg."""
-    return float(ds.metres_between(a["latitude_deg"], a["longitude_deg"], b["latitude_deg"],
-                                   b["longitude_deg"]))
 T0 = 1_000_000_000 * 1_000_000_000
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from positions import metres_apart
 
 from humps_sim.core import drive_sim as ds
 from humps_sim.core import survey as sv
@@ -11,10 +12,6 @@ from humps_sim.core.vehicles import get_vehicle
 VEHICLE = get_vehicle("bmw_e90").params
 
 
-def metres_apart(a, b):
-    """Distance [m] between two positions given as dicts of latitude_deg, longitude_deg."""
-    return float(ds.metres_between(a["latitude_deg"], a["longitude_deg"], b["latitude_deg"],
-                                   b["longitude_deg"]))
 
 
 def test_streamed_crossings_are_the_offline_ones_each_once_and_in_time():
