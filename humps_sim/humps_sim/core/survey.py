@@ -196,7 +196,16 @@ hump's crest would.  With a gyro the dive is taken out.  A driver slowing for a 
 at 1-2 m/s^2."""
 HEAVE_BRAKING_MARGIN_S = 2.0
 """[s]: the dive's sag and the heave's smoothing over 15 m outlast the braking itself."""
-"""The speed a stop is counted at in the curvature (acceleration / speed^2)."""
+FAST_SPEED_MPS = 40.0 / 3.6
+FAST_ENVELOPE_FACTOR = 3.7
+"""At a GNSS speed of ``FAST_SPEED_MPS`` and more, at ``WHEEL_BAND_MIN_RATE_HZ`` and more, a
+raised crossing's envelope exceeds this many times its background: the heave, which finds the
+slow crossings whose body-band signal the road hides, is not enough there, since a hump
+crossed that fast shakes the body far above the road.  Measured on the test route (class B
+and C, both hump surfaces, 100 and 50 Hz) at 40-50 km/h: seeds 3-9 (where it was chosen,
+between the two) the humps 4.3 and more, 12 of the 13 road excursions the heave took for
+humps 2.5-3.1; seeds 10-18 the humps 4.2 and more, 3 of those 4 excursions 2.6.  At 10 Hz the
+envelope's four samples vary more (humps down to 2.9), so it is not applied there."""
 WHEEL_BAND_MIN_RATE_HZ = 20.0
 """Below this rate the wheels' impacts (above 5 Hz) are not in the data: no axle delay."""
 MIN_WEIGHTED_RATE_HZ = 20.0
@@ -1251,6 +1260,10 @@ def survey(recording: Recording, vehicle=None,
                     gnss_speed = gnss_speed_at(time0 + t_start + 0.5 * base / gnss_speed,
                                                recording.gnss_time_s, recording.speed_mps,
                                                grid, speed_change)
+        if (kind["kind"] == "raised_crossing" and gnss_speed is not None
+                and gnss_speed >= FAST_SPEED_MPS and rate >= WHEEL_BAND_MIN_RATE_HZ
+                and event.peak_envelope_mps2 < FAST_ENVELOPE_FACTOR * event.background_mps2):
+            kind["kind"] = "other"
         # Look for the rear axle where the speed says it is; without a speed, anywhere.
         low, high = MIN_AXLE_DELAY_S, MAX_AXLE_DELAY_S
         base = wheelbase_m or DEFAULT_WHEELBASE_M
