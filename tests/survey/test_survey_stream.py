@@ -114,3 +114,13 @@ def test_a_gyro_missing_from_some_samples_is_no_gyro():
     timing = streamed(drive, None)
     assert [c["speed_mps"] for c in streamed(drive, partial)] == [c["speed_mps"] for c in timing]
     assert np.median(speed_errors(drive, timing)) > 0.015
+
+
+def test_speeds_that_are_not_finite_or_are_negative_are_left_out():
+    """A TwistStamped topic's bad speeds (a receiver without a velocity solution sends NaN)
+    give nothing: the fixes' stamps read no speed from them, and the stream keeps the rest."""
+    stream = CrossingStream(VEHICLE)
+    stream.add_speeds([3, 1, 2, 4], [np.nan, 5.0, -1.0, np.inf])
+    assert stream._speed_ns.tolist() == [1] and stream._speed_mps.tolist() == [5.0]
+    stream.add_speeds(np.array([0], dtype=np.int64), [4.0])
+    assert stream._speed_ns.tolist() == [0, 1] and stream._speed_mps.tolist() == [4.0, 5.0]
