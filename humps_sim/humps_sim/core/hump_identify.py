@@ -82,6 +82,8 @@ FAMILY_MARGIN = 1.05
 identifiable (a short round-top and a short table excite the car alike)."""
 SIM_RATE_HZ = 500.0
 PRE_S = 0.6
+REAR_LEAD_MAX_S = 1.3
+"""The longest time from the front axle's climb to the rear one's the fit looks back [s]."""
 POST_S = 2.0
 CORRELATION_LAGS_S = 0.5
 PITCH_WEIGHT = 1.0
@@ -215,10 +217,17 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     from scipy.linalg import cholesky, solve_triangular
     from scipy.optimize import least_squares
 
-    mask = (time_s >= onset_s - PRE_S) & (time_s <= end_s + POST_S)
+    # The survey's onset is the front axle's climb, or the rear one's where the front's stayed
+    # under the road's level (slow crossings of a long table on class C: 0.5-0.7 s late at
+    # 15-32 km/h): the fit tries both, so its window and the road's level before the crossing
+    # begin a wheelbase's time before the onset.
+    rear_lead_s = (min(vehicle.wheelbase_m / speed_mps, REAR_LEAD_MAX_S)
+                   if speed_mps and speed_mps > 0 else 0.0)
+    first_s = onset_s - rear_lead_s
+    mask = (time_s >= first_s - PRE_S) & (time_s <= end_s + POST_S)
     t = time_s[mask]
     y = vertical_mps2[mask]
-    base_mask = (time_s >= onset_s - PRE_S - 1.0) & (time_s < onset_s - 0.1)
+    base_mask = (time_s >= first_s - PRE_S - 1.0) & (time_s < first_s - 0.1)
     base = vertical_mps2[base_mask]
     y = y - (float(np.median(base)) if base.size else 0.0)
     noise = max(float(noise_mps2), 1e-3)
@@ -234,7 +243,7 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
         qq = np.asarray(pitch_rate_radps, dtype=float)
         q_base = qq[base_mask]
         q = qq[mask] - (float(np.median(q_base)) if q_base.size else 0.0)
-        span = (time_s >= onset_s - PRE_S - LEVEL_SPAN_S) & (time_s < onset_s - 0.1)
+        span = (time_s >= first_s - PRE_S - LEVEL_SPAN_S) & (time_s < first_s - 0.1)
         level_v = float(np.std(vertical_mps2[span])) if span.sum() > 10 else 0.0
         level_q = float(np.std(qq[span])) if span.sum() > 10 else 0.0
         if level_v > 0.0 and level_q > 0.0 and np.all(np.isfinite(q)):
@@ -244,7 +253,7 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     measured_all = np.concatenate([y, q * weight_q]) if q is not None else y
     # The misfit weighed by the road's own covariance (generalised least squares): the
     # residual whitened by the Cholesky factor of the road response's covariance.
-    span = (time_s >= onset_s - PRE_S - LEVEL_SPAN_S) & (time_s < onset_s - 0.1)
+    span = (time_s >= first_s - PRE_S - LEVEL_SPAN_S) & (time_s < first_s - 0.1)
     level = float(np.std(vertical_mps2[span])) if span.sum() > 10 else noise
     whiten = None
     try:
@@ -264,7 +273,9 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     # Per family and grid length: the best (cost, start) over events and ramps.
     grid = {family: {} for family in FAMILIES}
     offsets = np.arange(-0.25, 0.2501, 0.01)
-    duration = float(t[-1] - onset_s + 0.4)
+    if rear_lead_s > 0.25:
+        offsets = np.concatenate([offsets - rear_lead_s, offsets])
+    duration = float(t[-1] - onset_s + rear_lead_s + 0.4)
     for family, (shape, ramp0) in FAMILIES.items():
         for length, ramp in [(L, r) for L in LENGTHS_M
                              for r in (RAMP_RATIOS if shape == "trapezoidal" else (ramp0,))]:
@@ -274,18 +285,25 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
             if run is None:
                 continue
             tau, acc, rate = run
-            for off in offsets:
-                local = t - onset_s - off
-                s = stacked(np.interp(local, tau, acc, left=0.0, right=acc[-1]),
-                            np.interp(local, tau, rate, left=0.0, right=rate[-1]))
-                ss = float(s @ s)
-                if ss <= 0.0:
-                    continue
-                scale = max(float(s @ measured_all) / ss, 1e-3)
-                cost = float(np.sum((measured_all - scale * s) ** 2))
-                if cost < grid[family].get(length, (math.inf,))[0]:
-                    grid[family][length] = (cost, (float(length), H0_M * scale, float(off),
-                                                   ramp))
+            # Every offset at once: one row of the model per offset, each scaled to its best
+            # height (the model is linear in the height at the grid's nominal H0_M).
+            local = (t[None, :] - onset_s - offsets[:, None]).ravel()
+            rows = np.interp(local, tau, acc, left=0.0, right=acc[-1]).reshape(offsets.size, -1)
+            if q is not None:
+                rows = np.hstack([rows, weight_q * np.interp(local, tau, rate, left=0.0,
+                                                             right=rate[-1]).reshape(
+                                                                 offsets.size, -1)])
+            ss = np.einsum("ij,ij->i", rows, rows)
+            usable = ss > 0.0
+            if not np.any(usable):
+                continue
+            scale = np.maximum(rows[usable] @ measured_all / ss[usable], 1e-3)
+            costs = np.sum((measured_all[None, :] - scale[:, None] * rows[usable]) ** 2, axis=1)
+            best = int(np.argmin(costs))
+            if costs[best] < grid[family].get(length, (math.inf,))[0]:
+                grid[family][length] = (float(costs[best]), (
+                    float(length), H0_M * float(scale[best]),
+                    float(offsets[usable][best]), ramp))
     if not any(grid.values()):
         return {"identified": False, "reason": "the model ran for no candidate shape"}
     results = {}
@@ -302,8 +320,10 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     for family, shape, (length0, height0, off0, ramp0) in starts:
         fit_ramp = shape == "trapezoidal"
         x0 = [math.log(length0), math.log(max(min(height0, 0.3), 0.01)), off0, 0.0]
-        lower = [math.log(0.3), math.log(0.005), -0.35, -math.log(SPEED_BOUND)]
-        upper = [math.log(15.0), math.log(0.3), 0.35, math.log(SPEED_BOUND)]
+        # The time offset stays by the hypothesis its start came from.
+        centre = -rear_lead_s if off0 < -0.25 else 0.0
+        lower = [math.log(0.3), math.log(0.005), centre - 0.35, -math.log(SPEED_BOUND)]
+        upper = [math.log(15.0), math.log(0.3), centre + 0.35, math.log(SPEED_BOUND)]
         scales = [0.1, 0.1, 0.02, 0.05]
         if fit_ramp:
             x0.append(ramp0)
