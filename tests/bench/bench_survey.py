@@ -86,15 +86,21 @@ def main() -> int:
     mounting = result.mounting
     # The pitch rate in the car's axes, as the survey hands it to the identification.
     pitch_rate = rec.angular_velocity @ np.cross(mounting.up, mounting.forward)
-    per = []
-    for c in raised[:args.identify]:
+    def identify_one(c):
         t0 = time.perf_counter()
         identify(grid, vertical, c["start_s"], c["end_s"], c["speed_mps"], VEHICLE,
                  c["background_mps2"], 0.3, True, pitch_rate_radps=pitch_rate)
-        per.append(time.perf_counter() - t0)
+        return time.perf_counter() - t0
+
+    # The process's first identification also loads what every later one reuses (scipy's
+    # optimiser and linear algebra, the model's first runs): timed apart, as the survey's
+    # warm-up above is not timed at all.
+    first = identify_one(raised[-1]) if raised else None
+    per = [identify_one(c) for c in raised[:args.identify]]
     if per:
         print(f"identification: median {statistics.median(per):.2f} s per crossing, largest "
-              f"{max(per):.2f} s over {len(per)} crossings; load {os.getloadavg()[0]:.2f}")
+              f"{max(per):.2f} s over {len(per)} crossings (the process's first, another "
+              f"crossing, {first:.2f} s, not counted); load {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -69,6 +69,14 @@ FAMILIES = {"round-top (circular)": ("circular", 0.2),
 """Shape families tried; the trapezoid's ramp ratio is fitted too (searched from these)."""
 RAMP_RATIOS = (0.11, 0.2, 0.3)
 STARTS_PER_FAMILY = 2
+SECOND_START_MARGIN = 1.2
+"""A family's second start is refined only when its grid cost is within this factor of the
+family's best start's (with every second start refined, the bench's 320 crossings came out
+alike: the same counts within 10 % and within two standard errors, at twice the CPU)."""
+MAX_REFINE_EVALUATIONS = 40
+"""Per refinement (finite-difference Jacobians not counted): the starts that converge do so
+in 12-37; one that crawls along the length-speed ridge took 79 and 70 Jacobians, a second on
+its own, for the same result (the bench's 320 crossings fitted alike with 80)."""
 RAMP_BOUNDS = (0.05, 0.45)
 LENGTHS_M = tuple(np.round(np.geomspace(0.6, 12.0, 32), 3))
 """10 % apart: a long table's ramps down come (length / speed) after its ramps up, and a
@@ -219,15 +227,17 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
 
     # The survey's onset is the front axle's climb, or the rear one's where the front's stayed
     # under the road's level (slow crossings of a long table on class C: 0.5-0.7 s late at
-    # 15-32 km/h): the fit tries both, so its window and the road's level before the crossing
-    # begin a wheelbase's time before the onset.
+    # 15-32 km/h): the fit tries both, so its window begins a wheelbase's time before the
+    # onset.  The road's level and the vertical's offset stay measured before the onset
+    # itself (measured from before the window instead: 289 of the bench's 320 crossings
+    # within 10 % against 288, the test's class C heights median 6.5 % off against 4.4 %).
     rear_lead_s = (min(vehicle.wheelbase_m / speed_mps, REAR_LEAD_MAX_S)
                    if speed_mps and speed_mps > 0 else 0.0)
     first_s = onset_s - rear_lead_s
     mask = (time_s >= first_s - PRE_S) & (time_s <= end_s + POST_S)
     t = time_s[mask]
     y = vertical_mps2[mask]
-    base_mask = (time_s >= first_s - PRE_S - 1.0) & (time_s < first_s - 0.1)
+    base_mask = (time_s >= onset_s - PRE_S - 1.0) & (time_s < onset_s - 0.1)
     base = vertical_mps2[base_mask]
     y = y - (float(np.median(base)) if base.size else 0.0)
     noise = max(float(noise_mps2), 1e-3)
@@ -243,7 +253,7 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
         qq = np.asarray(pitch_rate_radps, dtype=float)
         q_base = qq[base_mask]
         q = qq[mask] - (float(np.median(q_base)) if q_base.size else 0.0)
-        span = (time_s >= first_s - PRE_S - LEVEL_SPAN_S) & (time_s < first_s - 0.1)
+        span = (time_s >= onset_s - PRE_S - LEVEL_SPAN_S) & (time_s < onset_s - 0.1)
         level_v = float(np.std(vertical_mps2[span])) if span.sum() > 10 else 0.0
         level_q = float(np.std(qq[span])) if span.sum() > 10 else 0.0
         if level_v > 0.0 and level_q > 0.0 and np.all(np.isfinite(q)):
@@ -253,7 +263,7 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
     measured_all = np.concatenate([y, q * weight_q]) if q is not None else y
     # The misfit weighed by the road's own covariance (generalised least squares): the
     # residual whitened by the Cholesky factor of the road response's covariance.
-    span = (time_s >= first_s - PRE_S - LEVEL_SPAN_S) & (time_s < first_s - 0.1)
+    span = (time_s >= onset_s - PRE_S - LEVEL_SPAN_S) & (time_s < onset_s - 0.1)
     level = float(np.std(vertical_mps2[span])) if span.sum() > 10 else noise
     whiten = None
     try:
@@ -315,8 +325,10 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
         minima = [i for i in range(len(costs)) if costs[i][1] is not None
                   and (i == 0 or costs[i][0] <= costs[i - 1][0])
                   and (i == len(costs) - 1 or costs[i][0] <= costs[i + 1][0])]
-        for i in sorted(minima, key=lambda i: costs[i][0])[:STARTS_PER_FAMILY]:
-            starts.append((family, shape, costs[i][1]))
+        ranked_minima = sorted(minima, key=lambda i: costs[i][0])[:STARTS_PER_FAMILY]
+        for i in ranked_minima:
+            if costs[i][0] <= SECOND_START_MARGIN * costs[ranked_minima[0]][0]:
+                starts.append((family, shape, costs[i][1]))
     for family, shape, (length0, height0, off0, ramp0) in starts:
         fit_ramp = shape == "trapezoidal"
         x0 = [math.log(length0), math.log(max(min(height0, 0.3), 0.01)), off0, 0.0]
@@ -356,7 +368,8 @@ def identify(time_s: np.ndarray, vertical_mps2: np.ndarray, onset_s: float, end_
             return whiten(raw) if whiten is not None else raw / noise
 
         fit = least_squares(residuals, x0, bounds=(lower, upper), method="trf",
-                            x_scale=np.array(scales), diff_step=1e-4, max_nfev=80)
+                            x_scale=np.array(scales), diff_step=1e-4,
+                            max_nfev=MAX_REFINE_EVALUATIONS)
         evaluations += count[0]
         if family not in results or fit.cost < results[family][0].cost:
             results[family] = (fit, shape, lower, upper, model_minus_measured)
