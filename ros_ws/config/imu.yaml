@@ -7,7 +7,9 @@
 # rotation_rpy_deg [deg]: then roll, pitch, yaw; head_estimate: the driver's head from the
 # 10-DOF model; position_behind_cg_m [m]: IMU behind the car's CG; highpass_hz [Hz]: drift
 # high-pass of the head estimate; end_timeout_s [s]: a stream ends after this long without
-# samples.
+# samples. hump_crossings: survey the stream and publish each crossing on hump_crossings
+# (humps_sim/doc/survey.md, "Live"); navsatfix_topic: sensor_msgs/NavSatFix for their
+# positions; gnss_speed_topic: geometry_msgs/TwistStamped for their speeds ("": none).
 /**/comfort:
   ros__parameters:
     imu_topic: /imu/data
@@ -25,3 +27,6 @@
       highpass_hz: 0.05
       end_timeout_s: 2.0
       process_period_s: 0.1
+      hump_crossings: false
+      navsatfix_topic: ""
+      gnss_speed_topic: ""

@@ -288,7 +288,8 @@ def test_imu_yaml_holds_the_nodes_defaults(repo_root):
                 for name, (field, _, _) in imu_input._STREAM_PARAMETERS.items()}
     expected["rotation_rpy_deg"] = list(expected["rotation_rpy_deg"])
     expected.update(end_timeout_s=imu_input.DEFAULT_END_TIMEOUT_S,
-                    process_period_s=imu_input.DEFAULT_PROCESS_PERIOD_S)
+                    process_period_s=imu_input.DEFAULT_PROCESS_PERIOD_S,
+                    hump_crossings=False, navsatfix_topic="", gnss_speed_topic="")
     # Equal dicts: also no key the node does not declare (a typo would silently do nothing).
     assert imu == expected
 
