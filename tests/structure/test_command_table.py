@@ -109,10 +109,11 @@ def test_help_of_one_command_is_its_own(ros_env):
 @pytest.mark.parametrize("option, value", [
     ("--population", "0"), ("--population", "3"), ("--population", "10001"),
     ("--population", "x"), ("--generations", "0"), ("--generations", "-2"),
-    ("--sweep-points", "1")])
+    ("--sweep-points", "1"), ("--cluster", "nowhere:8786")])
 def test_optimise_refuses_a_count_out_of_range_before_sending(option, value, ros_env):
     """The action's 0 means the server's default: a count out of range must be refused by
-    the command, naming the option and range, not sent (and no server is needed to say so)."""
+    the command, naming the option and range, not sent (and no server is needed to say so).
+    A cluster address that is not one is refused the same way, before the command joins DDS."""
     proc = subprocess.run(["humps", "optimise", "--shape", "half_sine", option, value],
                           capture_output=True, text=True, timeout=60, env=ros_env)
     assert proc.returncode == 2, proc.stderr

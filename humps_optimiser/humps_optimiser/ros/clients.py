@@ -209,7 +209,8 @@ def cluster_setting(address: str) -> str:
     try:
         return check_address(value)
     except ParameterError as exc:
-        raise ClientError(f"--cluster: {exc}", 2) from None
+        raise ClientError(f"--cluster {address!r} is invalid: allowed {exc.allowed}", 2) \
+            from None
 
 
 def set_cluster(session: RosSession, value: str, wait_s: float) -> None:
