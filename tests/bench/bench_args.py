@@ -1,35 +1,20 @@
 """Argument types of the survey benchmarks: a bad value is argparse's one line and exit 2,
-naming the option and what it allows, never a traceback from deep in a run."""
+naming the option and what it allows, never a traceback from deep in a run.  The numbers'
+types are the command line's own (``humps_sim.cli.common``)."""
 
 from __future__ import annotations
 
 import argparse
 
-ROAD_CLASSES = "ABCDEFGH"
+from humps_sim.cli.common import positive_number
+from humps_sim.core.iso8608 import CLASS_GD_N0_M3
 
-
-def positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0.0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r}: allowed a finite number above 0")
-    return value
-
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: allowed 1 or more")
-    return value
+IMU_RATES_HZ = (10.0, 500.0)
+"""The drive simulator's IMU rates (``imu.rate_hz`` of a route)."""
 
 
 def road_class(text: str) -> str:
-    if len(text) != 1 or text.upper() not in ROAD_CLASSES:
+    if text.upper() not in CLASS_GD_N0_M3:
         raise argparse.ArgumentTypeError(f"{text!r}: allowed an ISO 8608 class, A to H")
     return text.upper()
 
@@ -54,8 +39,9 @@ def rate_list(text: str) -> list[float]:
     """'100,50,10' -> [100.0, 50.0, 10.0], each a rate the drive simulator takes."""
     rates = []
     for part in text.split(","):
-        rate = positive_float(part)
-        if not 10.0 <= rate <= 500.0:
-            raise argparse.ArgumentTypeError(f"{part!r}: allowed IMU rates of 10 to 500 Hz")
+        rate = positive_number(part)
+        if not IMU_RATES_HZ[0] <= rate <= IMU_RATES_HZ[1]:
+            raise argparse.ArgumentTypeError(f"{part!r}: allowed IMU rates of "
+                                             f"{IMU_RATES_HZ[0]:g} to {IMU_RATES_HZ[1]:g} Hz")
         rates.append(rate)
     return rates

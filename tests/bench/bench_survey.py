@@ -29,9 +29,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(REPO / "tests" / "survey"), str(REPO / "tests")]
 
-from bench_args import positive_float, positive_int  # noqa: E402
 from test_survey import VEHICLE, route_dict  # noqa: E402
 
+from humps_sim.cli.common import positive_int, positive_number  # noqa: E402
 from humps_sim.core import drive_sim as ds  # noqa: E402
 from humps_sim.core import survey as sv  # noqa: E402
 from humps_sim.core.hump_identify import identify  # noqa: E402
@@ -56,7 +56,7 @@ def tiled_recording(hours: float, humps: int) -> tuple[sv.Recording, int]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--hours", type=positive_float, default=1.0,
+    parser.add_argument("--hours", type=positive_number, default=1.0,
                         help="the recording's length [h] (default 1)")
     parser.add_argument("--humps", type=positive_int, default=20,
                         help="humps in the drive that is tiled (default 20)")

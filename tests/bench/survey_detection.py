@@ -26,9 +26,10 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(REPO / "tests" / "survey"), str(REPO / "tests")]
 
-from bench_args import positive_int, rate_list, road_class, seed_list  # noqa: E402
+from bench_args import rate_list, road_class, seed_list  # noqa: E402
 from test_survey import VEHICLE, recording_of, route_dict, score  # noqa: E402
 
+from humps_sim.cli.common import positive_int  # noqa: E402
 from humps_sim.core import drive_sim as ds  # noqa: E402
 from humps_sim.core import survey as sv  # noqa: E402
 

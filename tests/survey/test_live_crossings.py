@@ -64,7 +64,7 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
     recorder = ros_process("recorder_node", "--ros-args", "-r", f"__ns:={namespace}",
                            "-p", f"output:={output}", "-p", f"extra_topics:=['{imu_topic}']",
                            name="recorder_node")
-    ros_process("comfort_node", "--ros-args", "-r", f"__ns:={namespace}",
+    comfort = ros_process("comfort_node", "--ros-args", "-r", f"__ns:={namespace}",
                 "-p", f"imu_topic:={imu_topic}", "-p", "imu.hump_crossings:=true",
                 "-p", f"imu.navsatfix_topic:={fix_topic}",
                 "-p", f"imu.gnss_speed_topic:={speed_topic}",
@@ -149,12 +149,40 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
     # Played again with the receiver's speed (imu-play --speed-topic, the node's
     # imu.gnss_speed_topic), twice as fast: a second stream, the same crossings, their
     # speeds from GNSS within the survey's 5 % (offline on this drive, with the gyro: 0.1 and 0.0 %).
+    # Before it, hostile fixes and speeds stamped over the first hump (a position off the
+    # globe, NaN, a speed of 1e9 m/s, infinite): left out, each kind logged once, so that the
+    # crossings' positions and speeds are the good messages' alone.
+    from geometry_msgs.msg import TwistStamped
+
     second = []
     sub = ros_client.node.create_subscription(HumpCrossing, f"{namespace}/hump_crossings",
                                               second.append, qos.PIPELINE)
+    bad_fix = ros_client.node.create_publisher(NavSatFix, fix_topic, qos.IMU_INPUT)
+    bad_speed = ros_client.node.create_publisher(TwistStamped, speed_topic, qos.IMU_INPUT)
     try:
-        wait_until(lambda: sub.get_publisher_count() > 0, 30,
-                   "the comfort node's hump_crossings publisher")
+        wait_until(lambda: sub.get_publisher_count() > 0 and bad_fix.get_subscription_count()
+                   > 0 and bad_speed.get_subscription_count() > 0, 30,
+                   "the comfort node's hump_crossings publisher and its GNSS subscriptions")
+        at = T0 + int(round(d.truth["humps"][0]["front_axle_s"] * 1e9))
+
+        def publish_bad():
+            # Best effort, as a receiver's driver publishes: sent again until the node says
+            # it took them (a reader just matched may miss the first ones).
+            for i, (latitude, speed) in enumerate([(200.0, 1e9), (float("nan"), float("inf")),
+                                                   (float("nan"), float("nan"))]):
+                fix, vel = NavSatFix(), TwistStamped()
+                for m in (fix, vel):
+                    m.header.stamp.sec, m.header.stamp.nanosec = divmod(at + i * 10**8, 10**9)
+                fix.status.status = fix.status.STATUS_FIX   # Jazzy's default: unknown
+                fix.latitude, fix.longitude = latitude, d.longitude_deg[0]
+                vel.twist.linear.x = speed
+                bad_fix.publish(fix)
+                bad_speed.publish(vel)
+            time.sleep(0.2)
+            return ("m/s (twist.linear) was left out" in comfort.output()
+                    and "deg was left out" in comfort.output())
+
+        wait_until(publish_bad, 15, "the comfort node's warnings of the bad fix and speed")
         play = subprocess.run(command + ["imu-play", str(log), "--topic", imu_topic,
                                          "--fix-topic", fix_topic, "--speed-topic",
                                          speed_topic, "--rate", "2"],
@@ -165,8 +193,18 @@ def test_crossings_published_within_2_s_and_recorded(ros_process, ros_client, ro
                    15, "two raised crossings of the second stream")
     finally:
         ros_client.node.destroy_subscription(sub)
+        ros_client.node.destroy_publisher(bad_fix)
+        ros_client.node.destroy_publisher(bad_speed)
+    warnings = [line for line in comfort.output().splitlines() if "was left out" in line]
+    assert len(warnings) == 2, comfort.output()      # each kind once
+    assert any("a speed of 1e+09 m/s (twist.linear) was left out (allowed 0 to 100 m/s)" in w
+               for w in warnings), warnings
+    assert any("a fix at latitude 200, longitude" in w and "(allowed -90 to 90" in w
+               for w in warnings), warnings
     raised = [m for m in second if m.kind == m.KIND_RAISED_CROSSING]
     assert len(raised) == 2 and raised[0].stream_id == received[0][0].stream_id + 1
     for msg, hump in zip(raised, d.truth["humps"]):
         assert msg.speed_source == "gnss"
         assert abs(msg.speed_mps / hump["speed_mps"] - 1.0) <= 0.05, msg.speed_mps
+        assert metres_apart({"latitude_deg": msg.latitude_deg,
+                             "longitude_deg": msg.longitude_deg}, hump) < 5.0

@@ -228,14 +228,14 @@ def _gnss_to_play(args, option: str, topic, type_name: str) -> list:
     --speed-topic: TwistStamped): (stamp [ns], CDR), or [] without the option."""
     if not topic:
         return []
-    from humps_sim.io.gnss import GnssError, navsatfix_messages
+    from humps_sim.io.gnss import GnssError, gnss_messages
 
     what = type_name.replace("/msg/", "/")
     if not str(args.input).lower().endswith(".mcap"):
         raise CommandError(f"{option}: played from an MCAP log's {what}; {args.input} is not "
                            "a log", EXIT_USAGE)
     try:
-        messages = navsatfix_messages(args.input, type_name)
+        messages = gnss_messages(args.input, type_name)
     except GnssError as exc:
         raise CommandError(str(exc), EXIT_FAILED) from None
     if not messages:

@@ -61,36 +61,33 @@ class CrossingStream:
         """GNSS fixes on the samples' time base; a fix without a finite position is left out.
         Fixes older than the kept samples (and a stretch the interpolation needs) are
         dropped."""
-        stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
         deg = np.column_stack([np.asarray(latitude_deg, dtype=float).reshape(-1),
                                np.asarray(longitude_deg, dtype=float).reshape(-1)])
-        ok = np.all(np.isfinite(deg), axis=1)
-        self._fix_ns = np.concatenate([self._fix_ns, stamps[ok]])
-        self._fix_deg = np.vstack([self._fix_deg, deg[ok]])
-        order = np.argsort(self._fix_ns, kind="stable")
-        self._fix_ns, self._fix_deg = self._fix_ns[order], self._fix_deg[order]
-        if self._fix_ns.size == 0:
-            return
-        newest = self._fix_ns[-1] if self._stamps.size == 0 else self._stamps[-1]
-        keep = self._fix_ns >= newest - int((BUFFER_S + FIX_MARGIN_S) * 1e9)
-        self._fix_ns, self._fix_deg = self._fix_ns[keep], self._fix_deg[keep]
+        self._fix_ns, self._fix_deg = self._merged(
+            self._fix_ns, self._fix_deg, stamps_ns, deg, np.all(np.isfinite(deg), axis=1))
 
     def add_speeds(self, stamps_ns, speed_mps) -> None:
         """The receiver's speeds over ground [m/s] on the samples' time base (a TwistStamped
         topic's); a speed that is not finite or is negative is left out.  They are read at
         the fixes' stamps, so without fixes they give nothing."""
-        stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
         speed = np.asarray(speed_mps, dtype=float).reshape(-1)
-        ok = np.isfinite(speed) & (speed >= 0.0)
-        self._speed_ns = np.concatenate([self._speed_ns, stamps[ok]])
-        self._speed_mps = np.concatenate([self._speed_mps, speed[ok]])
-        order = np.argsort(self._speed_ns, kind="stable")
-        self._speed_ns, self._speed_mps = self._speed_ns[order], self._speed_mps[order]
-        if self._speed_ns.size == 0:
-            return
-        newest = self._speed_ns[-1] if self._stamps.size == 0 else self._stamps[-1]
-        keep = self._speed_ns >= newest - int((BUFFER_S + FIX_MARGIN_S) * 1e9)
-        self._speed_ns, self._speed_mps = self._speed_ns[keep], self._speed_mps[keep]
+        self._speed_ns, self._speed_mps = self._merged(
+            self._speed_ns, self._speed_mps, stamps_ns, speed,
+            np.isfinite(speed) & (speed >= 0.0))
+
+    def _merged(self, kept_ns, kept, stamps_ns, values, ok):
+        """``kept`` with the ``ok`` rows of ``values`` added, in stamp order, and what is
+        older than the kept samples (and the interpolation's margin) dropped."""
+        stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
+        all_ns = np.concatenate([kept_ns, stamps[ok]])
+        rows = np.concatenate([kept, values[ok]])
+        order = np.argsort(all_ns, kind="stable")
+        all_ns, rows = all_ns[order], rows[order]
+        if all_ns.size:
+            newest = all_ns[-1] if self._stamps.size == 0 else self._stamps[-1]
+            keep = all_ns >= newest - int((BUFFER_S + FIX_MARGIN_S) * 1e9)
+            all_ns, rows = all_ns[keep], rows[keep]
+        return all_ns, rows
 
     def feed(self, stamps_ns, acceleration, angular_velocity=None) -> list[dict]:
         """Samples in order: stamps [ns], acceleration (n, 3) [m/s^2], and the gyro's angular

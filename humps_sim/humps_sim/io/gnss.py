@@ -137,7 +137,7 @@ def add_gnss_topics(writer, track: GnssTrack, sigma_m: float) -> int:
     return count
 
 
-def navsatfix_messages(path, type_name: str = NAVSATFIX_TYPE) -> list:
+def gnss_messages(path, type_name: str = NAVSATFIX_TYPE) -> list:
     """Every message of ``type_name`` (NavSatFix, or TWIST_STAMPED_TYPE for the speed) of a
     log as (header stamp [ns], CDR bytes), in stamp order: what ``humps imu-play
     --fix-topic`` and ``--speed-topic`` publish beside the samples."""
@@ -314,6 +314,6 @@ def find_location_file(imu_path) -> Path | None:
 
 
 __all__ = ["GnssTrack", "GnssError", "read_gnss_mcap", "read_gnss_csv", "write_gnss_csv",
-           "add_gnss_topics", "find_location_file", "carries_fixes", "navsatfix_messages",
+           "add_gnss_topics", "find_location_file", "carries_fixes", "gnss_messages",
            "encode_navsatfix", "decode_navsatfix",
            "FIX_TOPIC", "VEL_TOPIC", "NAVSATFIX_TYPE"]

@@ -53,6 +53,8 @@ _END_LENGTH = (len(_END) + 1).to_bytes(4, "little")
 HUMP_CROSSINGS = "hump_crossings"
 HUMP_CROSSING_FIXES = "hump_crossing_fixes"
 MAX_PENDING_FIXES = 2000
+MAX_GNSS_SPEED_MPS = 100.0
+"""A receiver's speed above this (360 km/h) is no car's: left out, as a NaN one is [m/s]."""
 DEFAULT_END_TIMEOUT_S = 2.0
 # Each batch has a fixed cost, so a shorter period costs more CPU for the same stream
 # (tests/bench/bench_imu.py; the figures per period in doc/performance.md).
@@ -183,9 +185,9 @@ class ImuInput:
             if speed_topic:
                 from geometry_msgs.msg import TwistStamped
 
+                self.speed_topic = node.resolve_topic_name(speed_topic)
                 self.speed_subscription = node.create_subscription(
-                    TwistStamped, node.resolve_topic_name(speed_topic), self._on_speed,
-                    qos.IMU_INPUT)
+                    TwistStamped, self.speed_topic, self._on_speed, qos.IMU_INPUT)
         period = node.get_parameter("imu.process_period_s").value
         self.timer = node.create_timer(period, self._tick)
         self.log.info(f"IMU input: {self.topic} (best effort, depth {qos.IMU_INPUT.depth}) -> "
@@ -238,6 +240,11 @@ class ImuInput:
         # STATUS_NO_FIX (-1): the receiver has no position.
         if msg.status.status < 0:
             return
+        if not (abs(msg.latitude) <= 90.0 and abs(msg.longitude) <= 180.0):   # NaN too
+            self._once("fix", f"{self.fix_topic}: a fix at latitude {msg.latitude:g}, "
+                              f"longitude {msg.longitude:g} deg was left out (allowed -90 to "
+                              "90 and -180 to 180 deg); further ones are left out silently")
+            return
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self._pending_fixes.append((stamp, msg.latitude, msg.longitude))
         if len(self._pending_fixes) > MAX_PENDING_FIXES:   # no IMU stream to take them
@@ -246,8 +253,11 @@ class ImuInput:
     def _on_speed(self, msg) -> None:
         v = msg.twist.linear
         speed = math.sqrt(v.x * v.x + v.y * v.y + v.z * v.z)
-        if not math.isfinite(speed):
-            return          # a receiver without a velocity solution
+        if not speed <= MAX_GNSS_SPEED_MPS:     # NaN too: a receiver without a solution
+            self._once("speed", f"{self.speed_topic}: a speed of {speed:g} m/s (twist.linear) "
+                                f"was left out (allowed 0 to {MAX_GNSS_SPEED_MPS:g} m/s); "
+                                "further ones are left out silently")
+            return
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self._pending_speeds.append((stamp, speed))
         if len(self._pending_speeds) > MAX_PENDING_FIXES:   # no IMU stream to take them
