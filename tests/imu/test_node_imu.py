@@ -293,3 +293,21 @@ def test_imu_yaml_holds_the_nodes_defaults(repo_root):
     # Equal dicts: also no key the node does not declare (a typo would silently do nothing).
     assert imu == expected
 
+
+
+@pytest.mark.parametrize("params, named", [
+    (["imu.navsatfix_topic:=/clash/fix", "imu.gnss_speed_topic:=fix"], "imu.gnss_speed_topic"),
+    (["imu_topic:=/clash/imu", "imu.navsatfix_topic:=imu"], "imu.navsatfix_topic")])
+def test_two_inputs_on_one_topic_are_one_line_and_exit_2(params, named, ros_env):
+    """A topic carries one message type: the live survey's fixes or speeds on another input's
+    topic is refused at start-up naming the parameter (rcl's own refusal was a traceback)."""
+    import subprocess
+
+    argv = ["comfort_node", "--ros-args", "-r", "__ns:=/clash", "-p", "imu.hump_crossings:=true"]
+    for p in params:
+        argv += ["-p", p]
+    done = subprocess.run(argv, env=ros_env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"comfort_node: error: {named} = "), lines
+    assert "(a topic carries one message type)" in lines[0]

@@ -595,3 +595,9 @@ def test_imu_play_fix_and_speed_topic_bad_input_is_one_line(tmp_path):
     code, _, err = run_humps(["imu-play", log, "--speed-topic", "/gnss/vel", "--wait", "0"])
     assert code == 1 and len(err.strip().splitlines()) == 1
     assert "no geometry_msgs/TwistStamped to play on --speed-topic" in err
+    # One topic for two types: refused before any publisher is made.
+    for clash in (["--fix-topic", "/x", "--speed-topic", "x"], ["--topic", "/x", "--fix-topic",
+                                                                  "/x"]):
+        code, _, err = run_humps(["imu-play", log, *clash, "--wait", "0"])
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert "the same topic as" in err and "Traceback" not in err

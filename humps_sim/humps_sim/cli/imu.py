@@ -129,7 +129,24 @@ def _load(args, command: str, verb: str, done: str):
     return data
 
 
+def _check_distinct_topics(args) -> None:
+    """Each type on a topic of its own: DDS gives a topic one type, so a NavSatFix publisher
+    on the Imu's topic is refused deep in rcl."""
+    seen = {}
+    for option in ("--topic", "--fix-topic", "--speed-topic"):
+        topic = getattr(args, option[2:].replace("-", "_"))
+        if not topic:
+            continue
+        name = "/" + topic.strip("/")       # imu-play's node has no namespace
+        if name in seen:
+            raise CommandError(f"{option} {topic}: the same topic as {seen[name]}; each needs "
+                               "a topic of its own (a topic carries one message type)",
+                               EXIT_USAGE)
+        seen[name] = option
+
+
 def cmd_play(args) -> int:
+    _check_distinct_topics(args)
     from rclpy.executors import ExternalShutdownException
     from sensor_msgs.msg import Imu
 

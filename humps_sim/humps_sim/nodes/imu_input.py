@@ -172,6 +172,11 @@ class ImuInput:
             self.crossing_publisher = node.create_publisher(HumpCrossing, HUMP_CROSSINGS,
                                                             qos.PIPELINE)
             fix_topic = node.get_parameter("imu.navsatfix_topic").value
+            speed_topic = node.get_parameter("imu.gnss_speed_topic").value
+            _check_distinct_topics({"imu_topic": self.topic, "imu.navsatfix_topic": (
+                node.resolve_topic_name(fix_topic) if fix_topic else ""),
+                "imu.gnss_speed_topic": (node.resolve_topic_name(speed_topic)
+                                         if speed_topic else "")})
             if fix_topic:
                 from sensor_msgs.msg import NavSatFix
 
@@ -181,7 +186,6 @@ class ImuInput:
                     NavSatFix, self.fix_topic, self._on_fix, qos.IMU_INPUT)
                 self.fix_publisher = node.create_publisher(NavSatFix, HUMP_CROSSING_FIXES,
                                                            qos.PIPELINE)
-            speed_topic = node.get_parameter("imu.gnss_speed_topic").value
             if speed_topic:
                 from geometry_msgs.msg import TwistStamped
 
@@ -446,6 +450,17 @@ def crossing_msg(c: dict, stream_id: int, frame_id: str, stamp):
     msg.window_start_s, msg.window_end_s = (float(v) for v in c["window_s"])
     msg.confidence = float(c["confidence"])
     return msg
+
+
+def _check_distinct_topics(topics: dict) -> None:
+    """Each input on a topic of its own (a topic carries one message type): else
+    ParameterError naming the later parameter, before rcl refuses the subscription."""
+    seen = {}
+    for name, topic in topics.items():
+        if topic and topic in seen:
+            raise ParameterError(name, topic, f"a topic other than {seen[topic]}'s (a topic "
+                                              "carries one message type)")
+        seen.setdefault(topic, name)
 
 
 def crossing_fix_msg(c: dict, frame_id: str):
